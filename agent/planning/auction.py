@@ -1,0 +1,128 @@
+"""The improved auction with a task pool and bid pools, formulas (14)-(17), section 3.2.3.
+
+The same functions serve the offline planner (:func:`run_auction`) and every bidder and
+tenderer of the runtime: :func:`price_pool` is what a bidder computes on a call for bids,
+:func:`score_bids` is what a tenderer computes on the answers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from agent.planning.ga import GAParams, order_tasks
+from agent.planning.route import insert_at, insertion_deltas, route_cost
+
+
+@dataclass(frozen=True)
+class AuctionParams:
+    """Weights of (14) and (17); Table 6 / section 4.2.2 set all of them to 0.5."""
+
+    pressure_weight: float = 0.5  # alpha of (14): the bidder's own load C(i, S + t_j) / n
+    extra_weight: float = 0.5  # beta of (14): the extra loss C(i, S + t_j) - C(i, S)
+    credit_weight: float = 0.5  # gamma of (14)
+    score_weight: float = 0.5  # v of (17): bid vs. the fleet makespan increment (16)
+    credit_applies_to: Literal["bracket", "extra"] = "bracket"  # default reading of (14)
+    price_top_k: int | None = None  # GA-price only the k best insertion prices; None = all
+
+    def __post_init__(self) -> None:
+        for name in ("pressure_weight", "extra_weight", "credit_weight", "score_weight"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be within [0, 1].")
+        if self.price_top_k is not None and self.price_top_k < 1:
+            raise ValueError("price_top_k must be >= 1 or None.")
+
+
+def bid_value(new_cost, old_cost, n_after, credit_norm, params: AuctionParams):
+    """Formula (14): [alpha * C(S+t)/n + beta * (C(S+t) - C(S))] * (1 - gamma * CrV*)."""
+    new_cost = np.asarray(new_cost, dtype=np.float64)
+    pressure = params.pressure_weight * new_cost / n_after
+    extra = params.extra_weight * (new_cost - old_cost)
+    trust = 1.0 - params.credit_weight * np.asarray(credit_norm, dtype=np.float64)
+    if params.credit_applies_to == "extra":
+        return pressure + extra * trust
+    return (pressure + extra) * trust
+
+
+def makespan_increment(new_time, fleet_makespan):
+    """Formula (16): f_t = D(r_i, S_i + t_k) - D(r, S) if positive, else 0."""
+    return np.maximum(np.asarray(new_time, dtype=np.float64) - fleet_makespan, 0.0)
+
+
+def score(bid, increment, params: AuctionParams):
+    """Formula (17): Core_i = v * Bid_i + (1 - v) * f_t; the lowest score wins."""
+    return params.score_weight * np.asarray(bid) + (1.0 - params.score_weight) * np.asarray(increment)
+
+
+@dataclass
+class BidPool:
+    """One bidder's priced pool: for each task, the bid (14) and the list it would adopt."""
+
+    tasks: np.ndarray  # (T,) task nodes
+    bids: np.ndarray  # (T,)
+    new_costs: np.ndarray  # (T,) C(i, S + t_j)
+    orders: np.ndarray  # (T, L + 1) the re-ordered pending list including t_j
+
+    def drop(self, task: int) -> None:
+        keep = self.tasks != task
+        self.tasks, self.bids = self.tasks[keep], self.bids[keep]
+        self.new_costs, self.orders = self.new_costs[keep], self.orders[keep]
+
+    def best(self) -> int | None:
+        """Formula (15): index of the bidder's minimum bid, or None for an empty pool."""
+        return None if self.tasks.size == 0 else int(np.argmin(self.bids))
+
+
+def price_pool(
+    dist: np.ndarray,
+    anchor: int,
+    committed: float,
+    pending: np.ndarray,
+    n_open: int,
+    tasks: np.ndarray,
+    credit_norm: np.ndarray,
+    rng: np.random.Generator,
+    ga: GAParams,
+    params: AuctionParams,
+) -> BidPool:
+    """A bidder prices every task of the pool (section 3.2.3, step 2, first bullet).
+
+    For each task t_j: cheapest insertion into the pending list, then the GA re-orders
+    the whole pending list with t_j (the executing task, the anchor, stays first).  With
+    ``price_top_k`` only that many of the cheapest insertions go through the GA; the rest
+    keep their insertion price, an upper bound of what the GA would give.
+
+    ``committed`` is the cost already fixed before the anchor; ``n_open`` the number of
+    open tasks (executing + pending) before adding t_j; ``credit_norm`` CrV* per task.
+    """
+    pending = np.asarray(pending, dtype=np.intp)
+    tasks = np.asarray(tasks, dtype=np.intp)
+    length = pending.size + 1
+    old_cost = committed + route_cost(dist, anchor, pending)
+    if tasks.size == 0:
+        return BidPool(tasks, np.zeros(0), np.zeros(0), np.zeros((0, length), dtype=np.intp))
+    deltas = insertion_deltas(dist, anchor, pending, tasks)
+    pos = np.argmin(deltas, axis=1)
+    new_costs = old_cost + deltas[np.arange(tasks.size), pos]
+    orders = np.stack([insert_at(pending, int(p), int(t)) for p, t in zip(pos, tasks, strict=True)])
+    bids = bid_value(new_costs, old_cost, n_open + 1, credit_norm, params)
+    if length >= 3 and ga.generations > 0:
+        k = tasks.size if params.price_top_k is None else min(params.price_top_k, tasks.size)
+        pick = np.argsort(bids, kind="stable")[:k]
+        res = order_tasks(dist, np.full(k, anchor), orders[pick], rng, ga,
+                          base_costs=np.full(k, old_cost - committed))
+        better = res.costs + committed < new_costs[pick] - 1e-12
+        sel = pick[better]
+        orders[sel] = res.orders[better]
+        new_costs[sel] = res.costs[better] + committed
+        bids = bid_value(new_costs, old_cost, n_open + 1, credit_norm, params)
+    return BidPool(tasks, bids, new_costs, orders)
+
+
+def score_bids(
+    bids: np.ndarray, new_times: np.ndarray, fleet_makespan: float, params: AuctionParams
+) -> np.ndarray:
+    """The tenderer's evaluation: formula (17) with the increment (16) per bidder."""
+    return score(bids, makespan_increment(new_times, fleet_makespan), params)

@@ -1,0 +1,57 @@
+"""Open-path route cost (8) and cheapest insertion, on a node-indexed distance matrix.
+
+Nodes are indices into ``dist``; a route is an int array of task nodes visited in order
+from a start node (the robot's position, or the task it is executing).  Robots do not
+return: the path is open.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def route_cost(dist: np.ndarray, start: int, order: np.ndarray | list[int]) -> float:
+    """Formula (8): C(i, S) = Dis(i, t_1) + sum_k Dis(t_{k-1}, t_k); 0 for an empty list."""
+    order = np.asarray(order, dtype=np.intp)
+    if order.size == 0:
+        return 0.0
+    return float(dist[start, order[0]] + dist[order[:-1], order[1:]].sum())
+
+
+def route_costs(dist: np.ndarray, starts: np.ndarray, orders: np.ndarray) -> np.ndarray:
+    """Formula (8) for a batch: ``orders`` (..., L) with ``starts`` broadcast to orders[..., 0]."""
+    orders = np.asarray(orders, dtype=np.intp)
+    if orders.shape[-1] == 0:
+        return np.zeros(orders.shape[:-1])
+    first = dist[np.asarray(starts, dtype=np.intp), orders[..., 0]]
+    return first + dist[orders[..., :-1], orders[..., 1:]].sum(axis=-1)
+
+
+def insertion_deltas(dist: np.ndarray, start: int, order: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+    """Extra cost of inserting each of ``tasks`` at each position of ``order``: shape (T, L+1).
+
+    Position p puts the task before ``order[p]``; position L appends it.  Appending costs
+    Dis(last, t) only, because the path is open.
+    """
+    order = np.asarray(order, dtype=np.intp)
+    tasks = np.asarray(tasks, dtype=np.intp)
+    prev = np.concatenate(([start], order))  # node before each position
+    deltas = dist[prev[None, :], tasks[:, None]]  # Dis(prev, t), (T, L+1)
+    if order.size:
+        nxt = order
+        deltas[:, :-1] += dist[tasks[:, None], nxt[None, :]] - dist[prev[:-1], nxt][None, :]
+    return deltas
+
+
+def cheapest_insertion(
+    dist: np.ndarray, start: int, order: np.ndarray, tasks: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Best position and its extra cost for each task: (positions (T,), deltas (T,))."""
+    deltas = insertion_deltas(dist, start, order, tasks)
+    pos = np.argmin(deltas, axis=1)
+    return pos, deltas[np.arange(len(pos)), pos]
+
+
+def insert_at(order: np.ndarray, pos: int, task: int) -> np.ndarray:
+    order = np.asarray(order, dtype=np.intp)
+    return np.concatenate((order[:pos], np.array([task], dtype=np.intp), order[pos:]))

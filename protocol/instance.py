@@ -1,0 +1,161 @@
+"""The planning instance and plan formats (``formats/instance.md``): the stable JSON contract.
+
+Decoding validates twice: msgspec checks types and ranges while it parses, then
+:func:`check_instance` / :func:`check_plan` check what a schema cannot (unique ids, a
+route naming an unknown robot, finite coordinates).  Every failure is an
+:class:`InstanceError` whose message names the JSON path of the fault, e.g.
+``at `$.robots[1].speed```, so the CLI can print it on one line.
+
+Evolution rules: new fields get defaults; fields are never reordered or re-typed.
+Unknown fields are ignored (the format says fields may be added), so an older reader
+accepts a newer file.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+import msgspec
+
+Coord = tuple[float, float]
+NonNegative = Annotated[float, msgspec.Meta(ge=0)]
+Positive = Annotated[float, msgspec.Meta(gt=0)]
+Id = Annotated[str, msgspec.Meta(min_length=1, max_length=128)]
+
+
+class InstanceError(ValueError):
+    """A malformed or inconsistent instance or plan; the message names the JSON path."""
+
+
+class CreditParams(msgspec.Struct, frozen=True, kw_only=True):
+    """Credit mechanism parameters of formulas (6) and (7); section 4.1 / Table 2 defaults."""
+
+    alpha: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.3  # credit weight in bid (6)
+    beta: Positive = 10.0  # credit upper limit
+    xi: NonNegative = 2.0  # reward per completed task (7)
+    initial: NonNegative = 5.0  # initial credit per robot and task type
+
+
+class Robot(msgspec.Struct, frozen=True, kw_only=True):
+    id: Id
+    start: Coord
+    speed: Positive = 1.0
+    capabilities: dict[str, NonNegative] = {}
+
+
+class Task(msgspec.Struct, frozen=True, kw_only=True):
+    id: Id
+    at: Coord
+    kind: Id = "move"
+    requires: dict[str, NonNegative] = {}
+    wave: Annotated[int, msgspec.Meta(ge=0)] = 0
+    service_s: NonNegative = 0.0
+
+
+class Instance(msgspec.Struct, frozen=True, kw_only=True):
+    name: Id
+    robots: list[Robot]
+    tasks: list[Task]
+    metric: Literal["euclidean", "manhattan"] = "euclidean"
+    waves_after: Literal["allocated", "completed"] = "allocated"
+    credit: CreditParams = CreditParams()
+    source: str = ""
+
+
+class Plan(msgspec.Struct, kw_only=True):
+    instance: str
+    method: str
+    seed: int
+    routes: dict[str, list[str]]
+    unassigned: list[str]
+    total_distance: float
+    makespan: float
+    per_robot_distance: dict[str, float]
+    wall_s: float = 0.0
+    makespan_s: float = 0.0  # longest completion time: distance / speed + service
+    per_robot_time_s: dict[str, float] = {}
+
+
+def _check_coord(xy: Coord, path: str) -> None:
+    for k, v in enumerate(xy):
+        if not math.isfinite(v):
+            raise InstanceError(f"coordinate is not finite ({v}) - at `{path}[{k}]`")
+
+
+def _check_unique(ids: list[str], path: str) -> None:
+    seen: set[str] = set()
+    for k, ident in enumerate(ids):
+        if ident in seen:
+            raise InstanceError(f"duplicate id {ident!r} - at `{path}[{k}].id`")
+        seen.add(ident)
+
+
+def check_instance(inst: Instance) -> Instance:
+    """Semantic checks a schema cannot express; returns ``inst`` unchanged when it passes."""
+    if not inst.robots:
+        raise InstanceError("an instance needs at least one robot - at `$.robots`")
+    _check_unique([r.id for r in inst.robots], "$.robots")
+    _check_unique([t.id for t in inst.tasks], "$.tasks")
+    for k, r in enumerate(inst.robots):
+        _check_coord(r.start, f"$.robots[{k}].start")
+        for name, v in r.capabilities.items():
+            if not math.isfinite(v):
+                raise InstanceError(f"capability is not finite - at `$.robots[{k}].capabilities.{name}`")
+    for k, t in enumerate(inst.tasks):
+        _check_coord(t.at, f"$.tasks[{k}].at")
+        for name, v in t.requires.items():
+            if not math.isfinite(v):
+                raise InstanceError(f"requirement is not finite - at `$.tasks[{k}].requires.{name}`")
+        if not math.isfinite(t.service_s):
+            raise InstanceError(f"service time is not finite - at `$.tasks[{k}].service_s`")
+    return inst
+
+
+def decode_instance(data: bytes) -> Instance:
+    """Parse and validate an instance; raises :class:`InstanceError` naming the JSON path."""
+    try:
+        inst = msgspec.json.decode(data, type=Instance)
+    except msgspec.DecodeError as exc:  # ValidationError is a subclass
+        raise InstanceError(str(exc)) from None
+    return check_instance(inst)
+
+
+def check_plan(plan: Plan, inst: Instance) -> Plan:
+    """Check that a plan fits its instance: known robots and tasks, each task exactly once."""
+    robot_ids = {r.id for r in inst.robots}
+    task_ids = {t.id for t in inst.tasks}
+    seen: dict[str, str] = {}
+    for rid, route in plan.routes.items():
+        if rid not in robot_ids:
+            raise InstanceError(f"route for unknown robot {rid!r} - at `$.routes.{rid}`")
+        for k, tid in enumerate(route):
+            where = f"$.routes.{rid}[{k}]"
+            if tid not in task_ids:
+                raise InstanceError(f"unknown task {tid!r} - at `{where}`")
+            if tid in seen:
+                raise InstanceError(f"task {tid!r} appears twice ({seen[tid]}) - at `{where}`")
+            seen[tid] = where
+    for k, tid in enumerate(plan.unassigned):
+        where = f"$.unassigned[{k}]"
+        if tid not in task_ids:
+            raise InstanceError(f"unknown task {tid!r} - at `{where}`")
+        if tid in seen:
+            raise InstanceError(f"task {tid!r} appears twice ({seen[tid]}) - at `{where}`")
+        seen[tid] = where
+    missing = sorted(task_ids - seen.keys())
+    if missing:
+        raise InstanceError(f"tasks missing from the plan: {', '.join(missing[:5])} - at `$.routes`")
+    return plan
+
+
+def decode_plan(data: bytes, inst: Instance) -> Plan:
+    try:
+        plan = msgspec.json.decode(data, type=Plan)
+    except msgspec.DecodeError as exc:
+        raise InstanceError(str(exc)) from None
+    return check_plan(plan, inst)
+
+
+def encode(obj: Instance | Plan) -> bytes:
+    return msgspec.json.format(msgspec.json.encode(obj), indent=1)
