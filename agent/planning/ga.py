@@ -122,6 +122,13 @@ def _cut_points(rng: np.random.Generator, n_rows: int, length: int):
     return np.minimum(a, b)[:, None], np.maximum(a, b)[:, None] + 1  # segment [i, j), len >= 1
 
 
+def _stable_partition(keep: np.ndarray) -> np.ndarray:
+    """Target index per element that moves the True entries of each row first, order kept."""
+    first = np.cumsum(keep, axis=1) - 1
+    rest = keep.sum(axis=1, keepdims=True) + np.cumsum(~keep, axis=1) - 1
+    return np.where(keep, first, rest)
+
+
 def order_crossover(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """OX on rows of permutations (N, L): a's segment stays in place, b fills the rest in order."""
     n_rows, length = a.shape
@@ -131,9 +138,13 @@ def order_crossover(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> n
     gene_in_seg = np.zeros_like(seg)
     np.put_along_axis(gene_in_seg, a, seg, axis=1)
     keep_b = ~np.take_along_axis(gene_in_seg, b, axis=1)
-    b_sorted = np.take_along_axis(b, np.argsort(~keep_b, axis=1, kind="stable"), axis=1)
-    free_pos = np.argsort(seg, axis=1, kind="stable")  # non-segment positions first, in order
-    n_free = length - (j - i)
+    b_sorted = np.empty_like(b)
+    np.put_along_axis(b_sorted, _stable_partition(keep_b), b, axis=1)
+    # Positions outside the segment in order, then the segment's own (closed form of a
+    # stable partition, since the segment [i, j) is contiguous).
+    seg_len = j - i
+    n_free = length - seg_len
+    free_pos = np.where(pos < i, pos, np.where(pos < n_free, pos + seg_len, i + pos - n_free))
     vals = np.where(pos < n_free, b_sorted, np.take_along_axis(a, free_pos, axis=1))
     child = a.copy()
     np.put_along_axis(child, free_pos, vals, axis=1)
@@ -155,17 +166,23 @@ def move_gene(a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     pos = np.arange(length)[None, :]
     src = rng.integers(0, length, (n_rows, 1))
     dst = rng.integers(0, length, (n_rows, 1))
-    fwd = (src < dst) & (pos >= src) & (pos < dst)  # shift left to fill the gap
-    bwd = (src > dst) & (pos > dst) & (pos <= src)  # shift right to make room
-    idx = np.where(fwd, pos + 1, np.where(bwd, pos - 1, pos))
+    lo, hi = np.minimum(src, dst), np.maximum(src, dst)
+    inside = (pos >= lo) & (pos <= hi)
+    shift = np.where(src < dst, 1, -1)  # close the gap towards src, open one at dst
+    idx = np.where(inside, pos + shift, pos)
     idx = np.where(pos == dst, src, idx)
     return np.take_along_axis(a, idx, axis=1)
 
 
 def mutate(a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Half the rows get an inversion, half an insertion move."""
-    pick = rng.random((a.shape[0], 1)) < 0.5
-    return np.where(pick, invert_segment(a, rng), move_gene(a, rng))
+    out = a.copy()
+    inv = rng.random(a.shape[0]) < 0.5
+    if inv.any():
+        out[inv] = invert_segment(a[inv], rng)
+    if (~inv).any():
+        out[~inv] = move_gene(a[~inv], rng)
+    return out
 
 
 def _roulette(fit: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -272,10 +289,14 @@ def order_tasks(
             pc = np.full(f_par.shape, params.crossover_rate)
             pm = np.full(f_par.shape, params.mutation_rate)
 
-        flat_a = par_a.reshape(-1, length)
-        crossed = order_crossover(flat_a, par_b.reshape(-1, length), rng)
-        child = np.where((rng.random(flat_a.shape[0]) < pc.ravel())[:, None], crossed, flat_a)
-        child = np.where((rng.random(flat_a.shape[0]) < pm.ravel())[:, None], mutate(child, rng), child)
+        # Operators run only on the rows their rate selects.
+        child = par_a.reshape(-1, length).copy()
+        cross = rng.random(child.shape[0]) < pc.ravel()
+        if cross.any():
+            child[cross] = order_crossover(child[cross], par_b.reshape(-1, length)[cross], rng)
+        mut = rng.random(child.shape[0]) < pm.ravel()
+        if mut.any():
+            child[mut] = mutate(child[mut], rng)
         child = child.reshape(bsz, n_child, length)
         child_cost = _costs(sd, ld, child)
 

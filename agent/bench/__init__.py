@@ -1,0 +1,1 @@
+"""Benchmarks and reference solvers (OR-Tools, optional ``bench`` extra)."""

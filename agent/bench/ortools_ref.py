@@ -1,0 +1,67 @@
+"""Reference solutions from OR-Tools routing, for the quality gap in ``tendernet bench``.
+
+Open paths from each robot's start (a free dummy end node), capability (4) as allowed
+vehicles per task, total distance (9) minimised with guided local search for a fixed time.
+OR-Tools is optional (``pip install -e .[bench]``); :func:`available` says whether it is.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agent.planning.problem import Problem
+
+_SCALE = 1000.0
+
+
+def available() -> bool:
+    try:
+        import ortools.constraint_solver.pywrapcp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def solve(problem: Problem, time_limit_s: float = 5.0) -> list[list[int]] | None:
+    """Routes (node ids per robot) minimising total distance, or None if no solution."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    n, m = problem.n_robots, problem.n_tasks
+    size = n + m + 1  # robots' starts, tasks, one shared free end
+    end = n + m
+    cost = np.zeros((size, size), dtype=np.int64)
+    cost[: n + m, : n + m] = np.rint(problem.dist * _SCALE).astype(np.int64)
+    cost[:, end] = 0
+    cost[end, :] = 0
+    manager = pywrapcp.RoutingIndexManager(size, n, list(range(n)), [end] * n)
+    routing = pywrapcp.RoutingModel(manager)
+    table = cost.tolist()
+
+    def arc(i: int, j: int) -> int:
+        return table[manager.IndexToNode(i)][manager.IndexToNode(j)]
+
+    cb = routing.RegisterTransitCallback(arc)
+    routing.SetArcCostEvaluatorOfAllVehicles(cb)
+    for j in range(m):
+        allowed = [int(r) for r in np.flatnonzero(problem.capable[:, j])]
+        idx = manager.NodeToIndex(n + j)
+        if not allowed:
+            routing.AddDisjunction([idx], 0)  # nobody can: leave it out at no cost
+        elif len(allowed) < n:
+            routing.SetAllowedVehiclesForIndex(allowed, idx)
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    params.time_limit.FromMilliseconds(int(time_limit_s * 1000))
+    sol = routing.SolveWithParameters(params)
+    if sol is None:
+        return None
+    routes = []
+    for r in range(n):
+        idx, route = routing.Start(r), []
+        idx = sol.Value(routing.NextVar(idx))
+        while not routing.IsEnd(idx):
+            route.append(manager.IndexToNode(idx))
+            idx = sol.Value(routing.NextVar(idx))
+        routes.append(route)
+    return routes
