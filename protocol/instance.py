@@ -13,6 +13,7 @@ accepts a newer file.
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Annotated, Literal
 
@@ -112,13 +113,41 @@ def check_instance(inst: Instance) -> Instance:
     return inst
 
 
+def _non_finite_path(data: bytes) -> str | None:
+    """Where a NaN / Infinity literal sits (Python's json writes them; JSON forbids them)."""
+    try:
+        doc = json.loads(data)
+    except (ValueError, UnicodeDecodeError):
+        return None
+
+    def walk(node: object, path: str) -> str | None:
+        if isinstance(node, float) and not math.isfinite(node):
+            return path
+        items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+        for key, child in items:
+            found = walk(child, f"{path}.{key}" if isinstance(key, str) else f"{path}[{key}]")
+            if found:
+                return found
+        return None
+
+    return walk(doc, "$")
+
+
+def _decode(data: bytes, kind: type):
+    try:
+        return msgspec.json.decode(data, type=kind)
+    except msgspec.ValidationError as exc:
+        raise InstanceError(str(exc)) from None
+    except msgspec.DecodeError as exc:
+        where = _non_finite_path(data)
+        if where:
+            raise InstanceError(f"number is not finite (NaN or Infinity) - at `{where}`") from None
+        raise InstanceError(str(exc)) from None
+
+
 def decode_instance(data: bytes) -> Instance:
     """Parse and validate an instance; raises :class:`InstanceError` naming the JSON path."""
-    try:
-        inst = msgspec.json.decode(data, type=Instance)
-    except msgspec.DecodeError as exc:  # ValidationError is a subclass
-        raise InstanceError(str(exc)) from None
-    return check_instance(inst)
+    return check_instance(_decode(data, Instance))
 
 
 def check_plan(plan: Plan, inst: Instance) -> Plan:
@@ -150,11 +179,7 @@ def check_plan(plan: Plan, inst: Instance) -> Plan:
 
 
 def decode_plan(data: bytes, inst: Instance) -> Plan:
-    try:
-        plan = msgspec.json.decode(data, type=Plan)
-    except msgspec.DecodeError as exc:
-        raise InstanceError(str(exc)) from None
-    return check_plan(plan, inst)
+    return check_plan(_decode(data, Plan), inst)
 
 
 def encode(obj: Instance | Plan) -> bytes:

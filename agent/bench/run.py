@@ -1,0 +1,82 @@
+"""``tendernet bench``: quality, speed and memory of every method on seeded instances.
+
+For each instance it prints total distance, makespan and wall time per method and, where
+OR-Tools is installed (the ``bench`` extra), the gap of each total to OR-Tools routing
+run in the same process with a fixed time limit.  Memory is the peak of Python-tracked
+allocations (numpy included) of one aga-cnp run, measured in a separate pass so the
+tracing does not slow the timed runs.
+"""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+from dataclasses import asdict, dataclass
+
+from agent.bench import ortools_ref
+from agent.catalog import random_instance
+from agent.planner import PlanOptions, plan_instance, route_lengths
+from agent.planning.problem import problem_from_instance
+
+SIZES = [(3, 24), (4, 40), (10, 200), (20, 400)]
+METRICS = ["euclidean", "manhattan"]
+VARIANTS = [("aga-cnp", False), ("aga-cnp", True), ("sga-cnp", False), ("auction", False), ("cnp", False)]
+PAPER_ONLY_MAX_TASKS = 200  # the un-pruned paper procedure is minutes beyond this; --full runs it
+
+
+@dataclass
+class Row:
+    instance: str
+    method: str
+    total_distance: float | None
+    makespan: float | None
+    wall_s: float | None
+    gap_to_ortools: float | None = None
+    note: str = ""
+
+
+def _label(method: str, paper_only: bool) -> str:
+    return f"{method}+paper-only" if paper_only else method
+
+
+def run_bench(sizes=None, metrics=None, seed: int = 1, ortools_s: float = 10.0, full: bool = False,
+              step=lambda: None, with_ortools: bool = True) -> tuple[list[Row], dict[str, float]]:
+    """Returns the rows and the peak traced memory (MiB) of aga-cnp per instance."""
+    rows: list[Row] = []
+    memory: dict[str, float] = {}
+    use_ortools = with_ortools and ortools_ref.available()
+    for n, m in sizes or SIZES:
+        for metric in metrics or METRICS:
+            inst = random_instance(n, m, seed, metric)
+            ref_total = None
+            if use_ortools:
+                problem = problem_from_instance(inst)
+                t0 = time.perf_counter()
+                ref = ortools_ref.solve(problem, ortools_s)
+                wall = time.perf_counter() - t0
+                if ref is not None:
+                    ref_total = float(route_lengths(problem, ref).sum())
+                    lengths = route_lengths(problem, ref)
+                    rows.append(Row(inst.name, f"ortools ({ortools_s:g}s GLS)", ref_total,
+                                    float(lengths.max()), wall, 0.0))
+            step()
+            for method, paper_only in VARIANTS:
+                label = _label(method, paper_only)
+                slow = method == "sga-cnp" or paper_only
+                if slow and m > PAPER_ONLY_MAX_TASKS and not full:
+                    rows.append(Row(inst.name, label, None, None, None, note="skipped (--full)"))
+                    step()
+                    continue
+                plan, _, _ = plan_instance(inst, method, seed, PlanOptions(paper_only=paper_only))
+                gap = None if ref_total is None else plan.total_distance / ref_total - 1.0
+                rows.append(Row(inst.name, label, plan.total_distance, plan.makespan, plan.wall_s, gap))
+                step()
+            tracemalloc.start()
+            plan_instance(inst, "aga-cnp", seed)
+            memory[inst.name] = tracemalloc.get_traced_memory()[1] / 2**20
+            tracemalloc.stop()
+    return rows, memory
+
+
+def rows_as_dicts(rows: list[Row]) -> list[dict]:
+    return [asdict(r) for r in rows]

@@ -1,0 +1,218 @@
+"""The ``tendernet`` command line: thin commands over the planner, experiments and bench.
+
+Every user mistake (a bad argument, a malformed instance) ends in one line on stderr,
+``tendernet: error: ...``, and exit status 2; never a traceback.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import msgspec
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from protocol.instance import InstanceError
+
+# typer >= 0.29 vendors click; its usage errors all derive from TyperException.
+_USAGE_ERRORS: tuple[type[Exception], ...] = (typer.BadParameter.__mro__[1],)  # UsageError
+
+app = typer.Typer(
+    name="tendernet",
+    help="Peer-to-peer task allocation for composite warehouse robots (Dong & Yang 2025).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+out = Console()
+err = Console(stderr=True)
+
+
+class MethodName(str, enum.Enum):
+    aga_cnp = "aga-cnp"
+    sga_cnp = "sga-cnp"
+    auction = "auction"
+    cnp = "cnp"
+
+
+class ExperimentName(str, enum.Enum):
+    fig7 = "fig7"
+    fig8_9 = "fig8-9"
+    fig10 = "fig10"
+    fig11 = "fig11"
+
+
+def _positive(value: int | None) -> int | None:
+    if value is not None and value < 1:
+        raise typer.BadParameter(f"must be >= 1, got {value}")
+    return value
+
+
+@app.command()
+def plan(
+    instance: Annotated[str, typer.Argument(help="Instance JSON file, or a shipped example name (see `tendernet examples`).")],
+    method: Annotated[MethodName, typer.Option("--method", "-m", help="Allocation method.")] = MethodName.aga_cnp,
+    seed: Annotated[int, typer.Option(help="Seed of the GA's random generator.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan in the plan JSON format.")] = False,
+    plot: Annotated[Path | None, typer.Option(help="Write a route map PNG here.")] = None,
+    paper_only: Annotated[bool, typer.Option("--paper-only", help="The paper's procedure alone, without the improvement step.")] = False,
+    population: Annotated[int | None, typer.Option(help="GA population (default 100, Table 6).", callback=_positive)] = None,
+    generations: Annotated[int | None, typer.Option(help="GA generations (default 50, Table 6).", callback=_positive)] = None,
+) -> None:
+    """Allocate an instance in-process and print the plan."""
+    from agent.catalog import load_instance
+    from agent.planner import PlanOptions, plan_instance
+
+    inst = load_instance(instance)
+    opts = PlanOptions(paper_only=paper_only, population=population, generations=generations)
+    result, alloc, problem = plan_instance(inst, method.value, seed, opts)
+    if plot is not None:
+        from agent import plots
+
+        plots.save_route_map(plot, problem, alloc.routes, f"{inst.name}: {result.method}, seed {seed}")
+    if as_json:
+        sys.stdout.write(msgspec.json.format(msgspec.json.encode(result), indent=1).decode() + "\n")
+        return
+    table = Table(title=f"{inst.name} - {result.method}, seed {seed}")
+    for col in ("robot", "route", "distance", "time s"):
+        table.add_column(col, justify="right" if col in ("distance", "time s") else "left")
+    for rid, route in result.routes.items():
+        table.add_row(rid, " ".join(route) or "-", f"{result.per_robot_distance[rid]:.3f}",
+                      f"{result.per_robot_time_s[rid]:.1f}")
+    out.print(table)
+    out.print(f"total distance {result.total_distance:.3f}   makespan {result.makespan:.3f}   "
+              f"({result.makespan_s:.1f} s)   wall {result.wall_s:.2f} s")
+    if result.unassigned:
+        out.print(f"unassigned (no capable robot): {', '.join(result.unassigned)}")
+    if plot is not None:
+        out.print(f"route map: {plot}")
+
+
+@app.command()
+def examples() -> None:
+    """List the instances that ship with tendernet."""
+    from agent.catalog import load_instance, shipped_names
+
+    for name in shipped_names():
+        inst = load_instance(name)
+        out.print(f"{name:14s} {len(inst.robots):3d} robots {len(inst.tasks):4d} tasks  {inst.metric}")
+
+
+@app.command()
+def experiment(
+    name: Annotated[ExperimentName, typer.Argument(help="Which of the paper's experiments.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Directory for the PNGs and JSON.")] = Path("out"),
+    seeds: Annotated[int | None, typer.Option(help="Seeds to average over (fig7, fig10).", callback=_positive)] = None,
+    populations: Annotated[str | None, typer.Option(help="fig7: comma-separated population sizes.")] = None,
+) -> None:
+    """Reproduce one of the paper's section 4.2 experiments (PNGs + JSON)."""
+    from agent import experiments
+
+    kwargs: dict = {}
+    if seeds is not None and name.value in ("fig7", "fig10"):
+        kwargs["seeds"] = seeds
+    if populations is not None:
+        if name.value != "fig7":
+            raise typer.BadParameter("only fig7 takes --populations", param_hint="--populations")
+        try:
+            pops = [int(p) for p in populations.split(",") if p.strip()]
+        except ValueError:
+            raise typer.BadParameter(f"not a list of integers: {populations!r}", param_hint="--populations") from None
+        if not pops or min(pops) < 2:
+            raise typer.BadParameter("population sizes must be >= 2", param_hint="--populations")
+        kwargs["populations"] = pops
+    data = experiments.EXPERIMENTS[name.value](out_dir, **kwargs)
+    out.print_json(json.dumps(data))
+    out.print(f"wrote {out_dir}/")
+
+
+@app.command()
+def bench(
+    sizes: Annotated[str | None, typer.Option(help="Comma-separated RxT sizes, e.g. 3x24,10x200 (default: 3x24,4x40,10x200,20x400).")] = None,
+    metric: Annotated[list[str] | None, typer.Option(help="euclidean and/or manhattan (default both).")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the instances and the GA.")] = 1,
+    ortools_s: Annotated[float, typer.Option("--ortools-s", help="OR-Tools time limit per instance (s).")] = 10.0,
+    no_ortools: Annotated[bool, typer.Option("--no-ortools", help="Skip the OR-Tools reference.")] = False,
+    full: Annotated[bool, typer.Option(help="Also run the un-pruned paper procedure beyond 200 tasks.")] = False,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Also write the figures as JSON here.")] = None,
+) -> None:
+    """Total distance, makespan and wall time of every method; the gap to OR-Tools if installed."""
+    from agent.bench import ortools_ref
+    from agent.bench.run import METRICS, SIZES, VARIANTS, rows_as_dicts, run_bench
+    from agent.experiments import progress_bar
+
+    size_list = SIZES
+    if sizes:
+        try:
+            size_list = [tuple(int(v) for v in s.lower().split("x")) for s in sizes.split(",")]
+            if any(len(s) != 2 or min(s) < 1 for s in size_list):
+                raise ValueError
+        except ValueError:
+            raise typer.BadParameter(f"expected RxT,RxT... e.g. 3x24,10x200; got {sizes!r}", param_hint="--sizes") from None
+    metrics = metric or METRICS
+    for mname in metrics:
+        if mname not in ("euclidean", "manhattan"):
+            raise typer.BadParameter(f"unknown metric {mname!r}", param_hint="--metric")
+    if ortools_s <= 0:
+        raise typer.BadParameter("must be > 0", param_hint="--ortools-s")
+    if not no_ortools and not ortools_ref.available():
+        err.print("OR-Tools not installed (pip install -e '.[bench]'): no gap column.")
+    steps = len(size_list) * len(metrics) * (len(VARIANTS) + 1)
+    with progress_bar("bench", steps) as step:
+        rows, memory = run_bench(size_list, metrics, seed, ortools_s, full, step, not no_ortools)
+    table = Table(title=f"tendernet bench (seed {seed})")
+    for col in ("instance", "method", "total", "makespan", "wall s", "gap vs OR-Tools"):
+        table.add_column(col, justify="left" if col in ("instance", "method") else "right")
+    for r in rows:
+        fmt = (lambda v, f: "-" if v is None else f.format(v))  # noqa: E731
+        table.add_row(r.instance, r.method, fmt(r.total_distance, "{:.2f}"), fmt(r.makespan, "{:.2f}"),
+                      fmt(r.wall_s, "{:.2f}"), r.note or fmt(r.gap_to_ortools, "{:+.2%}"))
+    out.print(table)
+    gaps = [r.gap_to_ortools for r in rows if r.method == "aga-cnp" and r.gap_to_ortools is not None]
+    paper_gaps = [r.gap_to_ortools for r in rows if r.method == "aga-cnp+paper-only" and r.gap_to_ortools is not None]
+    if gaps:
+        out.print(f"aga-cnp mean gap to OR-Tools: {sum(gaps) / len(gaps):+.2%} over {len(gaps)} instances")
+    if paper_gaps:
+        out.print(f"aga-cnp --paper-only mean gap: {sum(paper_gaps) / len(paper_gaps):+.2%} over {len(paper_gaps)} instances")
+    for name, mib in memory.items():
+        out.print(f"peak traced memory, aga-cnp on {name}: {mib:.1f} MiB")
+    if json_out is not None:
+        json_out.write_text(json.dumps({"rows": rows_as_dicts(rows), "memory_mib": memory}, indent=1))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point: runs the app and turns user mistakes into one-line errors."""
+    command = typer.main.get_command(app)
+    try:
+        result = command.main(args=argv, prog_name="tendernet", standalone_mode=False)
+    except _USAGE_ERRORS as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError":
+            return main([*(argv if argv is not None else sys.argv[1:]), "--help"])
+        message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+        message = message.replace("Value error, ", "")
+        err.print(f"tendernet: error: {message}", highlight=False, markup=False, soft_wrap=True)
+        return 2
+    except InstanceError as exc:
+        err.print(f"tendernet: error: {exc}", highlight=False, markup=False, soft_wrap=True)
+        return 2
+    except typer.Abort:
+        err.print("tendernet: interrupted", highlight=False, markup=False)
+        return 130
+    except OSError as exc:  # e.g. an unwritable --out or --plot path
+        err.print(f"tendernet: error: {exc.strerror}: {exc.filename}", highlight=False, markup=False, soft_wrap=True)
+        return 2
+    return result if isinstance(result, int) else 0
+
+
+def _entry() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    _entry()

@@ -1,0 +1,169 @@
+"""The paper's section 4.2 experiments: each writes PNGs and a JSON of its numbers.
+
+``fig7``   total cost vs population size, AGA vs SGA (4 robots x 40 random tasks);
+``fig8-9`` route maps at population 30 and 300, SGA (a) vs AGA (b);
+``fig10``  traditional auction vs the improved auction on ``paper-fig10``;
+``fig11``  three dynamic waves on ``paper-fig11``, one map per wave.
+
+They run the paper's procedure (``paper_only``), since they reproduce its figures; the
+JSON also gives the default (polished) aga-cnp where it is comparable.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from agent import plots
+from agent.catalog import load_instance, random_instance
+from agent.planner import PlanOptions, plan_instance, route_lengths
+
+FIG7_POPULATIONS = [5, 10, 20, 30, 40, 50, 60, 100, 200, 250, 300]
+FIG7_INSTANCE_SEED = 7
+PAPER = PlanOptions(paper_only=True)
+
+
+@contextmanager
+def progress_bar(description: str, total: int, quiet: bool = False) -> Iterator[Callable[[], None]]:
+    """A rich progress bar (on stderr); yields the function that advances it by one step."""
+    if quiet:
+        yield lambda: None
+        return
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), transient=False) as prog:
+        task = prog.add_task(description, total=total)
+        yield lambda: prog.advance(task)
+
+
+def _write_json(out: Path, name: str, data: dict) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{name}.json"
+    path.write_text(json.dumps(data, indent=1))
+    return path
+
+
+def fig7(out: Path, seeds: int = 5, populations: list[int] | None = None, quiet: bool = False) -> dict:
+    """Total cost vs population size for AGA-CNP and SGA-CNP; mean and spread over GA seeds."""
+    pops = populations or FIG7_POPULATIONS
+    inst = random_instance(4, 40, FIG7_INSTANCE_SEED)
+    costs = {"SGA-CNP": np.zeros((seeds, len(pops))), "AGA-CNP": np.zeros((seeds, len(pops)))}
+    with progress_bar("fig7: population sweep", 2 * seeds * len(pops), quiet) as step:
+        for k, pop in enumerate(pops):
+            for s in range(seeds):
+                for name, method in (("SGA-CNP", "sga-cnp"), ("AGA-CNP", "aga-cnp")):
+                    opts = PlanOptions(paper_only=True, population=pop)
+                    plan, _, _ = plan_instance(inst, method, seed=s, options=opts)
+                    costs[name][s, k] = plan.total_distance
+                    step()
+    plots.save_cost_curves(out / "fig7.png", pops, costs, "population size",
+                           "total distance (loss)",
+                           f"Fig. 7: total cost vs population size ({inst.name}, {seeds} seeds)")
+    data = {
+        "instance": inst.name, "populations": pops, "seeds": seeds,
+        **{name: {"mean": v.mean(axis=0).round(4).tolist(), "std": v.std(axis=0).round(4).tolist(),
+                  "min": v.min(axis=0).round(4).tolist(), "max": v.max(axis=0).round(4).tolist()}
+           for name, v in costs.items()},
+        "paper": {"pop30": {"SGA": 107.8, "AGA": 89.32}, "pop300": {"SGA": 84.08, "AGA": 75.62}},
+    }
+    _write_json(out, "fig7", data)
+    return data
+
+
+def fig8_9(out: Path, seed: int = 0, quiet: bool = False) -> dict:
+    """Route maps at population 30 (Fig. 8) and 300 (Fig. 9): (a) SGA, (b) AGA."""
+    inst = random_instance(4, 40, FIG7_INSTANCE_SEED)
+    data: dict = {"instance": inst.name, "seed": seed}
+    with progress_bar("fig8-9: route maps", 4, quiet) as step:
+        for fig, pop in (("fig8", 30), ("fig9", 300)):
+            panels, entry = [], {}
+            for label, method in (("(a) SGA-CNP", "sga-cnp"), ("(b) AGA-CNP", "aga-cnp")):
+                plan, alloc, problem = plan_instance(
+                    inst, method, seed, PlanOptions(paper_only=True, population=pop))
+                panels.append((problem, alloc.routes, f"{label}, population {pop}"))
+                entry[method] = {"total_distance": plan.total_distance, "makespan": plan.makespan,
+                                 "per_robot_distance": plan.per_robot_distance}
+                step()
+            plots.save_route_maps(out / f"{fig}.png", panels)
+            data[fig] = {"population": pop, **entry}
+    _write_json(out, "fig8-9", data)
+    return data
+
+
+def fig10(out: Path, seeds: int = 10, quiet: bool = False) -> dict:
+    """Traditional vs improved auction on ``paper-fig10``: totals and per-robot variance."""
+    inst = load_instance("paper-fig10")
+    trad, trad_alloc, problem = plan_instance(inst, "auction")
+    trad_len = route_lengths(problem, trad_alloc.routes)
+    improved, polished = [], []
+    best = None
+    with progress_bar("fig10: seeds", 2 * seeds, quiet) as step:
+        for s in range(seeds):
+            plan, alloc, _ = plan_instance(inst, "aga-cnp", s, PAPER)
+            improved.append(plan)
+            if best is None or plan.total_distance < best[0].total_distance:
+                best = (plan, alloc)
+            step()
+            polished.append(plan_instance(inst, "aga-cnp", s)[0])
+            step()
+    assert best is not None
+    best_len = route_lengths(problem, best[1].routes)
+    plots.save_route_maps(out / "fig10.png", [
+        (problem, trad_alloc.routes, "(a) traditional auction"),
+        (problem, best[1].routes, f"(b) improved auction (AGA-CNP, seed {best[0].seed})"),
+    ])
+    totals = np.array([p.total_distance for p in improved])
+    data = {
+        "instance": inst.name,
+        "traditional": {"total_distance": trad.total_distance, "variance": float(np.var(trad_len)),
+                        "per_robot_distance": trad.per_robot_distance},
+        "improved": {"seeds": seeds, "total_distance_min": float(totals.min()),
+                     "total_distance_mean": float(totals.mean()),
+                     "total_distance_max": float(totals.max()),
+                     "variance_best": float(np.var(best_len)),
+                     "per_robot_distance_best": best[0].per_robot_distance,
+                     "wall_s_mean": float(np.mean([p.wall_s for p in improved]))},
+        "polished": {"total_distance_mean": float(np.mean([p.total_distance for p in polished])),
+                     "wall_s_mean": float(np.mean([p.wall_s for p in polished]))},
+        "paper": {"traditional": 69.84, "traditional_variance": 38.58, "improved": 46.64,
+                  "improved_variance": 0.683},
+    }
+    _write_json(out, "fig10", data)
+    return data
+
+
+def fig11(out: Path, seed: int = 0, quiet: bool = False) -> dict:
+    """Three waves on ``paper-fig11``: 24 tasks, then 24-29, then 30; one map per wave."""
+    inst = load_instance("paper-fig11")
+    with progress_bar("fig11: waves", 1, quiet) as step:
+        plan, alloc, problem = plan_instance(inst, "aga-cnp", seed, PAPER)
+        step()
+    waves = sorted(set(problem.wave.tolist()))
+    panels, highlights, per_wave = [], [], []
+    for w, routes in zip(waves, alloc.waves, strict=True):
+        new = set(np.flatnonzero(problem.wave == w).tolist())
+        label = "abc"[w] if w < 3 else str(w)
+        panels.append((problem, routes, f"({label}) after wave {w}"))
+        highlights.append(new)
+        holder = {problem.task_ids[problem.task_of(n)]: problem.robot_ids[i]
+                  for i, r in enumerate(routes) for n in r}
+        per_wave.append({
+            "wave": w,
+            "routes": {problem.robot_ids[i]: [problem.task_ids[problem.task_of(n)] for n in r]
+                       for i, r in enumerate(routes)},
+            "total_distance": float(route_lengths(problem, routes).sum()),
+            "new_tasks": {problem.task_ids[t]: holder[problem.task_ids[t]] for t in sorted(new)},
+        })
+    for w, (panel, hl) in enumerate(zip(panels, highlights, strict=True)):
+        plots.save_route_maps(out / f"fig11{'abc'[w] if w < 3 else w}.png", [panel], [hl])
+    data = {"instance": inst.name, "seed": seed, "waves": per_wave,
+            "task_30_holder": per_wave[-1]["new_tasks"].get("30"), "paper": {"task_30_holder": "Robot1"}}
+    _write_json(out, "fig11", data)
+    return data
+
+
+EXPERIMENTS: dict[str, Callable[..., dict]] = {"fig7": fig7, "fig8-9": fig8_9, "fig10": fig10, "fig11": fig11}

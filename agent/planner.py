@@ -1,0 +1,114 @@
+"""Offline planning: an instance and a method in, a plan (the stable format) out.
+
+The methods:
+
+* ``aga-cnp``: the improved auction (14)-(17) with the adaptive GA pricing each pooled
+  task, then the improvement step (:mod:`agent.planning.polish`); ``paper_only`` skips it;
+* ``sga-cnp``: the same auction with the simple GA (fixed rates, no Metropolis), the
+  paper's baseline, never polished;
+* ``auction``: the traditional auction of Fig. 10a (append, no re-ordering);
+* ``cnp``: the traditional contract net of section 3.1 (one task at a time, idle robots
+  only, credit bids (6) and updates (7)).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from agent.planning.allocate import (
+    Allocation,
+    allocate_contract_net,
+    allocate_improved,
+    allocate_traditional_auction,
+)
+from agent.planning.auction import AuctionParams
+from agent.planning.ga import GAParams
+from agent.planning.problem import Problem, problem_from_instance
+from agent.planning.route import route_cost
+from protocol.instance import Instance, Plan
+
+Method = Literal["aga-cnp", "sga-cnp", "auction", "cnp"]
+METHODS: tuple[str, ...] = ("aga-cnp", "sga-cnp", "auction", "cnp")
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    paper_only: bool = False
+    population: int | None = None  # None = Table 6's 100
+    generations: int | None = None  # None = Table 6's 50
+    price_top_k: int | None = -1  # -1 = method default (8 with the polish, all without)
+    auction: AuctionParams = field(default_factory=AuctionParams)
+
+
+def ga_params(method: str, options: PlanOptions) -> GAParams:
+    ga = GAParams.sga() if method == "sga-cnp" else GAParams.aga()
+    if options.population is not None:
+        ga = ga.with_population(options.population)
+    if options.generations is not None:
+        ga = GAParams(**{**ga.__dict__, "generations": options.generations})
+    return ga
+
+
+def allocate(problem: Problem, inst: Instance, method: str, seed: int,
+             options: PlanOptions = PlanOptions()) -> Allocation:
+    if method == "auction":
+        return allocate_traditional_auction(problem)
+    if method == "cnp":
+        return allocate_contract_net(problem, inst.credit)
+    if method not in ("aga-cnp", "sga-cnp"):
+        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    # The SGA baseline is the paper's procedure; only aga-cnp adds the improvement step.
+    polish = method == "aga-cnp" and not options.paper_only
+    top_k = options.price_top_k
+    if top_k == -1:
+        top_k = 8 if polish else None
+    params = AuctionParams(**{**options.auction.__dict__, "price_top_k": top_k})
+    return allocate_improved(problem, np.random.default_rng(seed), ga_params(method, options),
+                             params, inst.credit, polish=polish)
+
+
+def route_lengths(problem: Problem, routes: list[list[int]]) -> np.ndarray:
+    return np.array([route_cost(problem.dist, i, r) for i, r in enumerate(routes)])
+
+
+def route_times(problem: Problem, routes: list[list[int]]) -> np.ndarray:
+    """Completion time per robot: distance / speed plus the dwell of each task."""
+    lengths = route_lengths(problem, routes)
+    dwell = np.array([problem.service[[problem.task_of(n) for n in r]].sum() for r in routes])
+    return lengths / problem.speed + dwell
+
+
+def to_plan(problem: Problem, inst: Instance, routes: list[list[int]], unassigned: list[int],
+            method: str, seed: int, wall_s: float) -> Plan:
+    """The plan format; totals are recomputed from the routes, never carried over."""
+    lengths = route_lengths(problem, routes)
+    times = route_times(problem, routes)
+    return Plan(
+        instance=inst.name,
+        method=method,
+        seed=seed,
+        routes={rid: [problem.task_ids[problem.task_of(n)] for n in r]
+                for rid, r in zip(problem.robot_ids, routes, strict=True)},
+        unassigned=[problem.task_ids[t] for t in unassigned],
+        total_distance=round(float(lengths.sum()), 6),
+        makespan=round(float(lengths.max(initial=0.0)), 6),
+        per_robot_distance={rid: round(float(v), 6) for rid, v in zip(problem.robot_ids, lengths, strict=True)},
+        wall_s=round(wall_s, 4),
+        makespan_s=round(float(times.max(initial=0.0)), 6),
+        per_robot_time_s={rid: round(float(v), 6) for rid, v in zip(problem.robot_ids, times, strict=True)},
+    )
+
+
+def plan_instance(inst: Instance, method: str = "aga-cnp", seed: int = 0,
+                  options: PlanOptions = PlanOptions()) -> tuple[Plan, Allocation, Problem]:
+    """Plan an instance in-process; returns the plan, the raw allocation and the problem."""
+    t0 = time.perf_counter()
+    problem = problem_from_instance(inst)
+    alloc = allocate(problem, inst, method, seed, options)
+    wall = time.perf_counter() - t0
+    label = f"{method}+paper-only" if options.paper_only and method == "aga-cnp" else method
+    return to_plan(problem, inst, alloc.routes, alloc.unassigned, label, seed, wall), alloc, problem
