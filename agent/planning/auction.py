@@ -113,10 +113,8 @@ def price_pool(
         pick = np.argsort(bids, kind="stable")[:k]
         res = order_tasks(dist, np.full(k, anchor), orders[pick], rng, ga,
                           base_costs=np.full(k, old_cost - committed))
-        better = res.costs + committed < new_costs[pick] - 1e-12
-        sel = pick[better]
-        orders[sel] = res.orders[better]
-        new_costs[sel] = res.costs[better] + committed
+        orders[pick] = res.orders
+        new_costs[pick] = res.costs + committed
         bids = bid_value(new_costs, old_cost, n_open + 1, credit_norm, params)
     return BidPool(tasks, bids, new_costs, orders)
 

@@ -35,8 +35,11 @@ class GAParams:
 
     ``k1..k3`` shape the crossover rate and ``k4..k6`` the mutation rate of formula (12):
     k*sin(x) between f_min and f_max, the second constant at f_min, the third at f_max
-    (fit individuals are disturbed less).  The paper does not print k1..k6; these values
-    keep the rates in the usual 0.5-0.9 / 0.05-0.5 ranges, mutation peaking at Table 6's 0.5.
+    (fit individuals are disturbed less).  The paper does not print k1..k6.  These were
+    chosen on random 12-task lists against near-optimal orders (see the README): lower
+    mutation constants (e.g. k4..k6 = 0.5, 0.5, 0.05) made the AGA *worse* than the SGA,
+    because the fitness (10) is so skewed that all but the best few sit near x = 1 and
+    the best few, the ones most worth mutating, barely were.
     """
 
     population: int = 100
@@ -47,16 +50,17 @@ class GAParams:
     metropolis: bool = True  # formula (13); False for SGA
     k1: float = 0.9
     k2: float = 0.9
-    k3: float = 0.5
-    k4: float = 0.5
-    k5: float = 0.5
-    k6: float = 0.05
+    k3: float = 0.6
+    k4: float = 1.0
+    k5: float = 1.0
+    k6: float = 0.8
     sine: Literal["printed", "half-pi"] = "printed"  # sin(x) as printed, or sin(pi/2 * x)
     crossover_rate: float = 0.9  # fixed P_c of the SGA
     mutation_rate: float = 0.5  # fixed P_m of the SGA (Table 6)
-    temperature: float = 0.3  # Metropolis k of (13), on the relative fitness gap
+    temperature: float = 0.05  # Metropolis k of (13), on the relative cost gap to the best
     cooling: float = 0.95  # temperature multiplier per generation
     eps: float = 1e-3  # epsilon of (10), relative to the mean edge length
+    seed_incumbent: bool = True  # also seed the list as given (the cheapest insertion)
 
     def __post_init__(self) -> None:
         if self.population < 2:
@@ -254,14 +258,18 @@ def order_tasks(
     rows = np.arange(bsz)[:, None]
 
     # Step 1: neighbourhood seeds + random permutations.
-    incumbent = np.broadcast_to(np.arange(length), (bsz, length))
-    nn = _nearest_neighbour(sd, ld)
+    nn = _nearest_neighbour(sd, ld)[:, None, :]
+    if params.seed_incumbent:
+        incumbent = np.broadcast_to(np.arange(length), (bsz, 1, length))
+        seeds = np.concatenate([incumbent, nn], axis=1)
+    else:
+        seeds = nn
     pop = np.argsort(rng.random((bsz, p, length)), axis=2)
-    n_seed = min(p, max(2, p // 5))
-    seeds = np.stack([incumbent, nn], axis=1)
-    if n_seed > 2:
-        around = np.repeat(seeds, (n_seed - 2 + 1) // 2, axis=1)[:, : n_seed - 2]
-        around = mutate(around.reshape(-1, length), rng).reshape(bsz, n_seed - 2, length)
+    n_seed = min(p, max(seeds.shape[1], p // 5))
+    if n_seed > seeds.shape[1]:  # one-move neighbours of the seeds
+        extra = n_seed - seeds.shape[1]
+        around = np.repeat(seeds, -(-extra // seeds.shape[1]), axis=1)[:, :extra]
+        around = mutate(around.reshape(-1, length), rng).reshape(bsz, extra, length)
         seeds = np.concatenate([seeds, around], axis=1)
     pop[:, : seeds.shape[1]] = seeds[:, :p]
     cost = _costs(sd, ld, pop)
@@ -301,13 +309,18 @@ def order_tasks(
         child_cost = _costs(sd, ld, child)
 
         if params.metropolis:
-            # (13): a child at least as fit as the old best is kept; a worse one with
-            # probability exp(delta_f / k), delta_f relative to the old best's fitness.
-            f_child = _fitness(child_cost, base, eps)
-            delta = (f_child - fmax) / fmax
-            accept = (delta >= 0) | (rng.random(delta.shape) < np.exp(delta / temperature))
-            child = np.where(accept[..., None], child, par_a)
-            child_cost = np.where(accept, child_cost, cost[rows, pa])
+            # (13): each child is compared with the individual of the previous generation
+            # in its slot; a fitter child is kept, a less fit one with probability
+            # exp(delta_f / k), delta_f its gap to the old best.  Because f of (10) is a
+            # reciprocal, the gap is taken on the route cost it is monotone in (relative,
+            # <= 0), which keeps k meaningful across instance scales.  A rejected child
+            # leaves the old individual in place, so diversity is not lost to clones.
+            old = pop[:, params.elite :]
+            old_cost = cost[:, params.elite :]
+            delta = (cost[:, :1] - child_cost) / np.maximum(cost[:, :1], 1e-12)
+            accept = (child_cost <= old_cost) | (rng.random(delta.shape) < np.exp(delta / temperature))
+            child = np.where(accept[..., None], child, old)
+            child_cost = np.where(accept, child_cost, old_cost)
             temperature *= params.cooling
 
         pop = np.concatenate([pop[:, : params.elite], child], axis=1)
