@@ -34,14 +34,14 @@ out = Console()
 err = Console(stderr=True)
 
 
-class MethodName(str, enum.Enum):
+class MethodName(enum.StrEnum):
     aga_cnp = "aga-cnp"
     sga_cnp = "sga-cnp"
     auction = "auction"
     cnp = "cnp"
 
 
-class ExperimentName(str, enum.Enum):
+class ExperimentName(enum.StrEnum):
     fig7 = "fig7"
     fig8_9 = "fig8-9"
     fig10 = "fig10"
@@ -56,14 +56,18 @@ def _positive(value: int | None) -> int | None:
 
 @app.command()
 def plan(
-    instance: Annotated[str, typer.Argument(help="Instance JSON file, or a shipped example name (see `tendernet examples`).")],
+    instance: Annotated[str, typer.Argument(
+        help="Instance JSON file, or a shipped example name (see `tendernet examples`).")],
     method: Annotated[MethodName, typer.Option("--method", "-m", help="Allocation method.")] = MethodName.aga_cnp,
     seed: Annotated[int, typer.Option(help="Seed of the GA's random generator.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the plan in the plan JSON format.")] = False,
     plot: Annotated[Path | None, typer.Option(help="Write a route map PNG here.")] = None,
-    paper_only: Annotated[bool, typer.Option("--paper-only", help="The paper's procedure alone, without the improvement step.")] = False,
-    population: Annotated[int | None, typer.Option(help="GA population (default 100, Table 6).", callback=_positive)] = None,
-    generations: Annotated[int | None, typer.Option(help="GA generations (default 50, Table 6).", callback=_positive)] = None,
+    paper_only: Annotated[bool, typer.Option(
+        "--paper-only", help="The paper's procedure alone, without the improvement step.")] = False,
+    population: Annotated[int | None, typer.Option(
+        help="GA population (default 100, Table 6).", callback=_positive)] = None,
+    generations: Annotated[int | None, typer.Option(
+        help="GA generations (default 50, Table 6).", callback=_positive)] = None,
 ) -> None:
     """Allocate an instance in-process and print the plan."""
     from agent.catalog import load_instance
@@ -123,7 +127,8 @@ def experiment(
         try:
             pops = [int(p) for p in populations.split(",") if p.strip()]
         except ValueError:
-            raise typer.BadParameter(f"not a list of integers: {populations!r}", param_hint="--populations") from None
+            raise typer.BadParameter(f"not a list of integers: {populations!r}",
+                                     param_hint="--populations") from None
         if not pops or min(pops) < 2:
             raise typer.BadParameter("population sizes must be >= 2", param_hint="--populations")
         kwargs["populations"] = pops
@@ -134,7 +139,8 @@ def experiment(
 
 @app.command()
 def bench(
-    sizes: Annotated[str | None, typer.Option(help="Comma-separated RxT sizes, e.g. 3x24,10x200 (default: 3x24,4x40,10x200,20x400).")] = None,
+    sizes: Annotated[str | None, typer.Option(
+        help="Comma-separated RxT sizes, e.g. 3x24,10x200 (default: 3x24,4x40,10x200,20x400).")] = None,
     metric: Annotated[list[str] | None, typer.Option(help="euclidean and/or manhattan (default both).")] = None,
     seed: Annotated[int, typer.Option(help="Seed of the instances and the GA.")] = 1,
     ortools_s: Annotated[float, typer.Option("--ortools-s", help="OR-Tools time limit per instance (s).")] = 10.0,
@@ -154,7 +160,8 @@ def bench(
             if any(len(s) != 2 or min(s) < 1 for s in size_list):
                 raise ValueError
         except ValueError:
-            raise typer.BadParameter(f"expected RxT,RxT... e.g. 3x24,10x200; got {sizes!r}", param_hint="--sizes") from None
+            raise typer.BadParameter(f"expected RxT,RxT... e.g. 3x24,10x200; got {sizes!r}",
+                                     param_hint="--sizes") from None
     metrics = metric or METRICS
     for mname in metrics:
         if mname not in ("euclidean", "manhattan"):
@@ -175,11 +182,13 @@ def bench(
                       fmt(r.wall_s, "{:.2f}"), r.note or fmt(r.gap_to_ortools, "{:+.2%}"))
     out.print(table)
     gaps = [r.gap_to_ortools for r in rows if r.method == "aga-cnp" and r.gap_to_ortools is not None]
-    paper_gaps = [r.gap_to_ortools for r in rows if r.method == "aga-cnp+paper-only" and r.gap_to_ortools is not None]
+    paper_gaps = [r.gap_to_ortools for r in rows
+                  if r.method == "aga-cnp+paper-only" and r.gap_to_ortools is not None]
     if gaps:
         out.print(f"aga-cnp mean gap to OR-Tools: {sum(gaps) / len(gaps):+.2%} over {len(gaps)} instances")
     if paper_gaps:
-        out.print(f"aga-cnp --paper-only mean gap: {sum(paper_gaps) / len(paper_gaps):+.2%} over {len(paper_gaps)} instances")
+        mean_gap = sum(paper_gaps) / len(paper_gaps)
+        out.print(f"aga-cnp --paper-only mean gap: {mean_gap:+.2%} over {len(paper_gaps)} instances")
     for name, mib in memory.items():
         out.print(f"peak traced memory, aga-cnp on {name}: {mib:.1f} MiB")
     if json_out is not None:

@@ -140,7 +140,7 @@ def fig11(out: Path, seed: int = 0, quiet: bool = False) -> dict:
     """Three waves on ``paper-fig11``: 24 tasks, then 24-29, then 30; one map per wave."""
     inst = load_instance("paper-fig11")
     with progress_bar("fig11: waves", 1, quiet) as step:
-        plan, alloc, problem = plan_instance(inst, "aga-cnp", seed, PAPER)
+        _, alloc, problem = plan_instance(inst, "aga-cnp", seed, PAPER)
         step()
     waves = sorted(set(problem.wave.tolist()))
     panels, highlights, per_wave = [], [], []

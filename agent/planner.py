@@ -45,7 +45,10 @@ class PlanOptions:
 
 
 def ga_params(method: str, options: PlanOptions) -> GAParams:
-    ga = GAParams.sga() if method == "sga-cnp" else GAParams.aga()
+    """Table 6 GA; the paper's procedure seeds it with nearest-neighbour and random orders
+    only, the default aga-cnp also with the cheapest insertion (so pricing never loses to it)."""
+    paper = method == "sga-cnp" or options.paper_only
+    ga = GAParams.sga(seed_incumbent=False) if method == "sga-cnp" else GAParams.aga(seed_incumbent=not paper)
     if options.population is not None:
         ga = ga.with_population(options.population)
     if options.generations is not None:

@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no screen on robots or CI
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
 
-from agent.planning.problem import Problem  # noqa: E402
-from agent.planning.route import route_cost  # noqa: E402
+from agent.planning.problem import Problem
+from agent.planning.route import route_cost
 
 _COLOURS = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors
 
@@ -32,7 +33,7 @@ def draw_routes(ax: Axes, problem: Problem, routes: list[list[int]], title: str 
         total += length
         if problem.metric == "manhattan" and len(path) > 1:  # draw the L-shaped legs
             pts = [xy[path[0]]]
-            for a, b in zip(path[:-1], path[1:], strict=True):
+            for a, b in itertools.pairwise(path):
                 pts += [np.array([xy[b, 0], xy[a, 1]]), xy[b]]
             line = np.array(pts)
         else:

@@ -172,7 +172,9 @@ def allocate_traditional_auction(problem: Problem) -> Allocation:
     return Allocation(routes, sorted(unassigned), credit, snapshots, problem.n_tasks)
 
 
-def allocate_contract_net(problem: Problem, credit_params: CreditParams = CreditParams()) -> Allocation:
+def allocate_contract_net(
+    problem: Problem, credit_params: CreditParams = CreditParams()
+) -> Allocation:
     """The improved *traditional* contract net of section 3.1, simulated in time.
 
     Tasks are offered one at a time in id order; only capable (4) and idle robots receive

@@ -1,0 +1,56 @@
+import itertools
+
+import numpy as np
+import pytest
+
+from agent.planning.distance import distance_matrix
+from agent.planning.route import cheapest_insertion, insert_at, insertion_deltas, route_cost, route_costs
+
+
+def test_metrics_hand_computed():
+    a = np.array([[0.0, 0.0], [3.0, 4.0]])
+    assert distance_matrix(a, metric="euclidean")[0, 1] == pytest.approx(5.0)
+    assert distance_matrix(a, metric="manhattan")[0, 1] == pytest.approx(7.0)  # formula (5)
+    assert np.allclose(np.diag(distance_matrix(a)), 0.0)
+
+
+def test_unknown_metric_is_rejected():
+    with pytest.raises(ValueError, match="unknown metric"):
+        distance_matrix(np.zeros((2, 2)), metric="chebyshev")  # type: ignore[arg-type]
+
+
+def test_route_cost_is_open_path_formula_8():
+    # robot at node 0 (0,0); tasks at (1,0), (1,1), (0,1): 1 + 1 + 1, no return leg
+    d = distance_matrix(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float))
+    assert route_cost(d, 0, [1, 2, 3]) == pytest.approx(3.0)
+    assert route_cost(d, 0, [3, 1]) == pytest.approx(1.0 + np.sqrt(2))
+    assert route_cost(d, 0, []) == 0.0
+    assert route_costs(d, np.array([0, 0]), np.array([[1, 2, 3], [3, 2, 1]])) == pytest.approx([3.0, 3.0])
+
+
+def test_insertion_deltas_match_brute_force(rng):
+    pts = rng.random((9, 2)) * 10
+    d = distance_matrix(pts)
+    order = np.array([1, 2, 3, 4])
+    tasks = np.array([5, 6, 7, 8])
+    deltas = insertion_deltas(d, 0, order, tasks)
+    base = route_cost(d, 0, order)
+    for ti, t in enumerate(tasks):
+        for p in range(len(order) + 1):
+            assert deltas[ti, p] == pytest.approx(route_cost(d, 0, insert_at(order, p, t)) - base)
+    pos, best = cheapest_insertion(d, 0, order, tasks)
+    assert best == pytest.approx(deltas.min(axis=1))
+    assert all(deltas[i, pos[i]] == deltas[i].min() for i in range(len(tasks)))
+
+
+def test_insertion_into_empty_list_is_the_distance_from_start(rng):
+    d = distance_matrix(rng.random((4, 2)))
+    deltas = insertion_deltas(d, 0, np.zeros(0, dtype=int), np.array([1, 2, 3]))
+    assert deltas.shape == (3, 1)
+    assert deltas[:, 0] == pytest.approx(d[0, 1:])
+
+
+def test_brute_force_sanity_of_route_cost(rng):
+    d = distance_matrix(rng.random((5, 2)))
+    costs = [route_cost(d, 0, p) for p in itertools.permutations([1, 2, 3, 4])]
+    assert min(costs) <= route_cost(d, 0, [1, 2, 3, 4])
