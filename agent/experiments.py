@@ -21,7 +21,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from agent import plots
 from agent.catalog import load_instance, random_instance
-from agent.planner import PlanOptions, plan_instance, route_lengths
+from agent.planner import PlanOptions, ga_params, plan_instance, route_lengths
+from agent.planning.distance import distance_matrix
+from agent.planning.ga import order_tasks
 
 FIG7_POPULATIONS = [5, 10, 20, 30, 40, 50, 60, 100, 200, 250, 300]
 FIG7_INSTANCE_SEED = 7
@@ -47,27 +49,58 @@ def _write_json(out: Path, name: str, data: dict) -> Path:
     return path
 
 
+FIG7_LISTS = 40  # panel (b): 10 fleets of 4 robots with 10 tasks each, as in 4 x 40
+
+
+def _random_lists(seed: int = FIG7_INSTANCE_SEED, lists: int = FIG7_LISTS, length: int = 10):
+    """Random task lists on the paper's 20 x 10 scene, one start each: (dist, starts, genes)."""
+    rng = np.random.default_rng(seed)
+    pts = rng.random((lists, length + 1, 2)) * (20.0, 10.0)
+    dist = distance_matrix(pts.reshape(-1, 2))
+    starts = np.arange(lists) * (length + 1)
+    genes = starts[:, None] + 1 + np.arange(length)[None, :]
+    return dist, starts, genes
+
+
 def fig7(out: Path, seeds: int = 5, populations: list[int] | None = None, quiet: bool = False) -> dict:
-    """Total cost vs population size for AGA-CNP and SGA-CNP; mean and spread over GA seeds."""
+    """Total cost vs population size for AGA-CNP and SGA-CNP; mean and spread over GA seeds.
+
+    Panel (a) is the paper's experiment: the whole auction at each population size.
+    Panel (b) isolates what the population size acts on, the GA ordering a robot's list:
+    40 random 10-task lists ordered from scratch, reported per fleet of 4 (the sum of 4
+    lists, the scale of panel (a)).  Panel (a) mixes in the auction's own path
+    dependence (one different award early changes every later round), panel (b) does not.
+    """
     pops = populations or FIG7_POPULATIONS
     inst = random_instance(4, 40, FIG7_INSTANCE_SEED)
-    costs = {"SGA-CNP": np.zeros((seeds, len(pops))), "AGA-CNP": np.zeros((seeds, len(pops)))}
+    names = (("SGA-CNP", "sga-cnp"), ("AGA-CNP", "aga-cnp"))
+    auction = {name: np.zeros((seeds, len(pops))) for name, _ in names}
+    ordering = {name: np.zeros((seeds, len(pops))) for name, _ in names}
+    dist, starts, genes = _random_lists()
     with progress_bar("fig7: population sweep", 2 * seeds * len(pops), quiet) as step:
         for k, pop in enumerate(pops):
             for s in range(seeds):
-                for name, method in (("SGA-CNP", "sga-cnp"), ("AGA-CNP", "aga-cnp")):
+                for name, method in names:
                     opts = PlanOptions(paper_only=True, population=pop)
                     plan, _, _ = plan_instance(inst, method, seed=s, options=opts)
-                    costs[name][s, k] = plan.total_distance
+                    auction[name][s, k] = plan.total_distance
+                    res = order_tasks(dist, starts, genes, np.random.default_rng(s), ga_params(method, opts))
+                    ordering[name][s, k] = res.costs.sum() / (FIG7_LISTS / 4)
                     step()
-    plots.save_cost_curves(out / "fig7.png", pops, costs, "population size",
-                           "total distance (loss)",
-                           f"Fig. 7: total cost vs population size ({inst.name}, {seeds} seeds)")
+    plots.save_cost_curves(
+        out / "fig7.png", pops,
+        [(auction, f"(a) whole auction, {inst.name}"),
+         (ordering, "(b) GA alone: 40 random 10-task lists, per fleet of 4")],
+        "population size", "total distance (loss)", f"Fig. 7: total cost vs population size ({seeds} seeds)")
+
+    def stats(curves: dict[str, np.ndarray]) -> dict:
+        return {name: {"mean": v.mean(axis=0).round(4).tolist(), "std": v.std(axis=0).round(4).tolist(),
+                       "min": v.min(axis=0).round(4).tolist(), "max": v.max(axis=0).round(4).tolist()}
+                for name, v in curves.items()}
+
     data = {
         "instance": inst.name, "populations": pops, "seeds": seeds,
-        **{name: {"mean": v.mean(axis=0).round(4).tolist(), "std": v.std(axis=0).round(4).tolist(),
-                  "min": v.min(axis=0).round(4).tolist(), "max": v.max(axis=0).round(4).tolist()}
-           for name, v in costs.items()},
+        "auction": stats(auction), "ordering": stats(ordering),
         "paper": {"pop30": {"SGA": 107.8, "AGA": 89.32}, "pop300": {"SGA": 84.08, "AGA": 75.62}},
     }
     _write_json(out, "fig7", data)

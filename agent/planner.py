@@ -45,10 +45,12 @@ class PlanOptions:
 
 
 def ga_params(method: str, options: PlanOptions) -> GAParams:
-    """Table 6 GA; the paper's procedure seeds it with nearest-neighbour and random orders
-    only, the default aga-cnp also with the cheapest insertion (so pricing never loses to it)."""
+    """Table 6 GA.  The paper's procedure seeds one nearest-neighbour order and the rest at
+    random; the default aga-cnp also seeds the cheapest insertion (so pricing never loses
+    to it) and one-move neighbours of both."""
     paper = method == "sga-cnp" or options.paper_only
-    ga = GAParams.sga(seed_incumbent=False) if method == "sga-cnp" else GAParams.aga(seed_incumbent=not paper)
+    seeding = {"seed_incumbent": not paper, "neighbour_share": 0.0 if paper else 0.2}
+    ga = GAParams.sga(**seeding) if method == "sga-cnp" else GAParams.aga(**seeding)
     if options.population is not None:
         ga = ga.with_population(options.population)
     if options.generations is not None:

@@ -71,24 +71,27 @@ def save_route_maps(path: str | Path, panels: list[tuple[Problem, list[list[int]
     return _save(fig, path)
 
 
-def save_cost_curves(path: str | Path, x: list[int], curves: dict[str, np.ndarray], xlabel: str,
-                     ylabel: str, title: str) -> Path:
-    """Mean and spread (min-max band, +-1 std bars) over seeds; ``curves[name]`` is (seeds, len(x))."""
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for k, (name, values) in enumerate(curves.items()):
-        values = np.asarray(values)
-        mean, std = values.mean(axis=0), values.std(axis=0)
-        colour = _COLOURS[k]
-        ax.errorbar(x, mean, yerr=std, marker="o", ms=4, capsize=3, color=colour, label=name)
-        ax.fill_between(x, values.min(axis=0), values.max(axis=0), color=colour, alpha=0.12)
-    ax.set_xscale("log")
-    ax.set_xticks(x)
-    ax.set_xticklabels([str(v) for v in x], fontsize=8)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend()
+def save_cost_curves(path: str | Path, x: list[int], panels: list[tuple[dict[str, np.ndarray], str]],
+                     xlabel: str, ylabel: str, title: str) -> Path:
+    """Mean (+-1 std bars) and min-max band over seeds; each curve is (seeds, len(x))."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(7.5 * len(panels), 4.5), squeeze=False)
+    for ax, (curves, subtitle) in zip(axes[0], panels, strict=True):
+        for k, (name, values) in enumerate(curves.items()):
+            values = np.asarray(values)
+            mean, std = values.mean(axis=0), values.std(axis=0)
+            colour = _COLOURS[k]
+            ax.errorbar(x, mean, yerr=std, marker="o", ms=4, capsize=3, color=colour, label=name)
+            ax.fill_between(x, values.min(axis=0), values.max(axis=0), color=colour, alpha=0.12)
+        ax.set_xscale("log")
+        ax.set_xticks(x)
+        ax.set_xticklabels([str(v) for v in x], fontsize=8)
+        ax.minorticks_off()
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(subtitle, fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 
 

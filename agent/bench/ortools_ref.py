@@ -48,7 +48,7 @@ def solve(problem: Problem, time_limit_s: float = 5.0) -> list[list[int]] | None
         if not allowed:
             routing.AddDisjunction([idx], 0)  # nobody can: leave it out at no cost
         elif len(allowed) < n:
-            routing.SetAllowedVehiclesForIndex(allowed, idx)
+            routing.VehicleVar(idx).SetValues(allowed)
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH

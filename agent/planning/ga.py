@@ -61,6 +61,7 @@ class GAParams:
     cooling: float = 0.95  # temperature multiplier per generation
     eps: float = 1e-3  # epsilon of (10), relative to the mean edge length
     seed_incumbent: bool = True  # also seed the list as given (the cheapest insertion)
+    neighbour_share: float = 0.2  # share of the population seeded by one-move neighbours of the seeds
 
     def __post_init__(self) -> None:
         if self.population < 2:
@@ -69,7 +70,7 @@ class GAParams:
             raise ValueError(f"elite must be in [0, population): got {self.elite}.")
         if self.generations < 0 or self.stagnation < 1:
             raise ValueError("generations must be >= 0 and stagnation >= 1.")
-        for name in ("k1", "k2", "k3", "k4", "k5", "k6", "crossover_rate", "mutation_rate"):
+        for name in ("k1", "k2", "k3", "k4", "k5", "k6", "crossover_rate", "mutation_rate", "neighbour_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be within [0, 1].")
         if self.temperature <= 0 or not 0 < self.cooling <= 1:
@@ -265,7 +266,7 @@ def order_tasks(
     else:
         seeds = nn
     pop = np.argsort(rng.random((bsz, p, length)), axis=2)
-    n_seed = min(p, max(seeds.shape[1], p // 5))
+    n_seed = min(p, max(seeds.shape[1], int(p * params.neighbour_share)))
     if n_seed > seeds.shape[1]:  # one-move neighbours of the seeds
         extra = n_seed - seeds.shape[1]
         around = np.repeat(seeds, -(-extra // seeds.shape[1]), axis=1)[:, :extra]
