@@ -1,0 +1,225 @@
+"""Every message on the wire: frozen msgspec Structs in one tagged union, ``Wire``.
+
+Evolution rules: a new field gets a default; fields are never re-typed or re-ordered;
+``PROTOCOL_VERSION`` goes up when a message changes meaning.  Messages carry ids
+(``msg_id``, ``order_id``, ``job_id``, ``round``) so that a duplicate or late message can
+be recognised and change nothing.
+
+Only :func:`encode` and :func:`decode` name the codec.  ``decode`` validates types and
+ranges and checks the protocol version; anything undecodable raises :class:`WireError`,
+which the runtime counts and logs, never lets into the agent loop.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+
+PROTOCOL_VERSION = 1
+
+Id = Annotated[str, msgspec.Meta(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9_.\-]+$")]
+Finite = Annotated[float, msgspec.Meta(ge=-1e12, le=1e12)]
+NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
+Count = Annotated[int, msgspec.Meta(ge=0, le=2**31)]
+
+
+class WireError(ValueError):
+    """A message that cannot be decoded, is invalid, or speaks another protocol version."""
+
+
+class Msg(msgspec.Struct, frozen=True, kw_only=True, tag_field="type", forbid_unknown_fields=False):
+    """Common header of every message."""
+
+    v: int = PROTOCOL_VERSION
+    sender: Id
+    msg_id: Id
+
+
+class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
+    """JobDescription + JobRequirement of section 3.1: what a task is and what it needs."""
+
+    job_id: Id
+    kind: Id = "move"
+    at: tuple[Finite, Finite]
+    requires: dict[Id, NonNegative] = {}
+    service_s: NonNegative = 0.0
+
+
+# --- membership -----------------------------------------------------------------------
+
+class Capabilities(Msg, frozen=True, tag="caps"):
+    """A robot announces itself on joining and on change (section 3.1's capability table)."""
+
+    robot: Id
+    capabilities: dict[Id, NonNegative]
+    speed: Annotated[float, msgspec.Meta(gt=0, le=100)]
+    position: tuple[Finite, Finite]
+
+
+# --- orders and tenders ---------------------------------------------------------------
+
+class Order(Msg, frozen=True, tag="order"):
+    """An order from a feeder: a set of jobs, tendered by exactly one tenderer."""
+
+    order_id: Id
+    jobs: list[JobSpec]
+
+
+class CallForBids(Msg, frozen=True, tag="cfp"):
+    """The tenderer's contract document for one round: the task pool it still holds."""
+
+    order_id: Id
+    round: Count
+    tenderer: Id
+    pool: list[JobSpec]
+    fleet_makespan: NonNegative  # D(r, S) of (16), as the tenderer knows it
+
+
+class Bid(Msg, frozen=True, tag="bid"):
+    """A bidder's minimum (15) over its bid pool, with what the tenderer needs for (16)."""
+
+    order_id: Id
+    round: Count
+    robot: Id
+    job_id: Id
+    bid: Finite  # formula (14)
+    new_cost: NonNegative  # C(i, S + t_j)
+    completion: NonNegative  # D(r_i, S_i + t_j), distance-equivalent
+
+
+class NoBid(Msg, frozen=True, tag="nobid"):
+    """An explicit no-bid, so a round can close without waiting for its deadline."""
+
+    order_id: Id
+    round: Count
+    robot: Id
+    reason: str = ""
+
+
+class Award(Msg, frozen=True, tag="award"):
+    order_id: Id
+    round: Count
+    robot: Id
+    job: JobSpec
+
+
+class Confirm(Msg, frozen=True, tag="confirm"):
+    order_id: Id
+    round: Count
+    robot: Id
+    job_id: Id
+
+
+class Decline(Msg, frozen=True, tag="decline"):
+    order_id: Id
+    round: Count
+    robot: Id
+    job_id: Id
+    reason: str = ""
+
+
+class Awarded(Msg, frozen=True, tag="awarded"):
+    """Tells all bidders a job left the pool, so they drop it from their bid pools."""
+
+    order_id: Id
+    round: Count
+    job_id: Id
+    robot: Id
+
+
+class Cancel(Msg, frozen=True, tag="cancel"):
+    """The tenderer withdraws a contract (e.g. to re-tender it)."""
+
+    order_id: Id
+    job_id: Id
+    robot: Id
+
+
+# --- execution and feedback -----------------------------------------------------------
+
+class Progress(Msg, frozen=True, tag="progress"):
+    robot: Id
+    order_id: Id
+    job_id: Id
+    state: Literal["started", "arrived", "working"]
+
+
+class Result(Msg, frozen=True, tag="result"):
+    """Execution feedback for (7)."""
+
+    robot: Id
+    order_id: Id
+    job_id: Id
+    completed: bool
+
+
+class CreditUpdate(Msg, frozen=True, tag="credit"):
+    """Formula (7) applied by the tenderer: the robot's new credit for a task kind."""
+
+    robot: Id
+    kind: Id
+    credit: NonNegative
+
+
+# --- recovery ---------------------------------------------------------------------------
+
+class HeldContract(msgspec.Struct, frozen=True, kw_only=True):
+    order_id: Id
+    job: JobSpec
+    tenderer: Id
+    done: bool = False
+
+
+class Contracts(Msg, frozen=True, tag="contracts"):
+    """A robot's answer to "what do you hold?": its contracts, in execution order."""
+
+    robot: Id
+    contracts: list[HeldContract]
+
+
+Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded
+        | Cancel | Progress | Result | CreditUpdate | Contracts)
+
+_ENCODER = msgspec.msgpack.Encoder()
+_DECODER = msgspec.msgpack.Decoder(Wire)
+
+
+class _Header(msgspec.Struct):
+    v: int = -1
+    type: str = "?"
+    sender: str = "?"
+
+
+_HEADER = msgspec.msgpack.Decoder(_Header)
+
+
+def encode(msg: Msg) -> bytes:
+    return _ENCODER.encode(msg)
+
+
+def decode(data: bytes) -> Msg:
+    """Decode and validate one message; :class:`WireError` says what is wrong."""
+    try:
+        msg = _DECODER.decode(data)
+    except msgspec.DecodeError as exc:
+        try:
+            head = _HEADER.decode(data)
+        except msgspec.DecodeError:
+            raise WireError(f"undecodable message: {exc}") from None
+        if head.v != PROTOCOL_VERSION:
+            raise WireError(f"protocol version {head.v} from {head.sender!r}; this agent speaks "
+                            f"{PROTOCOL_VERSION}") from None
+        raise WireError(f"invalid {head.type!r} message from {head.sender!r}: {exc}") from None
+    if msg.v != PROTOCOL_VERSION:
+        raise WireError(f"protocol version {msg.v} from {msg.sender!r}; this agent speaks {PROTOCOL_VERSION}")
+    return msg  # NaN and infinities already fail the range constraints
+
+
+def kind_of(data: bytes) -> tuple[str, str]:
+    """Best-effort (type, sender) of a raw message, for counting bad ones per sender and kind."""
+    try:
+        head = _HEADER.decode(data)
+    except msgspec.DecodeError:
+        return "?", "?"
+    return str(head.type)[:32], str(head.sender)[:64]
