@@ -73,7 +73,6 @@ class CallForBids(Msg, frozen=True, tag="cfp"):
     round: Count
     tenderer: Id
     pool: list[JobSpec]
-    fleet_makespan: NonNegative  # D(r, S) of (16), as the tenderer knows it
 
 
 class Bid(Msg, frozen=True, tag="bid"):
@@ -85,7 +84,8 @@ class Bid(Msg, frozen=True, tag="bid"):
     job_id: Id
     bid: Finite  # formula (14)
     new_cost: NonNegative  # C(i, S + t_j)
-    completion: NonNegative  # D(r_i, S_i + t_j), distance-equivalent
+    completion_s: NonNegative  # time to finish S_i + t_j, for (16)
+    current_s: NonNegative  # time to finish S_i as it stands, for D(r, S) of (16)
 
 
 class NoBid(Msg, frozen=True, tag="nobid"):
@@ -94,6 +94,7 @@ class NoBid(Msg, frozen=True, tag="nobid"):
     order_id: Id
     round: Count
     robot: Id
+    current_s: NonNegative = 0.0
     reason: str = ""
 
 

@@ -45,11 +45,10 @@ messages = st.one_of(
     st.builds(Capabilities, **head, robot=ids, capabilities=st.dictionaries(ids, nonneg, max_size=4),
               speed=st.floats(0.01, 10), position=st.tuples(reals, reals)),
     st.builds(Order, **head, order_id=ids, jobs=st.lists(jobs, max_size=4)),
-    st.builds(CallForBids, **head, order_id=ids, round=counts, tenderer=ids, pool=st.lists(jobs, max_size=3),
-              fleet_makespan=nonneg),
+    st.builds(CallForBids, **head, order_id=ids, round=counts, tenderer=ids, pool=st.lists(jobs, max_size=3)),
     st.builds(Bid, **head, order_id=ids, round=counts, robot=ids, job_id=ids, bid=reals, new_cost=nonneg,
-              completion=nonneg),
-    st.builds(NoBid, **head, order_id=ids, round=counts, robot=ids, reason=st.text(max_size=20)),
+              completion_s=nonneg, current_s=nonneg),
+    st.builds(NoBid, **head, order_id=ids, round=counts, robot=ids, current_s=nonneg, reason=st.text(max_size=20)),
     st.builds(Award, **head, order_id=ids, round=counts, robot=ids, job=jobs),
     st.builds(Confirm, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
     st.builds(Decline, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
@@ -94,7 +93,7 @@ def test_version_mismatch_names_both_versions():
 def test_hostile_values_are_rejected():
     bad_bid = msgspec.msgpack.encode({"type": "bid", "v": 1, "sender": "r", "msg_id": "m", "order_id": "o",
                                       "round": 0, "robot": "r", "job_id": "j", "bid": float("nan"),
-                                      "new_cost": 1.0, "completion": 1.0})
+                                      "new_cost": 1.0, "completion_s": 1.0, "current_s": 0.0})
     with pytest.raises(WireError, match=r"invalid 'bid'.*\$\.bid"):
         decode(bad_bid)
     bad_id = msgspec.msgpack.encode({"type": "confirm", "v": 1, "sender": "r/../x", "msg_id": "m",

@@ -1,0 +1,204 @@
+"""The bidder: one robot's side of the improved auction (section 3.2.3).
+
+It holds the robot's task list (its contracts, in execution order) and one bid pool per
+order being tendered.  On a call for bids it prices every pooled task it is capable of
+with the planning core (cheapest insertion + GA re-ordering, bid (14)) and answers its
+minimum (15) with its completion times; on an award it adopts the priced list and
+confirms.  Every handler is idempotent: a repeated award is confirmed again, a late or
+duplicate message for a round already past changes nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agent.planning.auction import AuctionParams, BidPool, price_pool
+from agent.planning.distance import Metric, distance_matrix
+from agent.planning.ga import GAParams
+from agent.planning.route import route_cost
+from protocol.messages import (
+    Award,
+    Awarded,
+    Bid,
+    CallForBids,
+    Cancel,
+    Confirm,
+    Contracts,
+    Decline,
+    HeldContract,
+    JobSpec,
+    Msg,
+    NoBid,
+)
+
+
+def capable(capabilities: dict[str, float], job: JobSpec) -> bool:
+    """Formula (4) for one robot and one job."""
+    return all(capabilities.get(k, 0.0) >= v for k, v in job.requires.items())
+
+
+@dataclass
+class RobotSpec:
+    id: str
+    start: tuple[float, float]
+    speed: float
+    capabilities: dict[str, float]
+
+
+@dataclass
+class _Pool:
+    version: int
+    jobs: dict[str, JobSpec]
+    priced: BidPool  # task nodes are local: 1 + len(held) + index into ``order``
+    order: list[str]  # job ids in node order
+
+
+@dataclass
+class Bidder:
+    robot: RobotSpec
+    metric: Metric
+    rng: np.random.Generator
+    ga: GAParams = field(default_factory=GAParams)
+    auction: AuctionParams = field(default_factory=lambda: AuctionParams(price_top_k=8))
+    credit: dict[str, float] = field(default_factory=dict)  # CrV per task kind, as announced
+    credit_initial: float = 5.0
+    credit_beta: float = 10.0
+    next_id: Callable[[], str] = field(default=lambda: "m")
+    on_change: Callable[[list[HeldContract]], None] = field(default=lambda held: None)
+    held: list[HeldContract] = field(default_factory=list)
+    executing: int = 0  # 1 while the first held job is being executed (stays first)
+    version: int = 0
+    _pools: dict[str, _Pool] = field(default_factory=dict)
+
+    # --- pricing ---------------------------------------------------------------------
+
+    def _points(self, extra: list[JobSpec]) -> np.ndarray:
+        pts = [self.robot.start, *[h.job.at for h in self.held], *[j.at for j in extra]]
+        return np.array(pts, dtype=np.float64).reshape(-1, 2)
+
+    def _list_state(self, dist: np.ndarray) -> tuple[int, float, np.ndarray, int]:
+        """(anchor, committed cost, pending nodes, open tasks) of the held list; nodes 1..H."""
+        h = len(self.held)
+        if self.executing and h:
+            return 1, float(dist[0, 1]), np.arange(2, h + 1), h
+        return 0, 0.0, np.arange(1, h + 1), h
+
+    def current_cost(self) -> float:
+        if not self.held:
+            return 0.0
+        dist = distance_matrix(self._points([]), metric=self.metric)
+        return route_cost(dist, 0, np.arange(1, len(self.held) + 1))
+
+    def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
+        return cost / self.robot.speed + sum(j.service_s for j in jobs)
+
+    def current_s(self) -> float:
+        return self.time_for(self.current_cost(), [h.job for h in self.held])
+
+    def _price(self, order_id: str, pool: list[JobSpec]) -> _Pool:
+        mine = [j for j in pool if capable(self.robot.capabilities, j)]
+        cached = self._pools.get(order_id)
+        if cached is not None and cached.version == self.version and all(j.job_id in cached.jobs for j in mine):
+            keep = {j.job_id for j in mine}
+            for jid in [jid for jid in cached.jobs if jid not in keep]:
+                self._drop(cached, jid)
+            return cached
+        dist = distance_matrix(self._points(mine), metric=self.metric)
+        anchor, committed, pending, n_open = self._list_state(dist)
+        base = 1 + len(self.held)
+        tasks = np.arange(base, base + len(mine))
+        credit = np.array([self.credit.get(j.kind, self.credit_initial) for j in mine]) / self.credit_beta
+        priced = price_pool(dist, anchor, committed, pending, n_open, tasks, credit, self.rng, self.ga, self.auction)
+        entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
+        self._pools[order_id] = entry
+        return entry
+
+    def _drop(self, pool: _Pool, job_id: str) -> None:
+        if job_id in pool.jobs:
+            node = 1 + len(self.held) + pool.order.index(job_id)
+            pool.priced.drop(node)
+            del pool.jobs[job_id]
+
+    # --- handlers ----------------------------------------------------------------------
+
+    def on_cfp(self, cfp: CallForBids) -> Msg:
+        priced = self._price(cfp.order_id, cfp.pool)
+        k = priced.priced.best()
+        now_s = self.current_s()
+        if k is None:
+            return NoBid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
+                         robot=self.robot.id, current_s=now_s, reason="no capable task in the pool")
+        node = int(priced.priced.tasks[k])
+        job_id = priced.order[node - 1 - len(self.held)]
+        jobs = [h.job for h in self.held] + [priced.jobs[job_id]]
+        new_cost = float(priced.priced.new_costs[k])
+        return Bid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
+                   robot=self.robot.id, job_id=job_id, bid=float(priced.priced.bids[k]), new_cost=new_cost,
+                   completion_s=self.time_for(new_cost, jobs), current_s=now_s)
+
+    def holds(self, order_id: str, job_id: str) -> bool:
+        return any(h.order_id == order_id and h.job.job_id == job_id for h in self.held)
+
+    def on_award(self, award: Award, tenderer_ok: bool = True) -> Msg:
+        """Adopt the job into the list (re-ordered as priced) and confirm; or decline."""
+        job = award.job
+        if self.holds(award.order_id, job.job_id):
+            return self._confirm(award)
+        if not tenderer_ok:
+            return self._decline(award, "not the tenderer of this order")
+        if not capable(self.robot.capabilities, job):
+            return self._decline(award, "not capable")
+        pool = self._price(award.order_id, [job]) if not self._in_fresh_pool(award) else self._pools[award.order_id]
+        node = 1 + len(self.held) + pool.order.index(job.job_id)
+        k = int(np.flatnonzero(pool.priced.tasks == node)[0])
+        order = pool.priced.orders[k]
+        by_node = {i + 1: h for i, h in enumerate(self.held)}
+        new = HeldContract(order_id=award.order_id, job=job, tenderer=award.sender)
+        head = [self.held[0]] if self.executing and self.held else []
+        self.held = head + [new if int(n) == node else by_node[int(n)] for n in order]
+        self._changed()
+        return self._confirm(award)
+
+    def _in_fresh_pool(self, award: Award) -> bool:
+        pool = self._pools.get(award.order_id)
+        return pool is not None and pool.version == self.version and award.job.job_id in pool.jobs
+
+    def on_awarded(self, news: Awarded) -> None:
+        pool = self._pools.get(news.order_id)
+        if pool is not None and news.robot != self.robot.id:
+            self._drop(pool, news.job_id)
+
+    def on_cancel(self, cancel: Cancel) -> bool:
+        """The tenderer withdrew a contract; returns whether the list changed."""
+        before = len(self.held)
+        keep_head = self.executing and self.held and self.held[0].order_id == cancel.order_id \
+            and self.held[0].job.job_id == cancel.job_id
+        self.held = [h for h in self.held if not (h.order_id == cancel.order_id and h.job.job_id == cancel.job_id)]
+        if keep_head:
+            self.executing = 0
+        if len(self.held) != before:
+            self._changed()
+            return True
+        return False
+
+    def contracts(self) -> Contracts:
+        return Contracts(sender=self.robot.id, msg_id=self.next_id(), robot=self.robot.id, contracts=list(self.held))
+
+    def forget_order(self, order_id: str) -> None:
+        self._pools.pop(order_id, None)
+
+    def _changed(self) -> None:
+        self.version += 1
+        self._pools.clear()  # every cached price assumed the old list
+        self.on_change(list(self.held))
+
+    def _confirm(self, award: Award) -> Confirm:
+        return Confirm(sender=self.robot.id, msg_id=self.next_id(), order_id=award.order_id, round=award.round,
+                       robot=self.robot.id, job_id=award.job.job_id)
+
+    def _decline(self, award: Award, reason: str) -> Decline:
+        return Decline(sender=self.robot.id, msg_id=self.next_id(), order_id=award.order_id, round=award.round,
+                       robot=self.robot.id, job_id=award.job.job_id, reason=reason)

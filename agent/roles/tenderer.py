@@ -1,0 +1,238 @@
+"""The tenderer of one order: task pool, rounds of bids, award, confirmation, supervision.
+
+One round (section 3.2.3): a call for bids with the remaining task pool goes to every
+live robot capable of at least one pooled task (pre-selection (4)); the round closes as
+soon as every one of them has answered (a bid or an explicit no-bid) or at the bid
+deadline; bids are scored with (16)-(17); the winner gets the award and must confirm
+before the confirm deadline (the award is re-sent a bounded number of times, a
+repeated award is idempotent at the bidder); only then does the job leave the pool and
+every bidder hear of it.  A decline or a silent winner puts the job back; a robot that
+declined or ignored a job twice is not awarded it again in this order.
+
+When a contractor's liveliness token vanishes its unfinished jobs of this order go back
+to the pool.  Results update the credit (7) of the contractor for the job's kind.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agent.planning.auction import AuctionParams, score_bids
+from agent.planning.credit import update_credit
+from agent.roles.bidder import capable
+from protocol.messages import (
+    Award,
+    Awarded,
+    Bid,
+    CallForBids,
+    Cancel,
+    Capabilities,
+    Confirm,
+    CreditUpdate,
+    Decline,
+    JobSpec,
+    Msg,
+    NoBid,
+    Order,
+    Result,
+)
+
+Outgoing = tuple[str, str, Msg]  # (destination kind, robot or order id, message)
+
+
+@dataclass(frozen=True)
+class Timing:
+    bid_deadline_s: float = 1.0
+    confirm_deadline_s: float = 0.5
+    award_retries: int = 3
+    strikes: int = 2  # declines / silences after which a robot is not awarded a job again
+    retry_idle_s: float = 0.5  # wait before a new round when nobody eligible is live
+
+
+@dataclass
+class OrderTender:
+    order: Order
+    me: str
+    next_id: Callable[[], str]
+    timing: Timing = field(default_factory=Timing)
+    auction: AuctionParams = field(default_factory=AuctionParams)
+    credit_xi: float = 2.0
+    credit_beta: float = 10.0
+    credit_initial: float = 5.0
+    pool: dict[str, JobSpec] = field(default_factory=dict)
+    assigned: dict[str, str] = field(default_factory=dict)  # job -> robot (confirmed)
+    completed: set[str] = field(default_factory=set)
+    unassignable: list[str] = field(default_factory=list)
+    round: int = 0
+    phase: str = "idle"  # idle -> collecting -> awarding -> idle ... ; "done" when the pool is empty
+    expected: set[str] = field(default_factory=set)
+    answers: dict[str, Bid | NoBid] = field(default_factory=dict)
+    deadline: float = 0.0
+    pending: tuple[str, str] | None = None  # (job, robot) awaiting confirmation
+    tries: int = 0
+    strikes: dict[tuple[str, str], int] = field(default_factory=dict)
+    credit: dict[tuple[str, str], float] = field(default_factory=dict)  # (robot, kind) -> CrV
+    awards: int = 0
+    messages_out: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.pool and not self.assigned:
+            self.pool = {j.job_id: j for j in self.order.jobs}
+
+    @property
+    def jobs(self) -> dict[str, JobSpec]:
+        return {j.job_id: j for j in self.order.jobs}
+
+    def allocated(self) -> bool:
+        return not self.pool and self.pending is None
+
+    # --- the round machine --------------------------------------------------------------
+
+    def tick(self, now: float, live: dict[str, Capabilities],
+             known: dict[str, Capabilities] | None = None) -> list[Outgoing]:
+        """Advance the round machine; ``live``: robots with a token, ``known``: the whole table."""
+        out: list[Outgoing] = []
+        if self.phase == "collecting":
+            self.expected &= set(live)  # a bidder that left will not answer
+            if self.expected <= set(self.answers) or now >= self.deadline:
+                out += self._close_round(now, live)
+        elif self.phase == "awarding" and now >= self.deadline:
+            out += self._award_timeout(now, live)
+        if self.phase == "idle" and now >= self.deadline:
+            out += self._open_round(now, live, live if known is None else known)
+        self.messages_out += len(out)
+        return out
+
+    def _open_round(self, now: float, live: dict[str, Capabilities],
+                    known: dict[str, Capabilities]) -> list[Outgoing]:
+        if not self.pool:
+            self.phase = "done"
+            return []
+        # a job no robot of the capability table can do is dropped and reported (step 2)
+        for jid, job in list(self.pool.items()):
+            if known and not any(capable(c.capabilities, job) for c in known.values()):
+                self.unassignable.append(jid)
+                del self.pool[jid]
+        if not self.pool:
+            self.phase = "done"
+            return []
+        eligible = {r for r, c in live.items() if any(capable(c.capabilities, j) for j in self.pool.values())}
+        if not eligible:  # all capable robots gone: wait and retry
+            self.deadline = now + self.timing.retry_idle_s
+            return []
+        self.round += 1
+        self.phase, self.expected, self.answers = "collecting", eligible, {}
+        self.deadline = now + self.timing.bid_deadline_s
+        cfp = CallForBids(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
+                          tenderer=self.me, pool=list(self.pool.values()))
+        return [("inbox", r, cfp) for r in sorted(eligible)]
+
+    def _close_round(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
+        bids = [a for r, a in sorted(self.answers.items()) if isinstance(a, Bid) and r in live
+                and a.job_id in self.pool and self.strikes.get((a.job_id, r), 0) < self.timing.strikes]
+        self.phase, self.deadline = "idle", now
+        if not bids:
+            self.deadline = now + self.timing.retry_idle_s
+            return []
+        speeds = np.array([c.speed for c in live.values()])
+        ref = float(speeds.mean())  # completion times in distance-equivalent units, as in-process
+        fleet_makespan = max([a.current_s for a in self.answers.values()] + [0.0]) * ref
+        scores = score_bids(np.array([b.bid for b in bids]), np.array([b.completion_s * ref for b in bids]),
+                            fleet_makespan, self.auction)
+        win = bids[int(np.argmin(scores))]
+        self.pending, self.tries = (win.job_id, win.robot), 0
+        return self._send_award(now)
+
+    def _send_award(self, now: float) -> list[Outgoing]:
+        assert self.pending is not None
+        job_id, robot = self.pending
+        self.phase, self.tries = "awarding", self.tries + 1
+        self.deadline = now + self.timing.confirm_deadline_s
+        award = Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
+                      robot=robot, job=self.pool[job_id])
+        return [("inbox", robot, award)]
+
+    def _award_timeout(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
+        assert self.pending is not None
+        job_id, robot = self.pending
+        if robot in live and self.tries < self.timing.award_retries:
+            return self._send_award(now)
+        self._strike(job_id, robot)
+        self.pending, self.phase, self.deadline = None, "idle", now
+        return []
+
+    def _strike(self, job_id: str, robot: str) -> None:
+        self.strikes[(job_id, robot)] = self.strikes.get((job_id, robot), 0) + 1
+
+    # --- what arrives ---------------------------------------------------------------------
+
+    def on_answer(self, msg: Bid | NoBid) -> None:
+        if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:
+            self.answers.setdefault(msg.robot, msg)
+
+    def on_confirm(self, msg: Confirm, now: float) -> list[Outgoing]:
+        owner = self.assigned.get(msg.job_id)
+        if owner == msg.robot:  # duplicate confirmation
+            return []
+        if self.pending == (msg.job_id, msg.robot):
+            self.assigned[msg.job_id] = msg.robot
+            del self.pool[msg.job_id]
+            self.pending, self.phase, self.deadline = None, "idle", now
+            self.awards += 1
+            news = Awarded(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
+                           job_id=msg.job_id, robot=msg.robot)
+            self.messages_out += 1
+            return [("news", self.order.order_id, news)]
+        # A late confirmation of an award that timed out: the job is someone else's now,
+        # or back in the pool; either way this robot must not keep it.
+        self.messages_out += 1
+        return [("inbox", msg.robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
+                                             job_id=msg.job_id, robot=msg.robot))]
+
+    def on_decline(self, msg: Decline, now: float) -> None:
+        if self.pending == (msg.job_id, msg.robot):
+            self._strike(msg.job_id, msg.robot)
+            self.pending, self.phase, self.deadline = None, "idle", now
+
+    def on_robot_lost(self, robot: str, now: float) -> None:
+        """Liveliness token gone: its unfinished jobs of this order are tendered again."""
+        for job_id, owner in list(self.assigned.items()):
+            if owner == robot and job_id not in self.completed:
+                del self.assigned[job_id]
+                self.pool[job_id] = self.jobs[job_id]
+        if self.pending is not None and self.pending[1] == robot:
+            self.pending, self.phase = None, "idle"
+        if self.pool and self.phase == "done":
+            self.phase = "idle"
+        self.deadline = min(self.deadline, now)
+
+    def on_result(self, msg: Result) -> list[Outgoing]:
+        """Execution feedback: formula (7) for the contractor and the job's kind."""
+        if self.assigned.get(msg.job_id) != msg.robot or msg.job_id in self.completed:
+            return []
+        kind = self.jobs[msg.job_id].kind
+        old = self.credit.get((msg.robot, kind), self.credit_initial)
+        new = update_credit(old, msg.completed, self.credit_xi, self.credit_beta)
+        self.credit[(msg.robot, kind)] = new
+        if msg.completed:
+            self.completed.add(msg.job_id)
+        else:  # failed: back to the pool
+            del self.assigned[msg.job_id]
+            self.pool[msg.job_id] = self.jobs[msg.job_id]
+            if self.phase == "done":
+                self.phase = "idle"
+        self.messages_out += 1
+        return [("news", self.order.order_id, CreditUpdate(sender=self.me, msg_id=self.next_id(), robot=msg.robot,
+                                                            kind=kind, credit=new))]
+
+    @classmethod
+    def take_over(cls, order: Order, me: str, held: dict[str, str], next_id: Callable[[], str],
+                  **kw: object) -> OrderTender:
+        """Resume an order whose tenderer died, from what the live robots hold (job -> robot)."""
+        jobs = {j.job_id: j for j in order.jobs}
+        assigned = {j: r for j, r in held.items() if j in jobs}
+        pool = {j: spec for j, spec in jobs.items() if j not in assigned}
+        return cls(order=order, me=me, next_id=next_id, pool=pool, assigned=assigned, **kw)  # type: ignore[arg-type]

@@ -1,0 +1,206 @@
+"""The bidder and tenderer state machines, driven by hand (no network, a fake clock)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from agent.catalog import load_instance
+from agent.planning.distance import distance_matrix
+from agent.planning.route import route_cost
+from agent.roles.bidder import Bidder, RobotSpec
+from agent.roles.election import ranking, tenderer_of
+from agent.roles.tenderer import OrderTender, Timing
+from protocol.messages import (
+    Award,
+    Bid,
+    CallForBids,
+    Cancel,
+    Capabilities,
+    Confirm,
+    Decline,
+    JobSpec,
+    NoBid,
+    Order,
+    Result,
+    decode,
+    encode,
+)
+
+_ids = itertools.count()
+
+
+def nid() -> str:
+    return f"m{next(_ids)}"
+
+
+def bidders_for(inst, seed=0):
+    out = {}
+    for k, r in enumerate(inst.robots):
+        spec = RobotSpec(r.id, tuple(r.start), r.speed, dict(r.capabilities))
+        out[r.id] = Bidder(spec, inst.metric, np.random.default_rng(seed + k), next_id=nid)
+    return out
+
+
+def caps_of(b: Bidder) -> Capabilities:
+    return Capabilities(sender=b.robot.id, msg_id=nid(), robot=b.robot.id, capabilities=b.robot.capabilities,
+                        speed=b.robot.speed, position=b.robot.start)
+
+
+def jobs_of(inst) -> list[JobSpec]:
+    return [JobSpec(job_id=t.id, kind=t.kind, at=tuple(t.at), requires=dict(t.requires)) for t in inst.tasks]
+
+
+def negotiate(inst, drop=0.0, seed=0, kill=None):
+    """Drive one order through the roles; every message is encoded/decoded like on the wire."""
+    rng = np.random.default_rng(seed)
+    bidders = bidders_for(inst, seed)
+    live = {r: caps_of(b) for r, b in bidders.items()}
+    order = Order(sender="feeder", msg_id=nid(), order_id="o1", jobs=jobs_of(inst))
+    tender = OrderTender(order=order, me="t", next_id=nid, timing=Timing(bid_deadline_s=1, confirm_deadline_s=1))
+    now = 0.0
+    for _ in range(5000):
+        if tender.phase == "done":
+            break
+        if kill and tender.awards == kill[1] and kill[0] in live:
+            del live[kill[0]]
+            bidders.pop(kill[0])
+            tender.on_robot_lost(kill[0], now)
+        for dest, robot, msg in tender.tick(now, live):
+            if rng.random() < drop or dest != "inbox" or robot not in bidders:
+                continue
+            b = bidders[robot]
+            msg = decode(encode(msg))
+            if isinstance(msg, CallForBids):
+                reply = b.on_cfp(msg)
+                if rng.random() >= drop:
+                    tender.on_answer(decode(encode(reply)))
+            elif isinstance(msg, Award):
+                reply = b.on_award(msg)
+                if rng.random() >= drop and isinstance(reply, Confirm):
+                    for d2, r2, m2 in tender.on_confirm(reply, now):
+                        if d2 == "inbox" and isinstance(m2, Cancel):
+                            bidders[r2].on_cancel(m2)
+                elif isinstance(reply, Decline):
+                    tender.on_decline(reply, now)
+            elif isinstance(msg, Cancel):
+                b.on_cancel(msg)
+        now += 0.25
+    return tender, bidders
+
+
+def plan_total(inst, bidders):
+    total = 0.0
+    for r in inst.robots:
+        if r.id not in bidders:
+            continue
+        pts = np.array([r.start, *[h.job.at for h in bidders[r.id].held]])
+        d = distance_matrix(pts, metric=inst.metric)
+        total += route_cost(d, 0, np.arange(1, len(pts)))
+    return total
+
+
+def test_roles_reproduce_the_in_process_auction_on_fig10():
+    inst = load_instance("paper-fig10")
+    tender, bidders = negotiate(inst)
+    held = [h.job.job_id for b in bidders.values() for h in b.held]
+    assert sorted(held) == sorted(t.id for t in inst.tasks)
+    assert tender.allocated() and len(tender.assigned) == 24
+    assert plan_total(inst, bidders) <= 46.64 * 1.02
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_dropped_messages_still_award_every_task_exactly_once(seed):
+    inst = load_instance("paper-fig10")
+    tender, bidders = negotiate(inst, drop=0.2, seed=seed)
+    held = [h.job.job_id for b in bidders.values() for h in b.held]
+    assert sorted(held) == sorted(t.id for t in inst.tasks), "lost or duplicated"
+    assert {tender.assigned[h.job.job_id] for b in bidders.values() for h in b.held} <= set(bidders)
+
+
+def test_a_lost_contractor_s_jobs_are_tendered_again():
+    inst = load_instance("paper-fig10")
+    _tender, bidders = negotiate(inst, kill=("Robot2", 10))
+    held = [h.job.job_id for b in bidders.values() for h in b.held]
+    assert "Robot2" not in bidders
+    assert sorted(held) == sorted(t.id for t in inst.tasks)
+
+
+def test_capabilities_are_respected_on_sec41():
+    inst = load_instance("paper-sec41")
+    _, bidders = negotiate(inst)
+    for rid, b in bidders.items():
+        for h in b.held:
+            assert h.job.kind != ("load" if rid.startswith("qiz") else "unload")
+
+
+def test_bidder_answers_no_bid_when_incapable_and_declines_awards():
+    b = Bidder(RobotSpec("r", (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0), next_id=nid)
+    job = JobSpec(job_id="j", at=(1.0, 1.0), requires={"unloading": 1})
+    cfp = CallForBids(sender="t", msg_id="c", order_id="o", round=1, tenderer="t", pool=[job])
+    assert isinstance(b.on_cfp(cfp), NoBid)
+    award = Award(sender="t", msg_id="a", order_id="o", round=1, robot="r", job=job)
+    assert isinstance(b.on_award(award), Decline)
+    assert b.held == []
+
+
+def test_bidder_awards_are_idempotent_and_cancellable():
+    b = Bidder(RobotSpec("r", (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0), next_id=nid)
+    jobs = [JobSpec(job_id=f"j{k}", at=(float(k), 0.0), requires={"move": 1}) for k in (3, 1, 2)]
+    cfp = CallForBids(sender="t", msg_id="c", order_id="o", round=1, tenderer="t", pool=jobs)
+    bid = b.on_cfp(cfp)
+    assert isinstance(bid, Bid) and bid.job_id == "j1"  # the cheapest insertion
+    for k, job in enumerate(jobs):
+        award = Award(sender="t", msg_id=f"a{k}", order_id="o", round=k + 1, robot="r", job=job)
+        assert isinstance(b.on_award(award), Confirm)
+        assert isinstance(b.on_award(award), Confirm)  # a repeated award changes nothing
+    assert [h.job.job_id for h in b.held] == ["j1", "j2", "j3"]  # re-ordered, not appended
+    assert b.on_cancel(Cancel(sender="t", msg_id="x", order_id="o", job_id="j2", robot="r"))
+    assert [h.job.job_id for h in b.held] == ["j1", "j3"]
+    assert not b.on_cancel(Cancel(sender="t", msg_id="y", order_id="o", job_id="j2", robot="r"))
+
+
+def test_tenderer_closes_a_round_when_everyone_answered():
+    order = Order(sender="f", msg_id="o", order_id="o", jobs=[JobSpec(job_id="j", at=(1.0, 0.0))])
+    t = OrderTender(order=order, me="t", next_id=nid, timing=Timing(bid_deadline_s=100))
+    live = {r: Capabilities(sender=r, msg_id="c", robot=r, capabilities={}, speed=1.0, position=(0.0, 0.0))
+            for r in ("a", "b")}
+    out = t.tick(0.0, live)
+    assert sorted(r for _, r, _ in out) == ["a", "b"] and t.phase == "collecting"
+    t.on_answer(NoBid(sender="a", msg_id="n", order_id="o", round=1, robot="a"))
+    assert t.tick(0.1, live) == [] and t.phase == "collecting"
+    t.on_answer(Bid(sender="b", msg_id="b1", order_id="o", round=1, robot="b", job_id="j", bid=1.0, new_cost=1.0,
+                    completion_s=1.0, current_s=0.0))
+    t.on_answer(Bid(sender="b", msg_id="b2", order_id="o", round=0, robot="b", job_id="j", bid=0.0, new_cost=1.0,
+                    completion_s=1.0, current_s=0.0))  # a stale round: ignored
+    out = t.tick(0.2, live)  # long before the deadline
+    assert [(d, r, type(m).__name__) for d, r, m in out] == [("inbox", "b", "Award")]
+    news = t.on_confirm(Confirm(sender="b", msg_id="c1", order_id="o", round=1, robot="b", job_id="j"), 0.3)
+    assert news[0][0] == "news" and t.allocated()
+    assert t.on_confirm(Confirm(sender="b", msg_id="c1", order_id="o", round=1, robot="b", job_id="j"), 0.3) == []
+    late = t.on_confirm(Confirm(sender="a", msg_id="c2", order_id="o", round=1, robot="a", job_id="j"), 0.4)
+    assert isinstance(late[0][2], Cancel)  # a late confirmation never makes a second holder
+    cu = t.on_result(Result(sender="b", msg_id="r", robot="b", order_id="o", job_id="j", completed=True))
+    assert cu[0][2].credit == 7.0  # (7): 5 + xi
+
+
+def test_unassignable_jobs_are_dropped_and_reported():
+    order = Order(sender="f", msg_id="o", order_id="o", jobs=[JobSpec(job_id="j", at=(1.0, 0.0), requires={"fly": 1})])
+    t = OrderTender(order=order, me="t", next_id=nid)
+    live = {"a": Capabilities(sender="a", msg_id="c", robot="a", capabilities={"move": 1}, speed=1.0,
+                              position=(0.0, 0.0))}
+    assert t.tick(0.0, live) == []
+    assert t.unassignable == ["j"] and t.phase == "done"
+
+
+def test_rendezvous_election_is_stable_and_total():
+    live = [f"r{k}" for k in range(10)]
+    first = tenderer_of("order-1", live)
+    assert first == tenderer_of("order-1", reversed(live))
+    rest = [r for r in live if r != first]
+    assert tenderer_of("order-1", rest) == ranking("order-1", live)[1]  # take-over by the next
+    chosen = {tenderer_of(f"o{k}", live) for k in range(200)}
+    assert len(chosen) >= 8  # orders spread over the fleet
+    assert tenderer_of("x", []) is None
