@@ -195,6 +195,72 @@ def bench(
         json_out.write_text(json.dumps({"rows": rows_as_dicts(rows), "memory_mib": memory}, indent=1))
 
 
+def _probability(value: float) -> float:
+    if not 0.0 <= value < 1.0:
+        raise typer.BadParameter(f"must be in [0, 1), got {value}")
+    return value
+
+
+@app.command()
+def agent(
+    fleet: Annotated[str, typer.Option(help="Fleet name (must match the fleet file).")],
+    robot: Annotated[str, typer.Option(help="This robot's id in the fleet file.")],
+    config: Annotated[Path, typer.Option(help="Fleet file (TOML or JSON).")],
+    journal: Annotated[Path | None, typer.Option(help="Where to journal accepted contracts.")] = None,
+    drop: Annotated[float, typer.Option(help="Fault injection: drop each outgoing message with this probability.",
+                                        callback=_probability)] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the GA and the fault injector.")] = 0,
+    max_s: Annotated[float | None, typer.Option("--max-s", help="Stop after this many seconds.")] = None,
+) -> None:
+    """Run one robot's agent: a Zenoh peer that bids, and tenders the orders it is elected for."""
+    import logging
+    import signal
+    import threading
+
+    from agent.runtime.agent import Agent
+    from agent.runtime.config import load_fleet
+
+    cfg = load_fleet(config)
+    if cfg.name != fleet:
+        raise typer.BadParameter(f"the fleet file is for fleet {cfg.name!r}, not {fleet!r}", param_hint="--fleet")
+    cfg.robot(robot)  # a clear error for an unknown robot
+    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {robot} %(name)s %(levelname)s %(message)s")
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    path = journal if journal is not None else Path(f".tendernet/{cfg.name}/{robot}.journal.json")
+    Agent(cfg, robot, journal_path=path, drop=drop, seed=seed).run(stop, max_s)
+
+
+@app.command()
+def negotiate(
+    instance: Annotated[str, typer.Argument(help="Instance JSON file or shipped example name.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan in the plan JSON format.")] = False,
+    drop: Annotated[float, typer.Option(help="Every agent drops each outgoing message with this probability.",
+                                        callback=_probability)] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the agents' GAs and fault injectors.")] = 0,
+    timeout_s: Annotated[float, typer.Option("--timeout-s", help="Give up on a wave after this long.")] = 120.0,
+) -> None:
+    """Start one agent process per robot on loopback, negotiate the instance over Zenoh, print the plan."""
+    from agent.catalog import load_instance
+    from agent.runtime.negotiate import NegotiationError
+    from agent.runtime.negotiate import negotiate as run_negotiation
+
+    inst = load_instance(instance)
+    try:
+        plan = run_negotiation(inst, drop=drop, seed=seed, timeout_s=timeout_s,
+                               progress=lambda w, n: err.print(f"wave {w}: {n} jobs allocated"))
+    except NegotiationError as exc:
+        err.print(f"tendernet: negotiation failed: {exc}", highlight=False, markup=False)
+        raise typer.Exit(1) from None
+    if as_json:
+        sys.stdout.write(msgspec.json.format(msgspec.json.encode(plan), indent=1).decode() + "\n")
+        return
+    for rid, route in plan.routes.items():
+        out.print(f"{rid:10s} {plan.per_robot_distance[rid]:8.3f}  {' '.join(route)}")
+    out.print(f"total distance {plan.total_distance:.3f}   makespan {plan.makespan:.3f}   wall {plan.wall_s:.1f} s")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console entry point: runs the app and turns user mistakes into one-line errors."""
     command = typer.main.get_command(app)

@@ -129,6 +129,20 @@ class Awarded(Msg, frozen=True, tag="awarded"):
     robot: Id
 
 
+class OrderState(Msg, frozen=True, tag="state"):
+    """The tenderer's truth about an order, repeated while it changes: who holds what.
+
+    A robot holding a job of this order that the state gives to someone else drops it,
+    which heals a cancel lost on the way.
+    """
+
+    order_id: Id
+    tenderer: Id
+    assigned: dict[Id, Id]  # job -> robot
+    pool: list[Id]  # jobs still being tendered
+    unassignable: list[Id] = []
+
+
 class Cancel(Msg, frozen=True, tag="cancel"):
     """The tenderer withdraws a contract (e.g. to re-tender it)."""
 
@@ -180,7 +194,7 @@ class Contracts(Msg, frozen=True, tag="contracts"):
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded
-        | Cancel | Progress | Result | CreditUpdate | Contracts)
+        | OrderState | Cancel | Progress | Result | CreditUpdate | Contracts)
 
 _ENCODER = msgspec.msgpack.Encoder()
 _DECODER = msgspec.msgpack.Decoder(Wire)

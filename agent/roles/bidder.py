@@ -32,6 +32,7 @@ from protocol.messages import (
     JobSpec,
     Msg,
     NoBid,
+    OrderState,
 )
 
 
@@ -170,6 +171,20 @@ class Bidder:
         pool = self._pools.get(news.order_id)
         if pool is not None and news.robot != self.robot.id:
             self._drop(pool, news.job_id)
+
+    def on_state(self, state: OrderState) -> bool:
+        """Drop jobs of this order that the tenderer's state gives to another robot.
+
+        Only an explicit other holder counts: a job still in the state's pool may be one
+        this robot just confirmed, whose confirmation is on its way.
+        """
+        stale = [h.job.job_id for h in self.held if h.order_id == state.order_id
+                 and state.assigned.get(h.job.job_id, self.robot.id) != self.robot.id]
+        changed = False
+        for job_id in stale:
+            changed |= self.on_cancel(Cancel(sender=state.sender, msg_id=state.msg_id, order_id=state.order_id,
+                                             job_id=job_id, robot=self.robot.id))
+        return changed
 
     def on_cancel(self, cancel: Cancel) -> bool:
         """The tenderer withdrew a contract; returns whether the list changed."""

@@ -37,6 +37,7 @@ from protocol.messages import (
     Msg,
     NoBid,
     Order,
+    OrderState,
     Result,
 )
 
@@ -162,12 +163,18 @@ class OrderTender:
             return self._send_award(now)
         self._strike(job_id, robot)
         self.pending, self.phase, self.deadline = None, "idle", now
-        return []
+        # it may have confirmed into a lost message: make sure it lets the job go
+        return [("inbox", robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
+                                        job_id=job_id, robot=robot))]
 
     def _strike(self, job_id: str, robot: str) -> None:
         self.strikes[(job_id, robot)] = self.strikes.get((job_id, robot), 0) + 1
 
     # --- what arrives ---------------------------------------------------------------------
+
+    def state(self) -> OrderState:
+        return OrderState(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, tenderer=self.me,
+                          assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable))
 
     def on_answer(self, msg: Bid | NoBid) -> None:
         if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:

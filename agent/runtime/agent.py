@@ -1,0 +1,316 @@
+"""One robot's agent process: a bidder always, the tenderer of the orders it is elected for.
+
+A single thread runs everything: Zenoh callbacks enqueue events, :meth:`Agent.step`
+takes them off, hands them to the pure roles and sends what the roles return.  Nothing
+that arrives can raise into this loop: an undecodable or invalid message is counted and
+logged once per sender and kind.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import queue
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import msgspec
+import numpy as np
+
+from agent.planning.ga import GAParams
+from agent.roles.bidder import Bidder, RobotSpec
+from agent.roles.election import tenderer_of
+from agent.roles.tenderer import OrderTender, Outgoing, Timing
+from agent.runtime.config import FleetConfig
+from agent.runtime.transport import Event, Transport, peer_config
+from protocol import keys
+from protocol.messages import (
+    Award,
+    Awarded,
+    Bid,
+    CallForBids,
+    Cancel,
+    Capabilities,
+    Confirm,
+    Contracts,
+    CreditUpdate,
+    Decline,
+    HeldContract,
+    Msg,
+    NoBid,
+    Order,
+    OrderState,
+    Result,
+    WireError,
+    decode,
+    encode,
+    kind_of,
+)
+
+log = logging.getLogger("tendernet.agent")
+
+
+class Journal:
+    """The robot's accepted contracts on local disk, rewritten atomically on every change."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+
+    def load(self) -> list[HeldContract]:
+        if self.path is None or not self.path.exists():
+            return []
+        try:
+            return msgspec.json.decode(self.path.read_bytes(), type=list[HeldContract])
+        except msgspec.DecodeError as exc:
+            log.error("journal %s unreadable (%s); starting empty", self.path, exc)
+            return []
+
+    def save(self, held: list[HeldContract]) -> None:
+        if self.path is None:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_bytes(msgspec.json.encode(held))
+        os.replace(tmp, self.path)
+
+
+@dataclass
+class Agent:
+    STATE_EVERY_S = 1.0  # how often a tenderer repeats its orders' state
+
+    fleet: FleetConfig
+    robot_id: str
+    journal_path: Path | None = None
+    drop: float = 0.0
+    seed: int = 0
+    extra_connect: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        me = self.fleet.robot(self.robot_id)
+        self.me = me
+        boot = f"{int(time.time() * 1000) % 10**9:09d}"
+        counter = itertools.count()
+        self.next_id = lambda: f"{me.id}.{boot}.{next(counter)}"
+        self.journal = Journal(self.journal_path)
+        self.bidder = Bidder(RobotSpec(me.id, tuple(me.start), me.speed, dict(me.capabilities)), self.fleet.metric,
+                             np.random.default_rng(self.seed), GAParams(), next_id=self.next_id,
+                             credit_initial=self.fleet.credit.initial, credit_beta=self.fleet.credit.beta,
+                             on_change=self.journal.save)
+        self.bidder.held = self.journal.load()
+        t = self.fleet.timing
+        self.timing = Timing(bid_deadline_s=t.bid_deadline_s, confirm_deadline_s=t.confirm_deadline_s,
+                             award_retries=t.award_retries)
+        self.live: set[str] = set()
+        self.caps: dict[str, Capabilities] = {}
+        self.orders: dict[str, Order] = {}
+        self.claimed_by: dict[str, str] = {}  # order -> the tenderer this peer believes in
+        self.awarded_seen: dict[str, set[str]] = {}
+        self.tenders: dict[str, OrderTender] = {}
+        self.bad: Counter[tuple[str, str]] = Counter()
+        self._contracts_bytes = encode(self.bidder.contracts())
+        self._next_announce = 0.0
+        self._next_state = 0.0
+        self.transport: Transport | None = None
+
+    # --- wiring -----------------------------------------------------------------------
+
+    def open(self) -> Transport:
+        others = [r.listen for r in self.fleet.robots if r.id != self.me.id]
+        cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
+                          self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
+        tr = Transport(cfg, drop=self.drop, seed=self.seed).__enter__()
+        self.transport = tr
+        f, me = self.fleet.name, self.me.id
+        for key in (keys.inbox(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
+            tr.subscribe(key)
+        tr.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
+        tr.declare_token(keys.alive(f, me))
+        tr.watch_liveliness(keys.alive_all(f))
+        self.live.add(me)
+        self.caps[me] = self._my_caps()
+        return tr
+
+    def close(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+            self.transport = None
+
+    def _my_caps(self) -> Capabilities:
+        return Capabilities(sender=self.me.id, msg_id=self.next_id(), robot=self.me.id,
+                            capabilities=dict(self.me.capabilities), speed=self.me.speed,
+                            position=tuple(self.me.start))
+
+    def _send(self, out: list[Outgoing]) -> None:
+        assert self.transport is not None
+        f = self.fleet.name
+        for dest, target, msg in out:
+            key = {"inbox": keys.inbox, "news": keys.news, "reply": keys.reply}[dest](f, target)
+            self.transport.put(key, encode(msg))
+
+    # --- the loop -----------------------------------------------------------------------
+
+    def step(self, timeout: float = 0.02) -> None:
+        """Handle what arrived (up to a bounded batch), then advance every timer."""
+        assert self.transport is not None
+        now = time.monotonic()
+        if now >= self._next_announce:
+            self.transport.put(keys.caps(self.fleet.name, self.me.id), encode(self._my_caps()))
+            self._next_announce = now + self.fleet.timing.announce_s
+        try:
+            event = self.transport.events.get(timeout=timeout)
+        except queue.Empty:
+            event = None
+        handled = 0
+        while event is not None and handled < 500:
+            self._on_event(event, time.monotonic())
+            handled += 1
+            try:
+                event = self.transport.events.get_nowait()
+            except queue.Empty:
+                event = None
+        now = time.monotonic()
+        live_caps = {r: c for r, c in self.caps.items() if r in self.live}
+        publish_state = now >= self._next_state
+        if publish_state:
+            self._next_state = now + self.STATE_EVERY_S
+        for order_id, tender in self.tenders.items():
+            self._send(tender.tick(now, live_caps, self.caps))
+            if publish_state:
+                self._send([("news", order_id, tender.state())])
+        self._contracts_bytes = encode(self.bidder.contracts())
+
+    def _on_event(self, event: Event, now: float) -> None:
+        if event.kind in ("alive", "gone"):
+            robot = keys.robot_of(event.key)
+            if robot is not None:
+                self._membership(robot, event.kind == "alive", now)
+            return
+        try:
+            msg = decode(event.payload)
+        except WireError as exc:
+            kind, sender = kind_of(event.payload)
+            self.bad[(sender, kind)] += 1
+            if self.bad[(sender, kind)] == 1:
+                log.warning("dropping bad message (%s from %s on %s): %s", kind, sender, event.key, exc)
+            return
+        try:
+            self._dispatch(msg, now)
+        except Exception:  # a role bug must not take the robot down; count and go on
+            self.bad[(msg.sender, type(msg).__name__)] += 1
+            log.exception("handler failed for %s from %s", type(msg).__name__, msg.sender)
+
+    def _membership(self, robot: str, alive: bool, now: float) -> None:
+        if alive:
+            if robot not in self.live:
+                self.live.add(robot)
+                self._next_announce = 0.0  # let the newcomer learn our capabilities
+            return
+        if robot == self.me.id or robot not in self.live:
+            return
+        self.live.discard(robot)
+        log.info("robot %s left", robot)
+        for tender in self.tenders.values():
+            tender.on_robot_lost(robot, now)
+        for order_id, owner in list(self.claimed_by.items()):
+            if owner == robot:
+                self._maybe_take_over(order_id, now)
+
+    def _maybe_take_over(self, order_id: str, now: float) -> None:
+        order = self.orders[order_id]
+        new = tenderer_of(order_id, self.live)
+        self.claimed_by[order_id] = new or ""
+        if new != self.me.id or order_id in self.tenders:
+            return
+        held = self._collect_contracts()
+        log.info("taking over order %s (%d jobs held by live robots)", order_id,
+                 sum(1 for j in order.jobs if j.job_id in held))
+        self.tenders[order_id] = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
+                                                      credit_xi=self.fleet.credit.xi,
+                                                      credit_beta=self.fleet.credit.beta,
+                                                      credit_initial=self.fleet.credit.initial)
+
+    def _collect_contracts(self) -> dict[str, str]:
+        """job -> robot, from every live robot's contracts queryable (and our own list)."""
+        assert self.transport is not None
+        held = {h.job.job_id: self.me.id for h in self.bidder.held}
+        for raw in self.transport.query(keys.contracts_all(self.fleet.name), timeout_s=1.0):
+            try:
+                msg = decode(raw)
+            except WireError:
+                continue
+            if isinstance(msg, Contracts) and msg.robot in self.live:
+                for h in msg.contracts:
+                    held.setdefault(h.job.job_id, msg.robot)
+        return held
+
+    def _dispatch(self, msg: Msg, now: float) -> None:
+        match msg:
+            case Capabilities():
+                self.caps[msg.robot] = msg
+            case Order():
+                self._on_order(msg, now)
+            case CallForBids():
+                if self.claimed_by.get(msg.order_id, msg.tenderer) == msg.tenderer:
+                    reply = self.bidder.on_cfp(msg)
+                    self._send([("reply", msg.order_id, reply)])
+            case Award():
+                rightful = self.claimed_by.get(msg.order_id) in (None, msg.sender)
+                reply = self.bidder.on_award(msg, tenderer_ok=rightful)
+                self._send([("reply", msg.order_id, reply)])
+            case Cancel():
+                if msg.robot == self.me.id:
+                    self.bidder.on_cancel(msg)
+            case OrderState():
+                self.bidder.on_state(msg)
+            case Bid() | NoBid():
+                tender = self.tenders.get(msg.order_id)
+                if tender is not None:
+                    tender.on_answer(msg)
+            case Confirm():
+                tender = self.tenders.get(msg.order_id)
+                if tender is not None:
+                    self._send(tender.on_confirm(msg, now))
+            case Decline():
+                tender = self.tenders.get(msg.order_id)
+                if tender is not None:
+                    tender.on_decline(msg, now)
+            case Awarded():
+                self.awarded_seen.setdefault(msg.order_id, set()).add(msg.job_id)
+                self.bidder.on_awarded(msg)
+            case Result():
+                tender = self.tenders.get(msg.order_id)
+                if tender is not None:
+                    self._send(tender.on_result(msg))
+            case CreditUpdate():
+                if msg.robot == self.me.id:
+                    self.bidder.credit[msg.kind] = msg.credit
+            case _:
+                pass
+
+    def _on_order(self, order: Order, now: float) -> None:
+        if order.order_id in self.orders:
+            return  # duplicate (the feeder repeats until the order is taken)
+        self.orders[order.order_id] = order
+        tenderer = tenderer_of(order.order_id, self.live)
+        self.claimed_by[order.order_id] = tenderer or ""
+        if tenderer == self.me.id:
+            log.info("tendering order %s (%d jobs)", order.order_id, len(order.jobs))
+            self.tenders[order.order_id] = OrderTender(order=order, me=self.me.id, next_id=self.next_id,
+                                                       timing=self.timing, credit_xi=self.fleet.credit.xi,
+                                                       credit_beta=self.fleet.credit.beta,
+                                                       credit_initial=self.fleet.credit.initial)
+
+    def run(self, stop: object | None = None, max_s: float | None = None) -> None:
+        """Run until ``stop.is_set()`` (a threading/multiprocessing Event) or ``max_s``."""
+        t0 = time.monotonic()
+        self.open()
+        try:
+            while not (stop is not None and stop.is_set()):  # type: ignore[attr-defined]
+                if max_s is not None and time.monotonic() - t0 > max_s:
+                    break
+                self.step()
+        finally:
+            self.close()
