@@ -78,6 +78,8 @@ class OrderTender:
     credit: dict[tuple[str, str], float] = field(default_factory=dict)  # (robot, kind) -> CrV
     awards: int = 0
     messages_out: int = 0
+    cfp: CallForBids | None = None
+    resend_at: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.pool and not self.assigned:
@@ -100,6 +102,12 @@ class OrderTender:
             self.expected &= set(live)  # a bidder that left will not answer
             if self.expected <= set(self.answers) or now >= self.deadline:
                 out += self._close_round(now, live)
+            elif now >= self.resend_at and self.cfp is not None:
+                # the silent ones may have lost the call (or their answer): ask again;
+                # a bidder answers a repeated call from its bid pool, unchanged
+                silent = sorted(self.expected - set(self.answers))
+                out += [("inbox", r, self.cfp) for r in silent]
+                self.resend_at = now + self.timing.bid_deadline_s / 3
         elif self.phase == "awarding" and now >= self.deadline:
             out += self._award_timeout(now, live)
         if self.phase == "idle" and now >= self.deadline:
@@ -129,6 +137,7 @@ class OrderTender:
         self.deadline = now + self.timing.bid_deadline_s
         cfp = CallForBids(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
                           tenderer=self.me, pool=list(self.pool.values()))
+        self.cfp, self.resend_at = cfp, now + self.timing.bid_deadline_s / 3
         return [("inbox", r, cfp) for r in sorted(eligible)]
 
     def _close_round(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:

@@ -1,0 +1,99 @@
+"""`tendernet negotiate` and fleets of agent processes, over real Zenoh sessions."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+from agent.catalog import load_instance
+from agent.planner import PlanOptions, plan_instance
+from agent.roles.election import tenderer_of
+from agent.runtime.negotiate import allocate_wave, holders, jobs_of
+from protocol import keys
+from protocol.instance import decode_plan
+from protocol.messages import Order
+
+pytestmark = pytest.mark.slow
+
+
+def test_negotiate_fig10_matches_the_in_process_plan():
+    inst = load_instance("paper-fig10")
+    res = subprocess.run([sys.executable, "-m", "agent.cli", "negotiate", "paper-fig10", "--json"],
+                         capture_output=True, text=True, timeout=180)
+    assert res.returncode == 0, res.stderr
+    plan = decode_plan(res.stdout.encode(), inst)  # each task exactly once
+    assert plan.method == "runtime-aga-cnp"
+    in_process = min(plan_instance(inst, "aga-cnp", s, PlanOptions(paper_only=True))[0].total_distance
+                     for s in range(3))
+    assert plan.total_distance <= in_process * 1.02
+
+
+def test_sec41_respects_capabilities_over_the_wire():
+    inst = load_instance("paper-sec41")
+    res = subprocess.run([sys.executable, "-m", "agent.cli", "negotiate", "paper-sec41", "--json"],
+                         capture_output=True, text=True, timeout=180)
+    assert res.returncode == 0, res.stderr
+    plan = json.loads(res.stdout)
+    kinds = {t.id: t.kind for t in inst.tasks}
+    for rid, route in plan["routes"].items():
+        for tid in route:
+            assert kinds[tid] != ("load" if rid.startswith("qiz") else "unload"), (rid, tid)
+    assert sorted(t for r in plan["routes"].values() for t in r) == sorted(kinds)
+
+
+def _allocate(obs, fleet, inst, order_id="wave0"):
+    jobs = jobs_of(inst, 0)
+    order = Order(sender="feeder", msg_id=obs.next_id(), order_id=order_id, jobs=jobs)
+    return order, allocate_wave(obs, order, {j.job_id for j in jobs}, 60.0, fleet)
+
+
+def _wait_single_holders(obs, expected: set[str], alive: set[str], timeout_s: float = 40.0):
+    deadline = time.monotonic() + timeout_s
+    held = {}
+    while time.monotonic() < deadline:
+        contracts = obs.contracts()
+        held = holders(contracts)
+        if set(contracts) <= alive and all(len(held.get(j, [])) == 1 for j in expected):
+            return held
+        time.sleep(0.2)
+    raise AssertionError(f"not every job held exactly once: {held}")
+
+
+@pytest.mark.parametrize("victim_role", ["contractor", "tenderer"])
+def test_sigkill_reassigns_the_victim_s_jobs(running_fleet, victim_role):
+    inst = load_instance("paper-fig11")  # 4 robots
+    fleet, obs = running_fleet(inst)
+    everyone = {r.id for r in inst.robots}
+    tenderer = tenderer_of("wave0", everyone)
+    _, contracts = _allocate(obs, fleet, inst)
+    if victim_role == "tenderer":
+        victim = tenderer
+    else:
+        victim = max((r for r in contracts if r != tenderer), key=lambda r: len(contracts[r].contracts))
+    victim_jobs = [h.job.job_id for h in contracts[victim].contracts]
+    assert victim_jobs, "the victim should hold jobs for the test to mean anything"
+    fleet.kill(victim)
+    alive = everyone - {victim}
+    held = _wait_single_holders(obs, {j.job_id for j in jobs_of(inst, 0)}, alive)
+    assert all(held[j][0] in alive for j in victim_jobs)
+    assert not fleet.dead().keys() - {victim}
+
+
+def test_garbage_on_the_wire_does_not_crash_an_agent(running_fleet):
+    inst = load_instance("paper-fig10")
+    fleet, obs = running_fleet(inst)
+    f = fleet.config.name
+    for k in range(50):  # hostile and garbled messages on every key the agents listen to
+        for key in (keys.inbox(f, "Robot1"), keys.order(f, "bad"), keys.news(f, "x"), keys.reply(f, "x"),
+                    keys.caps(f, "Robot2")):
+            obs.transport.put(key, bytes([k % 256]) * (k + 1))
+    _, contracts = _allocate(obs, fleet, inst)
+    assert sum(len(c.contracts) for c in contracts.values()) == len(inst.tasks)
+    assert not fleet.dead()
+    log = (fleet.workdir / "Robot1.log").read_text()
+    assert "dropping bad message" in log
+    assert log.count("dropping bad message") < 20  # once per sender and kind, not per message
