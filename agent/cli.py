@@ -261,6 +261,101 @@ def negotiate(
     out.print(f"total distance {plan.total_distance:.3f}   makespan {plan.makespan:.3f}   wall {plan.wall_s:.1f} s")
 
 
+def _fleet_file(path: Path):
+    from agent.runtime.config import load_fleet
+
+    return load_fleet(path)
+
+
+@app.command()
+def up(
+    fleet_file: Annotated[Path, typer.Argument(help="Fleet file (TOML or JSON), e.g. deploy/fleets/paper-fig10.toml.")],
+    orders: Annotated[str | None, typer.Option(help="Also act as order source: submit this instance's tasks.")] = None,
+    logs: Annotated[Path | None, typer.Option(help="Log directory (default .tendernet/<fleet>/logs).")] = None,
+    drop: Annotated[float, typer.Option(help="Fault injection in every agent.", callback=_probability)] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the agents.")] = 0,
+) -> None:
+    """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
+    from agent.catalog import load_instance
+    from agent.runtime.fleetctl import run_up, state_dir
+
+    cfg = _fleet_file(fleet_file)
+    inst = load_instance(orders) if orders else None
+    logdir = logs or state_dir(cfg.name) / "logs"
+    code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed)
+    raise typer.Exit(code)
+
+
+@app.command()
+def order(
+    fleet_file: Annotated[Path, typer.Option("--config", help="The running fleet's file.")],
+    instance: Annotated[str, typer.Argument(help="Instance file or shipped name whose tasks to submit.")],
+    order_id: Annotated[str, typer.Option("--id", help="Order id (one order per wave: ID, ID-w1, ...).")] = "order1",
+    wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
+) -> None:
+    """Submit orders to a running fleet and wait until they are allocated."""
+    from agent.catalog import load_instance
+    from agent.runtime.fleetctl import submit_orders
+    from agent.runtime.negotiate import NegotiationError
+
+    cfg = _fleet_file(fleet_file)
+    try:
+        held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m))
+    except (RuntimeError, NegotiationError) as exc:
+        err.print(f"tendernet: error: {exc}", highlight=False, markup=False)
+        raise typer.Exit(1) from None
+    for job, robots in sorted(held.items()):
+        out.print(f"{job:>16s} -> {', '.join(robots)}", highlight=False)
+
+
+@app.command()
+def status(
+    fleet: Annotated[str, typer.Option(help="Fleet name.")],
+    fleet_file: Annotated[Path, typer.Option("--config", help="The fleet's file (for its endpoints).")],
+) -> None:
+    """Live robots, their task lists and credit, and the open tenders."""
+    from agent.runtime.fleetctl import fleet_status
+
+    cfg = _fleet_file(fleet_file)
+    if cfg.name != fleet:
+        raise typer.BadParameter(f"the fleet file is for fleet {cfg.name!r}, not {fleet!r}", param_hint="--fleet")
+    contracts, states = fleet_status(cfg)
+    table = Table(title=f"fleet {cfg.name}: {len(contracts)} of {len(cfg.robots)} robots live")
+    for col in ("robot", "tenders", "credit", "task list"):
+        table.add_column(col)
+    for r in cfg.robots:
+        c = contracts.get(r.id)
+        if c is None:
+            table.add_row(r.id, "-", "-", "(not live)")
+            continue
+        credit = " ".join(f"{k}={v:g}" for k, v in sorted(c.credit.items())) or "initial"
+        table.add_row(r.id, " ".join(c.tendering) or "-", credit,
+                      " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-")
+    out.print(table)
+    for st in states:
+        out.print(f"order {st.order_id}: tenderer {st.tenderer}, {len(st.assigned)} awarded, "
+                  f"{len(st.pool)} in the pool, {len(st.unassignable)} unassignable")
+
+
+@app.command()
+def logs(
+    fleet: Annotated[str, typer.Option(help="Fleet name (logs under .tendernet/<fleet>/logs).")],
+    logdir: Annotated[Path | None, typer.Option("--dir", help="Log directory, if not the default.")] = None,
+    follow: Annotated[bool, typer.Option("--follow", "-f", help="Keep printing new lines.")] = False,
+) -> None:
+    """Print (and follow) the fleet's log files, each line prefixed by its robot."""
+    from agent.runtime.fleetctl import follow_logs, state_dir
+
+    try:
+        for line in follow_logs(logdir or state_dir(fleet) / "logs", follow):
+            out.print(line, highlight=False, markup=False, soft_wrap=True)
+    except FileNotFoundError as exc:
+        err.print(f"tendernet: error: {exc}", highlight=False, markup=False)
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        return
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console entry point: runs the app and turns user mistakes into one-line errors."""
     command = typer.main.get_command(app)

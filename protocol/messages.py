@@ -191,6 +191,8 @@ class Contracts(Msg, frozen=True, tag="contracts"):
 
     robot: Id
     contracts: list[HeldContract]
+    credit: dict[Id, NonNegative] = {}  # this robot's credit per task kind, as last announced
+    tendering: list[Id] = []  # orders this robot is the tenderer of
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded

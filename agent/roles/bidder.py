@@ -199,8 +199,9 @@ class Bidder:
             return True
         return False
 
-    def contracts(self) -> Contracts:
-        return Contracts(sender=self.robot.id, msg_id=self.next_id(), robot=self.robot.id, contracts=list(self.held))
+    def contracts(self, tendering: list[str] | None = None) -> Contracts:
+        return Contracts(sender=self.robot.id, msg_id=self.next_id(), robot=self.robot.id, contracts=list(self.held),
+                         credit=dict(self.credit), tendering=list(tendering or []))
 
     def forget_order(self, order_id: str) -> None:
         self._pools.pop(order_id, None)

@@ -80,6 +80,8 @@ class OrderTender:
     messages_out: int = 0
     cfp: CallForBids | None = None
     resend_at: float = 0.0
+    opened_at: float = 0.0
+    latencies: list[float] = field(default_factory=list)  # round opened -> award confirmed, s
 
     def __post_init__(self) -> None:
         if not self.pool and not self.assigned:
@@ -137,7 +139,7 @@ class OrderTender:
         self.deadline = now + self.timing.bid_deadline_s
         cfp = CallForBids(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
                           tenderer=self.me, pool=list(self.pool.values()))
-        self.cfp, self.resend_at = cfp, now + self.timing.bid_deadline_s / 3
+        self.cfp, self.resend_at, self.opened_at = cfp, now + self.timing.bid_deadline_s / 3, now
         return [("inbox", r, cfp) for r in sorted(eligible)]
 
     def _close_round(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
@@ -198,6 +200,7 @@ class OrderTender:
             del self.pool[msg.job_id]
             self.pending, self.phase, self.deadline = None, "idle", now
             self.awards += 1
+            self.latencies.append(now - self.opened_at)
             news = Awarded(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
                            job_id=msg.job_id, robot=msg.robot)
             self.messages_out += 1

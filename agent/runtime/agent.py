@@ -113,6 +113,7 @@ class Agent:
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
         self._next_state = 0.0
+        self._snapshot: tuple = ()
         self.transport: Transport | None = None
 
     # --- wiring -----------------------------------------------------------------------
@@ -135,8 +136,19 @@ class Agent:
 
     def close(self) -> None:
         if self.transport is not None:
+            self.report()
             self.transport.close()
             self.transport = None
+
+    def report(self) -> None:
+        """One summary line per tendered order and one for the transport (read by the benchmarks)."""
+        for order_id, t in self.tenders.items():
+            lat = np.array(t.latencies) if t.latencies else np.zeros(1)
+            log.info("STATS order=%s awards=%d rounds=%d messages=%d latency_p50=%.4f latency_p99=%.4f",
+                     order_id, t.awards, t.round, t.messages_out, np.percentile(lat, 50), np.percentile(lat, 99))
+        if self.transport is not None:
+            bad = sum(self.bad.values())
+            log.info("STATS transport sent=%d dropped=%d bad_in=%d", self.transport.sent, self.transport.dropped, bad)
 
     def _my_caps(self) -> Capabilities:
         return Capabilities(sender=self.me.id, msg_id=self.next_id(), robot=self.me.id,
@@ -180,7 +192,10 @@ class Agent:
             self._send(tender.tick(now, live_caps, self.caps))
             if publish_state:
                 self._send([("news", order_id, tender.state())])
-        self._contracts_bytes = encode(self.bidder.contracts())
+        snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())))
+        if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
+            self._snapshot = snapshot
+            self._contracts_bytes = encode(self.bidder.contracts(sorted(self.tenders)))
 
     def _on_event(self, event: Event, now: float) -> None:
         if event.kind in ("alive", "gone"):

@@ -160,12 +160,13 @@ class Observer:
         self.transport.put(keys.order(self.config.name, order.order_id), encode(order))
 
 
-def holders(contracts: dict[str, Contracts]) -> dict[str, list[str]]:
-    """job -> robots holding it."""
+def holders(contracts: dict[str, Contracts], order_id: str | None = None) -> dict[str, list[str]]:
+    """job -> robots holding it, for one order (job ids are unique within an order only)."""
     out: dict[str, list[str]] = {}
     for robot, c in contracts.items():
         for h in c.contracts:
-            out.setdefault(h.job.job_id, []).append(robot)
+            if order_id is None or h.order_id == order_id:
+                out.setdefault(h.job.job_id, []).append(robot)
     return out
 
 
@@ -182,11 +183,11 @@ def allocate_wave(obs: Observer, order: Order, expected: set[str], timeout_s: fl
             obs.submit(order)
             next_send = now + resend_s
         contracts = obs.contracts()
-        held = holders(contracts)
+        held = holders(contracts, order.order_id)
         if all(len(held.get(j, [])) == 1 for j in expected):
             return contracts
         time.sleep(0.1)
-    held = holders(obs.contracts())
+    held = holders(obs.contracts(), order.order_id)
     missing = sorted(j for j in expected if len(held.get(j, [])) != 1)
     raise NegotiationError(f"order {order.order_id}: not allocated after {timeout_s:.0f}s "
                            f"({len(missing)} jobs without exactly one holder: {', '.join(missing[:8])})")

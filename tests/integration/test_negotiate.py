@@ -56,7 +56,7 @@ def _wait_single_holders(obs, expected: set[str], alive: set[str], timeout_s: fl
     held = {}
     while time.monotonic() < deadline:
         contracts = obs.contracts()
-        held = holders(contracts)
+        held = holders(contracts, "wave0")
         if set(contracts) <= alive and all(len(held.get(j, [])) == 1 for j in expected):
             return held
         time.sleep(0.2)
