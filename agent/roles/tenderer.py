@@ -81,6 +81,7 @@ class OrderTender:
     cfp: CallForBids | None = None
     resend_at: float = 0.0
     opened_at: float = 0.0
+    changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
     latencies: list[float] = field(default_factory=list)  # round opened -> award confirmed, s
 
     def __post_init__(self) -> None:
@@ -183,6 +184,10 @@ class OrderTender:
 
     # --- what arrives ---------------------------------------------------------------------
 
+    def state_worth_repeating(self, now: float, quiet_s: float = 10.0) -> bool:
+        """Repeat the state while the order is open and for ``quiet_s`` after its last change."""
+        return not self.allocated() or now - self.changed_at < quiet_s
+
     def state(self) -> OrderState:
         return OrderState(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, tenderer=self.me,
                           assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable))
@@ -201,6 +206,7 @@ class OrderTender:
             self.pending, self.phase, self.deadline = None, "idle", now
             self.awards += 1
             self.latencies.append(now - self.opened_at)
+            self.changed_at = now
             news = Awarded(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
                            job_id=msg.job_id, robot=msg.robot)
             self.messages_out += 1
@@ -227,6 +233,7 @@ class OrderTender:
         if self.pool and self.phase == "done":
             self.phase = "idle"
         self.deadline = min(self.deadline, now)
+        self.changed_at = now
 
     def on_result(self, msg: Result) -> list[Outgoing]:
         """Execution feedback: formula (7) for the contractor and the job's kind."""

@@ -190,7 +190,7 @@ class Agent:
             self._next_state = now + self.STATE_EVERY_S
         for order_id, tender in self.tenders.items():
             self._send(tender.tick(now, live_caps, self.caps))
-            if publish_state:
+            if publish_state and tender.state_worth_repeating(now):
                 self._send([("news", order_id, tender.state())])
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())))
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
@@ -222,6 +222,8 @@ class Agent:
             if robot not in self.live:
                 self.live.add(robot)
                 self._next_announce = 0.0  # let the newcomer learn our capabilities
+                for tender in self.tenders.values():  # and the truth about our orders: a
+                    tender.changed_at = now  # restarted robot drops what is no longer its own
             return
         if robot == self.me.id or robot not in self.live:
             return

@@ -97,3 +97,21 @@ def test_garbage_on_the_wire_does_not_crash_an_agent(running_fleet):
     log = (fleet.workdir / "Robot1.log").read_text()
     assert "dropping bad message" in log
     assert log.count("dropping bad message") < 20  # once per sender and kind, not per message
+
+
+def test_a_restarted_agent_resumes_from_its_journal_without_duplicates(running_fleet):
+    inst = load_instance("paper-fig11")
+    fleet, obs = running_fleet(inst)
+    everyone = {r.id for r in inst.robots}
+    tenderer = tenderer_of("wave0", everyone)
+    _, contracts = _allocate(obs, fleet, inst)
+    victim = max((r for r in contracts if r != tenderer), key=lambda r: len(contracts[r].contracts))
+    journal = fleet.workdir / f"{victim}.journal.json"
+    assert journal.exists() and json.loads(journal.read_text())  # it journaled what it confirmed
+    fleet.kill(victim)
+    expected = {j.job_id for j in jobs_of(inst, 0)}
+    _wait_single_holders(obs, expected, everyone - {victim})  # re-tendered to the others
+    fleet.start_one(victim, k=list(everyone).index(victim))  # restart: it reloads its journal
+    obs.wait_for({victim}, timeout_s=30.0, fleet=fleet)
+    time.sleep(3.0)  # long enough for the tenderer's state to reach it
+    _wait_single_holders(obs, expected, everyone)  # what it held went back: nothing held twice
