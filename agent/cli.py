@@ -261,6 +261,28 @@ def negotiate(
     out.print(f"total distance {plan.total_distance:.3f}   makespan {plan.makespan:.3f}   wall {plan.wall_s:.1f} s")
 
 
+@app.command("bench-fleet")
+def bench_fleet_cmd(
+    robots: Annotated[int, typer.Option(help="Agent processes.", callback=_positive)] = 10,
+    tasks: Annotated[int, typer.Option(help="Tasks in the one order.", callback=_positive)] = 200,
+    seed: Annotated[int, typer.Option(help="Seed of the instance and the agents.")] = 1,
+    drop: Annotated[float, typer.Option(help="Fault injection in every agent.", callback=_probability)] = 0.0,
+) -> None:
+    """Measure the runtime: N agent processes allocating T tasks over Zenoh on loopback."""
+    from dataclasses import asdict
+
+    from agent.bench.fleet import bench_fleet
+
+    with err.status(f"{robots} agents negotiating {tasks} tasks ..."):
+        res = bench_fleet(robots, tasks, seed, drop)
+    table = Table(title=f"tendernet bench-fleet: {robots} agents x {tasks} tasks (seed {seed}, drop {drop:g})")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for key, value in asdict(res).items():
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    out.print(table)
+
+
 def _fleet_file(path: Path):
     from agent.runtime.config import load_fleet
 
