@@ -198,7 +198,9 @@ def _retender(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n:
               rng: np.random.Generator, size: int) -> list[list[int]]:
     """Hand a cluster of contracts back to the pool and re-award each by cheapest insertion."""
     tasks = [t for r in routes for t in r]
-    n_out = int(min(len(tasks) - 1, max(2, rng.integers(2, max(3, len(tasks) // 6) + 1))))
+    # small clusters most of the time, now and then a third of the fleet's contracts
+    cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
+    n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
     seed = tasks[int(rng.integers(len(tasks)))]
     order = np.argsort(d[seed, np.array(tasks)])
     released = [tasks[i] for i in order[:n_out]]
