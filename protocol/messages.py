@@ -141,6 +141,8 @@ class OrderState(Msg, frozen=True, tag="state"):
     assigned: dict[Id, Id]  # job -> robot
     pool: list[Id]  # jobs still being tendered
     unassignable: list[Id] = []
+    settled: bool = False  # allocated and improved: this plan stands unless a robot is lost
+    pending: dict[Id, Id] = {}  # job -> robot an award is out to (it may hold it already)
 
 
 class Cancel(Msg, frozen=True, tag="cancel"):

@@ -55,7 +55,8 @@ class FleetBench:
     rounds: int
 
 
-def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float = 0.0) -> FleetBench:
+def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float = 0.0,
+                keep_logs: Path | None = None) -> FleetBench:
     inst = random_instance(robots, tasks, seed)
     timing = TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5, award_retries=4)
     with tempfile.TemporaryDirectory(prefix="tendernet-bench-") as tmp:
@@ -81,12 +82,16 @@ def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float =
                 jobs = jobs_of(inst, 0)
                 order = Order(sender="feeder", msg_id=obs.next_id(), order_id="bench", jobs=jobs)
                 t0 = time.monotonic()
-                contracts = allocate_wave(obs, order, {j.job_id for j in jobs}, 600.0, fleet)
+                contracts = allocate_wave(obs, order, {j.job_id for j in jobs}, 180.0, fleet)
                 allocate_s = time.monotonic() - t0
                 plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp", seed, allocate_s)
         finally:
             done.set()
             fleet.stop(timeout_s=10.0)
+            if keep_logs is not None:
+                keep_logs.mkdir(parents=True, exist_ok=True)
+                for log in workdir.glob("*.log"):
+                    (keep_logs / log.name).write_bytes(log.read_bytes())
         logs = "\n".join(p.read_text(errors="replace") for p in workdir.glob("*.log"))
     order_stats = _STATS_ORDER.findall(logs)
     sent = sum(int(s) for s, _ in _STATS_SENT.findall(logs))

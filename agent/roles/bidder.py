@@ -17,7 +17,7 @@ import numpy as np
 
 from agent.planning.auction import AuctionParams, BidPool, price_pool
 from agent.planning.distance import Metric, distance_matrix
-from agent.planning.ga import GAParams
+from agent.planning.ga import GAParams, order_tasks
 from agent.planning.route import route_cost
 from protocol.messages import (
     Award,
@@ -175,11 +175,12 @@ class Bidder:
     def on_state(self, state: OrderState) -> bool:
         """Drop jobs of this order that the tenderer's state gives to another robot.
 
-        Only an explicit other holder counts: a job still in the state's pool may be one
-        this robot just confirmed, whose confirmation is on its way.
+        Only an explicit other holder counts: a job still in the state's pool, or one whose
+        award is out to this robot, may be one it just confirmed, the confirmation on its way.
         """
+        me = self.robot.id
         stale = [h.job.job_id for h in self.held if h.order_id == state.order_id
-                 and state.assigned.get(h.job.job_id, self.robot.id) != self.robot.id]
+                 and state.assigned.get(h.job.job_id, me) != me and state.pending.get(h.job.job_id) != me]
         changed = False
         for job_id in stale:
             changed |= self.on_cancel(Cancel(sender=state.sender, msg_id=state.msg_id, order_id=state.order_id,
@@ -195,9 +196,21 @@ class Bidder:
         if keep_head:
             self.executing = 0
         if len(self.held) != before:
+            self._reorder()
             self._changed()
             return True
         return False
+
+    def _reorder(self) -> None:
+        """After a job left, let the GA re-order what remains (seeded with the current order)."""
+        h = len(self.held)
+        if h - self.executing < 3:
+            return
+        dist = distance_matrix(self._points([]), metric=self.metric)
+        anchor, _, pending, _ = self._list_state(dist)
+        res = order_tasks(dist, np.array([anchor]), pending[None, :], self.rng, self.ga)
+        head = self.held[: self.executing]
+        self.held = head + [self.held[int(node) - 1] for node in res.orders[0]]
 
     def contracts(self, tendering: list[str] | None = None) -> Contracts:
         return Contracts(sender=self.robot.id, msg_id=self.next_id(), robot=self.robot.id, contracts=list(self.held),

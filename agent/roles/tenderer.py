@@ -80,20 +80,34 @@ class OrderTender:
     messages_out: int = 0
     cfp: CallForBids | None = None
     resend_at: float = 0.0
+    transfers: list[tuple[str, str, str]] = field(default_factory=list)  # (job, from, to) still to do
+    transfer_from: str | None = None  # the holder a pending award would take the job from
+    improved: bool = False  # the improvement step ran (once per order)
     opened_at: float = 0.0
     changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
     latencies: list[float] = field(default_factory=list)  # round opened -> award confirmed, s
 
     def __post_init__(self) -> None:
+        self.jobs: dict[str, JobSpec] = {j.job_id: j for j in self.order.jobs}
         if not self.pool and not self.assigned:
-            self.pool = {j.job_id: j for j in self.order.jobs}
-
-    @property
-    def jobs(self) -> dict[str, JobSpec]:
-        return {j.job_id: j for j in self.order.jobs}
+            self.pool = dict(self.jobs)
 
     def allocated(self) -> bool:
         return not self.pool and self.pending is None
+
+    def settled(self) -> bool:
+        """Allocated and done improving: the plan will not change unless a robot is lost."""
+        return self.allocated() and not self.transfers and self.improved
+
+    def wants_improvement(self) -> bool:
+        return self.allocated() and not self.improved and bool(self.assigned)
+
+    def start_transfers(self, transfers: list[tuple[str, str, str]], now: float) -> None:
+        """The improvement step's moves (see :mod:`agent.roles.improve`), done one at a time."""
+        self.improved = True
+        self.transfers = [t for t in transfers if self.assigned.get(t[0]) == t[1]]
+        self.deadline = min(self.deadline, now)
+        self.changed_at = now
 
     # --- the round machine --------------------------------------------------------------
 
@@ -113,6 +127,8 @@ class OrderTender:
                 self.resend_at = now + self.timing.bid_deadline_s / 3
         elif self.phase == "awarding" and now >= self.deadline:
             out += self._award_timeout(now, live)
+        if self.phase in ("idle", "done") and now >= self.deadline and not self.pool and self.transfers:
+            out += self._next_transfer(now, live)
         if self.phase == "idle" and now >= self.deadline:
             out += self._open_round(now, live, live if known is None else known)
         self.messages_out += len(out)
@@ -159,13 +175,22 @@ class OrderTender:
         self.pending, self.tries = (win.job_id, win.robot), 0
         return self._send_award(now)
 
+    def _next_transfer(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
+        while self.transfers:
+            job_id, old, new = self.transfers.pop(0)
+            if self.assigned.get(job_id) == old and new in live and old in live:
+                self.pending, self.transfer_from, self.tries = (job_id, new), old, 0
+                return self._send_award(now)
+        self.phase = "done" if not self.pool else "idle"
+        return []
+
     def _send_award(self, now: float) -> list[Outgoing]:
         assert self.pending is not None
         job_id, robot = self.pending
         self.phase, self.tries = "awarding", self.tries + 1
         self.deadline = now + self.timing.confirm_deadline_s
         award = Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
-                      robot=robot, job=self.pool[job_id])
+                      robot=robot, job=self.jobs[job_id])
         return [("inbox", robot, award)]
 
     def _award_timeout(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
@@ -174,7 +199,7 @@ class OrderTender:
         if robot in live and self.tries < self.timing.award_retries:
             return self._send_award(now)
         self._strike(job_id, robot)
-        self.pending, self.phase, self.deadline = None, "idle", now
+        self.pending, self.transfer_from, self.phase, self.deadline = None, None, "idle", now
         # it may have confirmed into a lost message: make sure it lets the job go
         return [("inbox", robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
                                         job_id=job_id, robot=robot))]
@@ -190,7 +215,8 @@ class OrderTender:
 
     def state(self) -> OrderState:
         return OrderState(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, tenderer=self.me,
-                          assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable))
+                          assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable),
+                          settled=self.settled(), pending=dict([self.pending]) if self.pending else {})
 
     def on_answer(self, msg: Bid | NoBid) -> None:
         if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:
@@ -202,15 +228,23 @@ class OrderTender:
             return []
         if self.pending == (msg.job_id, msg.robot):
             self.assigned[msg.job_id] = msg.robot
-            del self.pool[msg.job_id]
+            out: list[Outgoing] = []
+            if self.transfer_from is not None:  # the new holder confirmed: the old one lets go
+                out.append(("inbox", self.transfer_from, Cancel(
+                    sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, job_id=msg.job_id,
+                    robot=self.transfer_from)))
+                self.transfer_from = None
+            else:
+                del self.pool[msg.job_id]
+                self.awards += 1
+                self.latencies.append(now - self.opened_at)
             self.pending, self.phase, self.deadline = None, "idle", now
-            self.awards += 1
-            self.latencies.append(now - self.opened_at)
             self.changed_at = now
-            news = Awarded(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
-                           job_id=msg.job_id, robot=msg.robot)
-            self.messages_out += 1
-            return [("news", self.order.order_id, news)]
+            out.append(("news", self.order.order_id, Awarded(
+                sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
+                job_id=msg.job_id, robot=msg.robot)))
+            self.messages_out += len(out)
+            return out
         # A late confirmation of an award that timed out: the job is someone else's now,
         # or back in the pool; either way this robot must not keep it.
         self.messages_out += 1
@@ -220,7 +254,7 @@ class OrderTender:
     def on_decline(self, msg: Decline, now: float) -> None:
         if self.pending == (msg.job_id, msg.robot):
             self._strike(msg.job_id, msg.robot)
-            self.pending, self.phase, self.deadline = None, "idle", now
+            self.pending, self.transfer_from, self.phase, self.deadline = None, None, "idle", now
 
     def on_robot_lost(self, robot: str, now: float) -> None:
         """Liveliness token gone: its unfinished jobs of this order are tendered again."""
@@ -228,8 +262,9 @@ class OrderTender:
             if owner == robot and job_id not in self.completed:
                 del self.assigned[job_id]
                 self.pool[job_id] = self.jobs[job_id]
-        if self.pending is not None and self.pending[1] == robot:
-            self.pending, self.phase = None, "idle"
+        if self.pending is not None and (self.pending[1] == robot or self.transfer_from == robot):
+            self.pending, self.transfer_from, self.phase = None, None, "idle"
+        self.transfers = [t for t in self.transfers if robot not in (t[1], t[2])]
         if self.pool and self.phase == "done":
             self.phase = "idle"
         self.deadline = min(self.deadline, now)

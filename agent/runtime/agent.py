@@ -23,6 +23,7 @@ import numpy as np
 from agent.planning.ga import GAParams
 from agent.roles.bidder import Bidder, RobotSpec
 from agent.roles.election import tenderer_of
+from agent.roles.improve import plan_transfers
 from agent.roles.tenderer import OrderTender, Outgoing, Timing
 from agent.runtime.config import FleetConfig
 from agent.runtime.transport import Event, Transport, peer_config
@@ -190,6 +191,8 @@ class Agent:
             self._next_state = now + self.STATE_EVERY_S
         for order_id, tender in self.tenders.items():
             self._send(tender.tick(now, live_caps, self.caps))
+            if tender.wants_improvement():
+                self._improve(order_id, tender, live_caps, now)
             if publish_state and tender.state_worth_repeating(now):
                 self._send([("news", order_id, tender.state())])
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())))
@@ -248,6 +251,26 @@ class Agent:
                                                       credit_xi=self.fleet.credit.xi,
                                                       credit_beta=self.fleet.credit.beta,
                                                       credit_initial=self.fleet.credit.initial)
+
+    def _improve(self, order_id: str, tender: OrderTender, live_caps: dict[str, Capabilities], now: float) -> None:
+        """The improvement step for an allocated order: transfers between robots (roles/improve.py)."""
+        assert self.transport is not None
+        lists: dict[str, Contracts] = {self.me.id: self.bidder.contracts()}
+        for raw in self.transport.query(keys.contracts_all(self.fleet.name), timeout_s=1.0):
+            try:
+                msg = decode(raw)
+            except WireError:
+                continue
+            if isinstance(msg, Contracts) and msg.robot in self.live:
+                lists[msg.robot] = msg
+        if set(lists) < set(live_caps):  # somebody did not answer: leave the plan as it is
+            tender.start_transfers([], now)
+            return
+        t0 = time.monotonic()
+        transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng)
+        log.info("order %s: improvement step proposes %d transfers (%.2f s)", order_id, len(transfers),
+                 time.monotonic() - t0)
+        tender.start_transfers(transfers, time.monotonic())
 
     def _collect_contracts(self) -> dict[str, str]:
         """job -> robot, from every live robot's contracts queryable (and our own list)."""

@@ -15,7 +15,6 @@ from pathlib import Path
 
 from agent.runtime.config import FleetConfig
 from agent.runtime.negotiate import Fleet, Observer, allocate_wave, holders, jobs_of
-from protocol import keys
 from protocol.instance import Instance
 from protocol.messages import Contracts, Order, OrderState, WireError, decode
 
@@ -89,7 +88,6 @@ def fleet_status(config: FleetConfig, listen_s: float = 1.5) -> tuple[dict[str, 
     """What every live robot holds, and the open tenders' last published state."""
     with Observer(config) as obs:
         states: dict[str, OrderState] = {}
-        obs.transport.subscribe(keys.news_all(config.name))
         deadline = time.monotonic() + listen_s  # tenderers repeat their state every second
         while time.monotonic() < deadline:
             try:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import queue
 import signal
 import socket
 import subprocess
@@ -27,7 +28,7 @@ from agent.runtime.config import FleetConfig, RobotEntry, TimingSettings, ZenohS
 from agent.runtime.transport import Transport, peer_config
 from protocol import keys
 from protocol.instance import Instance, Plan
-from protocol.messages import Contracts, JobSpec, Order, WireError, decode, encode
+from protocol.messages import Contracts, JobSpec, Order, OrderState, WireError, decode, encode
 
 
 class NegotiationError(RuntimeError):
@@ -114,10 +115,31 @@ class Observer:
         cfg = peer_config([], [r.listen for r in config.robots] + config.zenoh.connect, config.zenoh.lease_ms)
         self.transport = Transport(cfg)
         self._n = 0
+        self.states: dict[str, OrderState] = {}
 
     def __enter__(self) -> Observer:
         self.transport.__enter__()
+        self.transport.subscribe(keys.news_all(self.config.name))
         return self
+
+    def drain(self) -> None:
+        """Take the tenderers' order states off the queue (the latest per order wins)."""
+        while True:
+            try:
+                event = self.transport.events.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                msg = decode(event.payload)
+            except WireError:
+                continue
+            if isinstance(msg, OrderState):
+                self.states[msg.order_id] = msg
+
+    def settled(self, order_id: str) -> bool:
+        self.drain()
+        state = self.states.get(order_id)
+        return state is not None and state.settled
 
     def __exit__(self, *exc: object) -> None:
         self.transport.close()
@@ -171,8 +193,9 @@ def holders(contracts: dict[str, Contracts], order_id: str | None = None) -> dic
 
 
 def allocate_wave(obs: Observer, order: Order, expected: set[str], timeout_s: float,
-                  fleet: Fleet | None = None, resend_s: float = 1.0) -> dict[str, Contracts]:
-    """Submit an order (again every ``resend_s``) until each expected job has exactly one holder."""
+                  fleet: Fleet | None = None, resend_s: float = 1.0, settled: bool = True) -> dict[str, Contracts]:
+    """Submit an order (again every ``resend_s``) until each expected job has exactly one holder
+    and (with ``settled``) its tenderer reports the plan settled (improvement step done)."""
     deadline = time.monotonic() + timeout_s
     next_send = 0.0
     while time.monotonic() < deadline:
@@ -184,7 +207,7 @@ def allocate_wave(obs: Observer, order: Order, expected: set[str], timeout_s: fl
             next_send = now + resend_s
         contracts = obs.contracts()
         held = holders(contracts, order.order_id)
-        if all(len(held.get(j, [])) == 1 for j in expected):
+        if all(len(held.get(j, [])) == 1 for j in expected) and (not settled or obs.settled(order.order_id)):
             return contracts
         time.sleep(0.1)
     held = holders(obs.contracts(), order.order_id)

@@ -204,3 +204,35 @@ def test_rendezvous_election_is_stable_and_total():
     chosen = {tenderer_of(f"o{k}", live) for k in range(200)}
     assert len(chosen) >= 8  # orders spread over the fleet
     assert tenderer_of("x", []) is None
+
+
+def test_state_in_flight_does_not_strip_a_confirmed_transfer():
+    """A state published before the tenderer saw a transfer's confirmation must not make
+    the new holder drop the job (else, after the old holder's cancel, nobody holds it)."""
+    from protocol.messages import OrderState
+
+    b = Bidder(RobotSpec("b", (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0), next_id=nid)
+    job = JobSpec(job_id="j", at=(1.0, 0.0))
+    b.on_award(Award(sender="t", msg_id="a", order_id="o", round=3, robot="b", job=job))
+    stale = OrderState(sender="t", msg_id="s", order_id="o", tenderer="t", assigned={"j": "a"}, pool=[],
+                       pending={"j": "b"})
+    assert not b.on_state(stale) and b.holds("o", "j")
+    settled = OrderState(sender="t", msg_id="s2", order_id="o", tenderer="t", assigned={"j": "a"}, pool=[])
+    assert b.on_state(settled) and not b.holds("o", "j")  # given to someone else: let go
+
+
+def test_tenderer_transfers_keep_one_holder():
+    order = Order(sender="f", msg_id="o", order_id="o", jobs=[JobSpec(job_id="j", at=(1.0, 0.0))])
+    t = OrderTender(order=order, me="t", next_id=nid, pool={}, assigned={"j": "a"})
+    live = {r: Capabilities(sender=r, msg_id="c", robot=r, capabilities={}, speed=1.0, position=(0.0, 0.0))
+            for r in ("a", "b")}
+    assert t.wants_improvement()
+    t.start_transfers([("j", "a", "b")], 0.0)
+    out = t.tick(0.0, live)
+    assert [(r, type(m).__name__) for _, r, m in out] == [("b", "Award")]
+    assert t.state().pending == {"j": "b"} and not t.settled()
+    out = t.on_confirm(Confirm(sender="b", msg_id="c", order_id="o", round=0, robot="b", job_id="j"), 0.1)
+    assert ("inbox", "a") in [(d, r) for d, r, _ in out]  # the old holder is told to let go
+    assert t.assigned == {"j": "b"}
+    t.tick(0.2, live)
+    assert t.settled()
