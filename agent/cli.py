@@ -296,6 +296,7 @@ def up(
     logs: Annotated[Path | None, typer.Option(help="Log directory (default .tendernet/<fleet>/logs).")] = None,
     drop: Annotated[float, typer.Option(help="Fault injection in every agent.", callback=_probability)] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of the agents.")] = 0,
+    fresh: Annotated[bool, typer.Option(help="Forget the contracts journaled by an earlier run.")] = False,
 ) -> None:
     """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
     from agent.catalog import load_instance
@@ -304,14 +305,25 @@ def up(
     cfg = _fleet_file(fleet_file)
     inst = load_instance(orders) if orders else None
     logdir = logs or state_dir(cfg.name) / "logs"
-    code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed)
+    code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed,
+                  fresh=fresh)
     raise typer.Exit(code)
+
+
+def _resolve(fleet: str | None, config: Path | None):
+    from agent.runtime.fleetctl import resolve_fleet
+
+    try:
+        return resolve_fleet(fleet, config)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--fleet / --config") from None
 
 
 @app.command()
 def order(
-    fleet_file: Annotated[Path, typer.Option("--config", help="The running fleet's file.")],
     instance: Annotated[str, typer.Argument(help="Instance file or shipped name whose tasks to submit.")],
+    fleet: Annotated[str | None, typer.Option(help="A fleet started with `tendernet up` here.")] = None,
+    fleet_file: Annotated[Path | None, typer.Option("--config", help="The running fleet's file.")] = None,
     order_id: Annotated[str, typer.Option("--id", help="Order id (one order per wave: ID, ID-w1, ...).")] = "order1",
     wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
 ) -> None:
@@ -320,7 +332,7 @@ def order(
     from agent.runtime.fleetctl import submit_orders
     from agent.runtime.negotiate import NegotiationError
 
-    cfg = _fleet_file(fleet_file)
+    cfg = _resolve(fleet, fleet_file)
     try:
         held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m))
     except (RuntimeError, NegotiationError) as exc:
@@ -332,15 +344,13 @@ def order(
 
 @app.command()
 def status(
-    fleet: Annotated[str, typer.Option(help="Fleet name.")],
-    fleet_file: Annotated[Path, typer.Option("--config", help="The fleet's file (for its endpoints).")],
+    fleet: Annotated[str | None, typer.Option(help="Fleet name (one started with `tendernet up` here).")] = None,
+    fleet_file: Annotated[Path | None, typer.Option("--config", help="The fleet's file, for its endpoints.")] = None,
 ) -> None:
     """Live robots, their task lists and credit, and the open tenders."""
     from agent.runtime.fleetctl import fleet_status
 
-    cfg = _fleet_file(fleet_file)
-    if cfg.name != fleet:
-        raise typer.BadParameter(f"the fleet file is for fleet {cfg.name!r}, not {fleet!r}", param_hint="--fleet")
+    cfg = _resolve(fleet, fleet_file)
     contracts, states = fleet_status(cfg)
     table = Table(title=f"fleet {cfg.name}: {len(contracts)} of {len(cfg.robots)} robots live")
     for col in ("robot", "tenders", "credit", "task list"):

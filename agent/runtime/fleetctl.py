@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from agent.runtime.config import FleetConfig
+from agent.runtime.config import FleetConfig, dump_fleet, load_fleet
 from agent.runtime.negotiate import Fleet, Observer, allocate_wave, holders, jobs_of
 from protocol.instance import Instance
 from protocol.messages import Contracts, Order, OrderState, WireError, decode
@@ -23,11 +23,26 @@ def state_dir(fleet: str) -> Path:
     return Path(".tendernet") / fleet
 
 
+def resolve_fleet(fleet: str | None, config: Path | None) -> FleetConfig:
+    """The fleet file given, or the one ``tendernet up`` left for fleet ``fleet``."""
+    if config is None:
+        if fleet is None:
+            raise ValueError("give --fleet NAME (of a fleet started with `tendernet up`) or --config FILE")
+        config = state_dir(fleet) / "fleet.json"
+        if not config.exists():
+            raise ValueError(f"no running fleet {fleet!r} known here ({config} missing); pass --config FILE")
+    cfg = load_fleet(config)
+    if fleet is not None and cfg.name != fleet:
+        raise ValueError(f"the fleet file is for fleet {cfg.name!r}, not {fleet!r}")
+    return cfg
+
+
 def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[str], None],
            orders: Instance | None = None, drop: float = 0.0, seed: int = 0,
            stop: threading.Event | None = None, max_s: float | None = None) -> int:
     """Start the fleet and watch it; returns the exit status (1 if an agent died)."""
     logdir.mkdir(parents=True, exist_ok=True)
+    dump_fleet(config, state_dir(config.name) / "fleet.json")  # for status / order / logs
     fleet = Fleet(config, logdir, drop=drop, seed=seed)
     stop = stop or threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
