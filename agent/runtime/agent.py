@@ -133,6 +133,8 @@ class Agent:
         tr.watch_liveliness(keys.alive_all(f))
         self.live.add(me)
         self.caps[me] = self._my_caps()
+        log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
+                 me, f, self.me.listen, len(others), len(self.bidder.held))
         return tr
 
     def close(self) -> None:

@@ -39,9 +39,15 @@ def resolve_fleet(fleet: str | None, config: Path | None) -> FleetConfig:
 
 def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[str], None],
            orders: Instance | None = None, drop: float = 0.0, seed: int = 0,
-           stop: threading.Event | None = None, max_s: float | None = None) -> int:
-    """Start the fleet and watch it; returns the exit status (1 if an agent died)."""
+           stop: threading.Event | None = None, max_s: float | None = None, fresh: bool = False) -> int:
+    """Start the fleet and watch it; returns the exit status (1 if an agent died).
+
+    Agents resume the contracts their journals hold; ``fresh`` deletes the journals first.
+    """
     logdir.mkdir(parents=True, exist_ok=True)
+    if fresh:
+        for journal in logdir.glob("*.journal.json"):
+            journal.unlink()
     dump_fleet(config, state_dir(config.name) / "fleet.json")  # for status / order / logs
     fleet = Fleet(config, logdir, drop=drop, seed=seed)
     stop = stop or threading.Event()
