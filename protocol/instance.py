@@ -155,23 +155,21 @@ def check_plan(plan: Plan, inst: Instance) -> Plan:
     robot_ids = {r.id for r in inst.robots}
     task_ids = {t.id for t in inst.tasks}
     seen: dict[str, str] = {}
-    for rid, route in plan.routes.items():
-        if rid not in robot_ids:
-            raise InstanceError(f"route for unknown robot {rid!r} - at `$.routes.{rid}`")
-        for k, tid in enumerate(route):
-            where = f"$.routes.{rid}[{k}]"
-            if tid not in task_ids:
-                raise InstanceError(f"unknown task {tid!r} - at `{where}`")
-            if tid in seen:
-                raise InstanceError(f"task {tid!r} appears twice ({seen[tid]}) - at `{where}`")
-            seen[tid] = where
-    for k, tid in enumerate(plan.unassigned):
-        where = f"$.unassigned[{k}]"
+
+    def claim(tid: str, where: str) -> None:
         if tid not in task_ids:
             raise InstanceError(f"unknown task {tid!r} - at `{where}`")
         if tid in seen:
             raise InstanceError(f"task {tid!r} appears twice ({seen[tid]}) - at `{where}`")
         seen[tid] = where
+
+    for rid, route in plan.routes.items():
+        if rid not in robot_ids:
+            raise InstanceError(f"route for unknown robot {rid!r} - at `$.routes.{rid}`")
+        for k, tid in enumerate(route):
+            claim(tid, f"$.routes.{rid}[{k}]")
+    for k, tid in enumerate(plan.unassigned):
+        claim(tid, f"$.unassigned[{k}]")
     missing = sorted(task_ids - seen.keys())
     if missing:
         raise InstanceError(f"tasks missing from the plan: {', '.join(missing[:5])} - at `$.routes`")

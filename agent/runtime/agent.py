@@ -54,6 +54,19 @@ from protocol.messages import (
 log = logging.getLogger("tendernet.agent")
 
 
+def query_contracts(transport: Transport, fleet: str, live: set[str]) -> dict[str, Contracts]:
+    """robot -> its contract list, from the contracts queryables of the live robots."""
+    out: dict[str, Contracts] = {}
+    for raw in transport.query(keys.contracts_all(fleet), timeout_s=1.0):
+        try:
+            msg = decode(raw)
+        except WireError:
+            continue
+        if isinstance(msg, Contracts) and msg.robot in live:
+            out[msg.robot] = msg
+    return out
+
+
 class Journal:
     """The robot's accepted contracts on local disk, rewritten atomically on every change."""
 
@@ -246,7 +259,7 @@ class Agent:
         self.claimed_by[order_id] = new or ""
         if new != self.me.id or order_id in self.tenders:
             return
-        held = self._collect_contracts()
+        held = self._collect_contracts(order_id)
         log.info("taking over order %s (%d jobs held by live robots)", order_id,
                  sum(1 for j in order.jobs if j.job_id in held))
         self.tenders[order_id] = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
@@ -257,14 +270,8 @@ class Agent:
     def _improve(self, order_id: str, tender: OrderTender, live_caps: dict[str, Capabilities], now: float) -> None:
         """The improvement step for an allocated order: transfers between robots (roles/improve.py)."""
         assert self.transport is not None
-        lists: dict[str, Contracts] = {self.me.id: self.bidder.contracts()}
-        for raw in self.transport.query(keys.contracts_all(self.fleet.name), timeout_s=1.0):
-            try:
-                msg = decode(raw)
-            except WireError:
-                continue
-            if isinstance(msg, Contracts) and msg.robot in self.live:
-                lists[msg.robot] = msg
+        lists = query_contracts(self.transport, self.fleet.name, self.live)
+        lists[self.me.id] = self.bidder.contracts()
         if set(lists) < set(live_caps):  # somebody did not answer: leave the plan as it is
             tender.start_transfers([], now)
             return
@@ -274,18 +281,16 @@ class Agent:
                  time.monotonic() - t0)
         tender.start_transfers(transfers, time.monotonic())
 
-    def _collect_contracts(self) -> dict[str, str]:
-        """job -> robot, from every live robot's contracts queryable (and our own list)."""
+    def _collect_contracts(self, order_id: str) -> dict[str, str]:
+        """job -> robot for one order, from every live robot's contracts queryable and our list."""
         assert self.transport is not None
-        held = {h.job.job_id: self.me.id for h in self.bidder.held}
-        for raw in self.transport.query(keys.contracts_all(self.fleet.name), timeout_s=1.0):
-            try:
-                msg = decode(raw)
-            except WireError:
-                continue
-            if isinstance(msg, Contracts) and msg.robot in self.live:
-                for h in msg.contracts:
-                    held.setdefault(h.job.job_id, msg.robot)
+        lists = query_contracts(self.transport, self.fleet.name, self.live)
+        lists[self.me.id] = self.bidder.contracts()
+        held: dict[str, str] = {}
+        for robot, msg in sorted(lists.items()):
+            for h in msg.contracts:
+                if h.order_id == order_id:
+                    held.setdefault(h.job.job_id, robot)
         return held
 
     def _dispatch(self, msg: Msg, now: float) -> None:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from agent.planner import to_plan
 from agent.planning.problem import problem_from_instance
+from agent.runtime.agent import query_contracts
 from agent.runtime.config import FleetConfig, RobotEntry, TimingSettings, ZenohSettings, dump_fleet
 from agent.runtime.transport import Transport, peer_config
 from protocol import keys
@@ -167,16 +168,7 @@ class Observer:
         raise NegotiationError(f"robots not live after {timeout_s:.0f}s: {sorted(robots - self.live())}")
 
     def contracts(self) -> dict[str, Contracts]:
-        out = {}
-        live = self.live()
-        for raw in self.transport.query(keys.contracts_all(self.config.name), timeout_s=1.0):
-            try:
-                msg = decode(raw)
-            except WireError:
-                continue
-            if isinstance(msg, Contracts) and msg.robot in live:
-                out[msg.robot] = msg
-        return out
+        return query_contracts(self.transport, self.config.name, self.live())
 
     def submit(self, order: Order) -> None:
         self.transport.put(keys.order(self.config.name, order.order_id), encode(order))

@@ -115,3 +115,25 @@ def test_a_restarted_agent_resumes_from_its_journal_without_duplicates(running_f
     obs.wait_for({victim}, timeout_s=30.0, fleet=fleet)
     time.sleep(3.0)  # long enough for the tenderer's state to reach it
     _wait_single_holders(obs, expected, everyone)  # what it held went back: nothing held twice
+
+
+def test_execution_feedback_updates_credit_over_the_wire(running_fleet):
+    """A contractor's result reaches the tenderer, which applies (7) and tells the robot."""
+    from protocol.messages import Result, encode
+
+    inst = load_instance("paper-sec41")
+    fleet, obs = running_fleet(inst)
+    _, contracts = _allocate(obs, fleet, inst)
+    robot, held = next((r, c) for r, c in sorted(contracts.items()) if c.contracts)
+    job = held.contracts[0].job
+    result = Result(sender=robot, msg_id=obs.next_id(), robot=robot, order_id="wave0", job_id=job.job_id,
+                    completed=True)
+    deadline = time.monotonic() + 20
+    credit = {}
+    while time.monotonic() < deadline:
+        obs.transport.put(keys.reply(fleet.config.name, "wave0"), encode(result))  # repeats are idempotent
+        time.sleep(0.5)
+        credit = obs.contracts()[robot].credit
+        if credit.get(job.kind) == 7.0:
+            break
+    assert credit.get(job.kind) == 7.0  # 5 + xi, once, however often the result arrived
