@@ -198,12 +198,22 @@ def _retender(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n:
               rng: np.random.Generator, size: int) -> list[list[int]]:
     """Hand a cluster of contracts back to the pool and re-award each by cheapest insertion."""
     tasks = [t for r in routes for t in r]
-    # small clusters most of the time, now and then a third of the fleet's contracts
-    cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
-    n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
-    seed = tasks[int(rng.integers(len(tasks)))]
-    order = np.argsort(d[seed, np.array(tasks)])
-    released = [tasks[i] for i in order[:n_out]]
+    mode = rng.random()
+    if mode < 0.2 and sum(1 for r in routes if r) > 1:
+        # a whole robot's list: lets the fleet re-split the work between robots
+        busy = [k for k, r in enumerate(routes) if r]
+        released = list(routes[int(busy[rng.integers(len(busy))])])
+    elif mode < 0.35:
+        # a scattered handful, from anywhere
+        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, len(tasks) // 5) + 1)))
+        released = [tasks[i] for i in rng.choice(len(tasks), n_out, replace=False)]
+    else:
+        # a cluster around a seed task: small most of the time, now and then a third
+        cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
+        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
+        seed = tasks[int(rng.integers(len(tasks)))]
+        order = np.argsort(d[seed, np.array(tasks)])
+        released = [tasks[i] for i in order[:n_out]]
     out = set(released)
     routes = [[t for t in r if t not in out] for r in routes]
     for t in rng.permutation(released):
