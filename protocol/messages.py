@@ -17,6 +17,7 @@ from typing import Annotated, Literal
 import msgspec
 
 PROTOCOL_VERSION = 1
+MAX_JOBS = 5000  # per order / call for bids: bounds what a hostile message can make a bidder price
 
 Id = Annotated[str, msgspec.Meta(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Finite = Annotated[float, msgspec.Meta(ge=-1e12, le=1e12)]
@@ -42,7 +43,7 @@ class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
     job_id: Id
     kind: Id = "move"
     at: tuple[Finite, Finite]
-    requires: dict[Id, NonNegative] = {}
+    requires: Annotated[dict[Id, NonNegative], msgspec.Meta(max_length=64)] = {}
     service_s: NonNegative = 0.0
 
 
@@ -52,7 +53,7 @@ class Capabilities(Msg, frozen=True, tag="caps"):
     """A robot announces itself on joining and on change (section 3.1's capability table)."""
 
     robot: Id
-    capabilities: dict[Id, NonNegative]
+    capabilities: Annotated[dict[Id, NonNegative], msgspec.Meta(max_length=64)]
     speed: Annotated[float, msgspec.Meta(gt=0, le=100)]
     position: tuple[Finite, Finite]
 
@@ -63,7 +64,7 @@ class Order(Msg, frozen=True, tag="order"):
     """An order from a feeder: a set of jobs, tendered by exactly one tenderer."""
 
     order_id: Id
-    jobs: list[JobSpec]
+    jobs: Annotated[list[JobSpec], msgspec.Meta(max_length=MAX_JOBS)]
 
 
 class CallForBids(Msg, frozen=True, tag="cfp"):
@@ -72,7 +73,7 @@ class CallForBids(Msg, frozen=True, tag="cfp"):
     order_id: Id
     round: Count
     tenderer: Id
-    pool: list[JobSpec]
+    pool: Annotated[list[JobSpec], msgspec.Meta(max_length=MAX_JOBS)]
 
 
 class Bid(Msg, frozen=True, tag="bid"):

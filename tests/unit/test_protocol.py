@@ -104,6 +104,14 @@ def test_hostile_values_are_rejected():
     assert kind_of(b"\xff") == ("?", "?")
 
 
+def test_oversized_calls_are_rejected_before_a_bidder_prices_them():
+    job = {"job_id": "j", "at": [0.0, 0.0]}
+    huge = msgspec.msgpack.encode({"type": "cfp", "v": 1, "sender": "t", "msg_id": "m", "order_id": "o",
+                                   "round": 1, "tenderer": "t", "pool": [job] * 6000})
+    with pytest.raises(WireError, match="pool"):
+        decode(huge)
+
+
 def test_keys_are_built_in_one_place_and_reject_wildcards():
     assert keys.alive("f1", "Robot1") == "tn/f1/robot/Robot1/alive"
     assert keys.cfp("f1", "o-7") == "tn/f1/tender/o-7/cfp"
