@@ -283,6 +283,78 @@ def bench_fleet_cmd(
     out.print(table)
 
 
+@app.command()
+def world(
+    fleet_file: Annotated[Path, typer.Option("--config", help="Fleet file with a [twin] section.")],
+    layout: Annotated[str | None, typer.Option(help="Layout name or file (default: the fleet file's).")] = None,
+    speedup: Annotated[float | None, typer.Option(help="Simulated seconds per wall second.")] = None,
+    record: Annotated[Path | None, typer.Option(help="Write trails and events here on exit (for replay).")] = None,
+    events: Annotated[Path | None, typer.Option(help="Ground-truth event log (JSON lines).")] = None,
+    max_s: Annotated[float | None, typer.Option("--max-s", help="Stop after this many wall seconds.")] = None,
+) -> None:
+    """Run the pymunk digital twin as its own process: robots' bodies, shelves, arm dwell."""
+    import logging
+    import signal
+    import threading
+
+    from sim2d.layout import LayoutError
+    from sim2d.server import TwinServer, world_for
+
+    cfg = _fleet_file(fleet_file)
+    if cfg.twin.listen is None:
+        raise typer.BadParameter("the fleet file has no [twin] listen endpoint", param_hint="--config")
+    if speedup is not None and not 0 < speedup <= 10_000:
+        raise typer.BadParameter("must be in (0, 10000]", param_hint="--speedup")
+    try:
+        sim = world_for(cfg, layout)
+    except LayoutError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--layout") from None
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s twin %(levelname)s %(message)s")
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    TwinServer(cfg, sim, speedup or cfg.twin.speedup, record, events).run(stop, max_s)
+
+
+@app.command()
+def run(
+    instance: Annotated[str, typer.Argument(help="Instance JSON file or shipped example name.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan and the simulated times as JSON.")] = False,
+    layout: Annotated[str, typer.Option(help="Layout the twin simulates (name or file).")] = "open",
+    speedup: Annotated[float, typer.Option(help="Simulated seconds per wall second.")] = 20.0,
+    drop: Annotated[float, typer.Option(help="Fault injection in every agent.", callback=_probability)] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the agents.")] = 0,
+) -> None:
+    """Negotiate over Zenoh, execute in the twin (a separate process), print plan and simulated times."""
+    from agent.catalog import load_instance
+    from agent.runtime.negotiate import NegotiationError
+    from agent.runtime.run import run_instance
+    from sim2d.layout import LayoutError, load_layout
+
+    inst = load_instance(instance)
+    try:
+        load_layout(layout)
+    except LayoutError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--layout") from None
+    if not 0 < speedup <= 10_000:
+        raise typer.BadParameter("must be in (0, 10000]", param_hint="--speedup")
+    try:
+        report = run_instance(inst, layout, speedup, drop, seed, say=lambda m: err.print(m, highlight=False))
+    except NegotiationError as exc:
+        err.print(f"tendernet: run failed: {exc}", highlight=False, markup=False)
+        raise typer.Exit(1) from None
+    data = report.as_dict()
+    if as_json:
+        sys.stdout.write(json.dumps(data, indent=1) + "\n")
+        return
+    sim = data["simulated"]
+    for rid, route in report.plan.routes.items():
+        out.print(f"{rid:10s} {report.plan.per_robot_distance[rid]:8.3f} m  done at {sim['completion_s'][rid]:7.1f} s"
+                  f" (bound {sim['lower_bound_s'].get(rid, 0.0):7.1f} s)  {' '.join(route)}")
+    out.print(f"total distance {report.plan.total_distance:.3f}   all done at {report.overall_s:.1f} s simulated   "
+              f"robot contacts {report.contacts}")
+
+
 def _fleet_file(path: Path):
     from agent.runtime.config import load_fleet
 

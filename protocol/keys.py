@@ -9,6 +9,10 @@ tn/<fleet>/order/<order>             new orders
 tn/<fleet>/tender/<order>/cfp        calls for bids of an order's tender
 tn/<fleet>/tender/<order>/reply      bids, no-bids, confirms, declines to its tenderer
 tn/<fleet>/tender/<order>/news       awarded notices and credit updates for every bidder
+tn/<fleet>/twin/<id>/cmd             driver -> twin body: goto, pick, place, cancel
+tn/<fleet>/twin/<id>/state           twin -> driver: pose, velocity, mode (sampled)
+tn/<fleet>/twin/<id>/event           twin -> driver: completions (arrived, done, cancelled)
+tn/<fleet>/twin/clock                the twin's simulated clock
 ```
 Ids are restricted by the protocol to ``[A-Za-z0-9_.-]``, so they never contain the
 key separators or wildcards.
@@ -96,3 +100,23 @@ def robot_of(key: str) -> str | None:
     """The robot id in a ``tn/<fleet>/robot/<id>/...`` key, else None."""
     parts = key.split("/")
     return parts[3] if len(parts) >= 5 and parts[0] == ROOT and parts[2] == "robot" else None
+
+
+def twin_cmd(fleet: str, robot: str) -> str:
+    return f"{fleet_root(fleet)}/twin/{_check('robot', robot)}/cmd"
+
+
+def twin_cmd_all(fleet: str) -> str:
+    return f"{fleet_root(fleet)}/twin/*/cmd"
+
+
+def twin_state(fleet: str, robot: str) -> str:
+    return f"{fleet_root(fleet)}/twin/{_check('robot', robot)}/state"
+
+
+def twin_event(fleet: str, robot: str) -> str:
+    return f"{fleet_root(fleet)}/twin/{_check('robot', robot)}/event"
+
+
+def twin_clock(fleet: str) -> str:
+    return f"{fleet_root(fleet)}/twin/clock"

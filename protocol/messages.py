@@ -45,6 +45,7 @@ class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
     at: tuple[Finite, Finite]
     requires: Annotated[dict[Id, NonNegative], msgspec.Meta(max_length=64)] = {}
     service_s: NonNegative = 0.0
+    pieces: Annotated[int, msgspec.Meta(ge=0, le=10_000)] = 1  # items the arm picks or places here
 
 
 # --- membership -----------------------------------------------------------------------
@@ -180,6 +181,44 @@ class CreditUpdate(Msg, frozen=True, tag="credit"):
     credit: NonNegative
 
 
+# --- the driver <-> body link (the twin today, a real robot's bridge later) -------------
+
+class DriveCommand(Msg, frozen=True, tag="drive"):
+    robot: Id
+    cmd_id: Id
+    action: Literal["goto", "pick", "place", "cancel"]
+    x: Finite = 0.0
+    y: Finite = 0.0
+    pieces: Count = 0
+
+
+class DriveState(Msg, frozen=True, tag="drive_state"):
+    robot: Id
+    t: NonNegative  # the body's clock (simulated seconds for the twin)
+    x: Finite
+    y: Finite
+    vx: Finite = 0.0
+    vy: Finite = 0.0
+    mode: Literal["idle", "moving", "dwell"] = "idle"
+    cmd_id: str = ""
+    load: Count = 0
+
+
+class DriveEvent(Msg, frozen=True, tag="drive_event"):
+    """A command finished: ``arrived`` (goto), ``done`` (pick / place), ``cancelled``, ``rejected``."""
+
+    robot: Id
+    cmd_id: Id
+    kind: Literal["arrived", "done", "cancelled", "rejected"]
+    t: NonNegative
+    detail: str = ""
+
+
+class Clock(Msg, frozen=True, tag="clock"):
+    t: NonNegative
+    speedup: Annotated[float, msgspec.Meta(gt=0, le=1e6)]
+
+
 # --- recovery ---------------------------------------------------------------------------
 
 class HeldContract(msgspec.Struct, frozen=True, kw_only=True):
@@ -196,10 +235,12 @@ class Contracts(Msg, frozen=True, tag="contracts"):
     contracts: list[HeldContract]
     credit: dict[Id, NonNegative] = {}  # this robot's credit per task kind, as last announced
     tendering: list[Id] = []  # orders this robot is the tenderer of
+    executing: Count = 0  # 1 if the first open contract is being executed (it cannot move)
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded
-        | OrderState | Cancel | Progress | Result | CreditUpdate | Contracts)
+        | OrderState | Cancel | Progress | Result | CreditUpdate | Contracts | DriveCommand | DriveState
+        | DriveEvent | Clock)
 
 _ENCODER = msgspec.msgpack.Encoder()
 _DECODER = msgspec.msgpack.Decoder(Wire)

@@ -70,6 +70,7 @@ class Bidder:
     next_id: Callable[[], str] = field(default=lambda: "m")
     on_change: Callable[[list[HeldContract]], None] = field(default=lambda held: None)
     held: list[HeldContract] = field(default_factory=list)
+    completed: list[HeldContract] = field(default_factory=list)  # done, in the order they were done
     executing: int = 0  # 1 while the first held job is being executed (stays first)
     version: int = 0
     _pools: dict[str, _Pool] = field(default_factory=dict)
@@ -213,8 +214,26 @@ class Bidder:
         self.held = head + [self.held[int(node) - 1] for node in res.orders[0]]
 
     def contracts(self, tendering: list[str] | None = None) -> Contracts:
-        return Contracts(sender=self.robot.id, msg_id=self.next_id(), robot=self.robot.id, contracts=list(self.held),
-                         credit=dict(self.credit), tendering=list(tendering or []))
+        """What this robot holds: the completed contracts (done) then the open list, in order."""
+        return Contracts(sender=self.robot.id, msg_id=self.next_id(), robot=self.robot.id,
+                         contracts=[*self.completed, *self.held], credit=dict(self.credit),
+                         tendering=list(tendering or []), executing=self.executing if self.held else 0)
+
+    def complete_head(self) -> None:
+        """The executing contract is done: the robot now stands at its job's point."""
+        done = self.held.pop(0)
+        self.completed.append(HeldContract(order_id=done.order_id, job=done.job, tenderer=done.tenderer, done=True))
+        self.robot.start = tuple(done.job.at)
+        self.executing = 0
+        self._changed()
+
+    def fail_head(self, position: tuple[float, float] | None = None) -> None:
+        """The executing contract failed: it goes (back to its tenderer); the robot stays where it is."""
+        self.held.pop(0)
+        if position is not None:
+            self.robot.start = position
+        self.executing = 0
+        self._changed()
 
     def forget_order(self, order_id: str) -> None:
         self._pools.pop(order_id, None)

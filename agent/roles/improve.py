@@ -28,9 +28,11 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     robots = sorted(r for r in contracts if r in caps)
     if len(robots) < 2:
         return []
-    if any(h.order_id != order_id or h.done for r in robots for h in contracts[r].contracts):
-        return []  # other orders' work, or work under way: not ours to move
-    jobs = [h.job for r in robots for h in contracts[r].contracts]
+    # Completed contracts are history; an executing one stays where it is (it anchors its list).
+    open_lists = {r: [h for h in contracts[r].contracts if not h.done] for r in robots}
+    if any(h.order_id != order_id for r in robots for h in open_lists[r]):
+        return []  # other orders' work: not ours to move
+    jobs = [h.job for r in robots for h in open_lists[r]]
     if len(jobs) < 2:
         return []
     n = len(robots)
@@ -39,14 +41,18 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     mask = np.array([[capable(caps[r].capabilities, j) for j in jobs] for r in robots])
     prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask)
     node_of = {j.job_id: n + k for k, j in enumerate(jobs)}
-    current = [[node_of[h.job.job_id] for h in contracts[r].contracts] for r in robots]
-    before = sum(route_cost(prob.dist, i, c) for i, c in enumerate(current))
-    better = polish_routes(prob.dist, list(range(n)), [np.array(c, dtype=np.intp) for c in current], mask, n,
+    nodes = {r: [node_of[h.job.job_id] for h in open_lists[r]] for r in robots}
+    fixed = {r: 1 if contracts[r].executing and nodes[r] else 0 for r in robots}
+    anchors = [nodes[r][0] if fixed[r] else i for i, r in enumerate(robots)]
+    current = [nodes[r][fixed[r]:] for r in robots]
+    committed = sum(float(prob.dist[i, nodes[r][0]]) for i, r in enumerate(robots) if fixed[r])
+    before = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, current, strict=True))
+    better = polish_routes(prob.dist, anchors, [np.array(c, dtype=np.intp) for c in current], mask, n,
                            rng, retender_rounds=rounds)
-    after = sum(route_cost(prob.dist, i, c) for i, c in enumerate(better))
+    after = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, better, strict=True))
     if after > before * (1.0 - min_gain):
         return []
-    holder = {node: robots[i] for i, c in enumerate(current) for node in c}
+    holder = {node: robots[i] for i, c in enumerate(current) for node in c}  # movable jobs only
     job_of = {v: k for k, v in node_of.items()}
     return [(job_of[node], holder[node], robots[i]) for i, c in enumerate(better) for node in c
             if holder[node] != robots[i]]

@@ -38,6 +38,7 @@ from protocol.messages import (
     NoBid,
     Order,
     OrderState,
+    Progress,
     Result,
 )
 
@@ -66,6 +67,7 @@ class OrderTender:
     pool: dict[str, JobSpec] = field(default_factory=dict)
     assigned: dict[str, str] = field(default_factory=dict)  # job -> robot (confirmed)
     completed: set[str] = field(default_factory=set)
+    started: set[str] = field(default_factory=set)  # execution began: no longer transferable
     unassignable: list[str] = field(default_factory=list)
     round: int = 0
     phase: str = "idle"  # idle -> collecting -> awarding -> idle ... ; "done" when the pool is empty
@@ -105,7 +107,7 @@ class OrderTender:
     def start_transfers(self, transfers: list[tuple[str, str, str]], now: float) -> None:
         """The improvement step's moves (see :mod:`agent.roles.improve`), done one at a time."""
         self.improved = True
-        self.transfers = [t for t in transfers if self.assigned.get(t[0]) == t[1]]
+        self.transfers = [t for t in transfers if self.assigned.get(t[0]) == t[1] and t[0] not in self.started]
         self.deadline = min(self.deadline, now)
         self.changed_at = now
 
@@ -178,7 +180,7 @@ class OrderTender:
     def _next_transfer(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
         while self.transfers:
             job_id, old, new = self.transfers.pop(0)
-            if self.assigned.get(job_id) == old and new in live and old in live:
+            if self.assigned.get(job_id) == old and new in live and old in live and job_id not in self.started:
                 self.pending, self.transfer_from, self.tries = (job_id, new), old, 0
                 return self._send_award(now)
         self.phase = "done" if not self.pool else "idle"
@@ -270,10 +272,29 @@ class OrderTender:
         self.deadline = min(self.deadline, now)
         self.changed_at = now
 
+    def on_progress(self, msg: Progress) -> None:
+        if msg.job_id in self.jobs:
+            self.started.add(msg.job_id)
+
     def on_result(self, msg: Result) -> list[Outgoing]:
         """Execution feedback: formula (7) for the contractor and the job's kind."""
-        if self.assigned.get(msg.job_id) != msg.robot or msg.job_id in self.completed:
+        if msg.job_id in self.completed or msg.job_id not in self.jobs:
             return []
+        out: list[Outgoing] = []
+        holder = self.assigned.get(msg.job_id)
+        if holder != msg.robot:
+            if not msg.completed:
+                return []  # a failure report from a robot that no longer holds the job
+            # it finished a job that a transfer had just given to someone else: the work
+            # is done, so the other copy is withdrawn
+            if holder is not None:
+                out.append(("inbox", holder, Cancel(sender=self.me, msg_id=self.next_id(),
+                                                    order_id=self.order.order_id, job_id=msg.job_id, robot=holder)))
+            if self.pending is not None and self.pending[0] == msg.job_id:
+                self.pending, self.transfer_from, self.phase = None, None, "idle"
+            self.pool.pop(msg.job_id, None)
+            self.assigned[msg.job_id] = msg.robot
+            self.changed_at = max(self.changed_at, self.opened_at)
         kind = self.jobs[msg.job_id].kind
         old = self.credit.get((msg.robot, kind), self.credit_initial)
         new = update_credit(old, msg.completed, self.credit_xi, self.credit_beta)
@@ -285,9 +306,10 @@ class OrderTender:
             self.pool[msg.job_id] = self.jobs[msg.job_id]
             if self.phase == "done":
                 self.phase = "idle"
-        self.messages_out += 1
-        return [("news", self.order.order_id, CreditUpdate(sender=self.me, msg_id=self.next_id(), robot=msg.robot,
-                                                            kind=kind, credit=new))]
+        out.append(("news", self.order.order_id, CreditUpdate(sender=self.me, msg_id=self.next_id(),
+                                                               robot=msg.robot, kind=kind, credit=new)))
+        self.messages_out += len(out)
+        return out
 
     @classmethod
     def take_over(cls, order: Order, me: str, held: dict[str, str], next_id: Callable[[], str],

@@ -23,6 +23,7 @@ import numpy as np
 from agent.planning.ga import GAParams
 from agent.roles.bidder import Bidder, RobotSpec
 from agent.roles.election import tenderer_of
+from agent.roles.executor import Executor
 from agent.roles.improve import plan_transfers
 from agent.roles.tenderer import OrderTender, Outgoing, Timing
 from agent.runtime.config import FleetConfig
@@ -44,6 +45,7 @@ from protocol.messages import (
     NoBid,
     Order,
     OrderState,
+    Progress,
     Result,
     WireError,
     decode,
@@ -128,12 +130,15 @@ class Agent:
         self._next_announce = 0.0
         self._next_state = 0.0
         self._snapshot: tuple = ()
+        self.executor: Executor | None = None
         self.transport: Transport | None = None
 
     # --- wiring -----------------------------------------------------------------------
 
     def open(self) -> Transport:
         others = [r.listen for r in self.fleet.robots if r.id != self.me.id]
+        if self.fleet.twin.listen is not None:
+            others.append(self.fleet.twin.listen)
         cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
                           self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
         tr = Transport(cfg, drop=self.drop, seed=self.seed).__enter__()
@@ -144,6 +149,11 @@ class Agent:
         tr.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
         tr.declare_token(keys.alive(f, me))
         tr.watch_liveliness(keys.alive_all(f))
+        if self.fleet.twin.listen is not None:  # execute the list in the twin
+            from agent.drivers.twin import TwinDriver
+
+            self.executor = Executor(self.bidder, TwinDriver(tr, f, me), self.next_id,
+                                     wake=lambda: tr.events.put_nowait(Event("wake", "")))
         self.live.add(me)
         self.caps[me] = self._my_caps()
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
@@ -167,9 +177,10 @@ class Agent:
             log.info("STATS transport sent=%d dropped=%d bad_in=%d", self.transport.sent, self.transport.dropped, bad)
 
     def _my_caps(self) -> Capabilities:
+        # position: where this robot's open list starts (it moves as contracts complete)
         return Capabilities(sender=self.me.id, msg_id=self.next_id(), robot=self.me.id,
                             capabilities=dict(self.me.capabilities), speed=self.me.speed,
-                            position=tuple(self.me.start))
+                            position=tuple(self.bidder.robot.start))
 
     def _send(self, out: list[Outgoing]) -> None:
         assert self.transport is not None
@@ -200,6 +211,12 @@ class Agent:
             except queue.Empty:
                 event = None
         now = time.monotonic()
+        if self.executor is not None:
+            before = self.bidder.version
+            self._send(self.executor.tick(now))
+            if self.bidder.version != before:
+                self.caps[self.me.id] = self._my_caps()
+                self._next_announce = 0.0  # the tenderers should price from where we are now
         live_caps = {r: c for r, c in self.caps.items() if r in self.live}
         publish_state = now >= self._next_state
         if publish_state:
@@ -210,12 +227,15 @@ class Agent:
                 self._improve(order_id, tender, live_caps, now)
             if publish_state and tender.state_worth_repeating(now):
                 self._send([("news", order_id, tender.state())])
-        snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())))
+        snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
+                    self.bidder.executing)
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
             self._contracts_bytes = encode(self.bidder.contracts(sorted(self.tenders)))
 
     def _on_event(self, event: Event, now: float) -> None:
+        if event.kind == "wake":  # a driver completion: the executor picks it up below
+            return
         if event.kind in ("alive", "gone"):
             robot = keys.robot_of(event.key)
             if robot is not None:
@@ -331,6 +351,10 @@ class Agent:
                 tender = self.tenders.get(msg.order_id)
                 if tender is not None:
                     self._send(tender.on_result(msg))
+            case Progress():
+                tender = self.tenders.get(msg.order_id)
+                if tender is not None:
+                    tender.on_progress(msg)
             case CreditUpdate():
                 if msg.robot == self.me.id:
                     self.bidder.credit[msg.kind] = msg.credit

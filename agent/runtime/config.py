@@ -38,6 +38,8 @@ class RobotEntry(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_field
     speed: Annotated[float, msgspec.Meta(gt=0, le=100)] = 1.0
     capabilities: dict[Id, Annotated[float, msgspec.Meta(ge=0)]] = {}
     listen: Endpoint
+    speed_loaded: Annotated[float, msgspec.Meta(gt=0, le=100)] | None = None  # default 2/3 of speed (Table 7)
+    radius: Annotated[float, msgspec.Meta(gt=0, le=10)] | None = None  # footprint; default: the layout's
 
 
 class ZenohSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -51,6 +53,15 @@ class TimingSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     confirm_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 0.5
     award_retries: Annotated[int, msgspec.Meta(ge=1, le=20)] = 3
     announce_s: Annotated[float, msgspec.Meta(gt=0, le=600)] = 2.0
+
+
+class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """The digital twin: where it listens, which layout, how fast its clock runs."""
+
+    listen: Endpoint | None = None  # None: no twin; agents plan but do not execute
+    layout: str = "open"
+    speedup: Annotated[float, msgspec.Meta(gt=0, le=10_000)] = 10.0
+    seed: int = 0
 
 
 class CreditSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -67,6 +78,7 @@ class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
     zenoh: ZenohSettings = ZenohSettings()
     timing: TimingSettings = TimingSettings()
     credit: CreditSettings = CreditSettings()
+    twin: TwinSettings = TwinSettings()
 
     def robot(self, robot_id: str) -> RobotEntry:
         for r in self.robots:

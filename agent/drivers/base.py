@@ -1,0 +1,52 @@
+"""The driver interface the agent's executor uses; a real robot plugs in by implementing it.
+
+A driver turns the executor's intentions into a robot's actions and reports back:
+
+* ``goto(x, y, cmd_id)``: drive the chassis to a point (the driver plans the path);
+* ``pick(pieces, cmd_id)`` / ``place(pieces, cmd_id)``: the arm works, the chassis stands;
+* ``cancel()``: stop what is running;
+* ``state()``: the latest pose and mode, or None before the first report;
+* completions arrive through the callback given to ``on_complete``, from any thread: the
+  agent only enqueues them.  A command repeated with the same ``cmd_id`` must not run
+  twice; its completion may be reported again.
+
+Commands return at once; a driver never blocks the agent's loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal, Protocol, runtime_checkable
+
+
+@dataclass(frozen=True)
+class DriverState:
+    x: float
+    y: float
+    mode: Literal["idle", "moving", "dwell"]
+    t: float  # the robot's clock: wall seconds for a real robot, simulated for the twin
+    load: int = 0
+
+
+@dataclass(frozen=True)
+class Completion:
+    cmd_id: str
+    kind: Literal["arrived", "done", "cancelled", "rejected"]
+    t: float
+    detail: str = ""
+
+
+@runtime_checkable
+class Driver(Protocol):
+    def goto(self, x: float, y: float, cmd_id: str) -> None: ...
+
+    def pick(self, pieces: int, cmd_id: str) -> None: ...
+
+    def place(self, pieces: int, cmd_id: str) -> None: ...
+
+    def cancel(self) -> None: ...
+
+    def state(self) -> DriverState | None: ...
+
+    def on_complete(self, callback: Callable[[Completion], None]) -> None: ...

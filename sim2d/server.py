@@ -1,0 +1,156 @@
+"""The twin server: a :class:`sim2d.world.World` as its own process, over Zenoh.
+
+It steps the physics at a fixed step on a simulated clock running ``speedup`` times
+faster than wall time, takes drive commands from ``tn/<fleet>/twin/<id>/cmd``, publishes
+each robot's state and the clock, reports completions, and writes the ground-truth
+event log (every move, pick and place actually done, with simulated times).  A command
+is applied once per ``cmd_id``: a driver that repeats one gets the same completion again.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import time
+from pathlib import Path
+
+from agent.runtime.config import FleetConfig
+from agent.runtime.transport import Transport, peer_config
+from protocol import keys
+from protocol.messages import Clock, DriveCommand, DriveEvent, DriveState, WireError, decode, encode
+from sim2d.layout import load_layout
+from sim2d.world import Event, RobotSpec, World
+
+log = logging.getLogger("tendernet.twin")
+
+
+def world_for(config: FleetConfig, layout_name: str | None = None, seed: int | None = None) -> World:
+    layout = load_layout(layout_name or config.twin.layout)
+    specs = [RobotSpec(id=r.id, start=tuple(r.start), radius=r.radius or max(layout.robot_radius, 0.05),
+                       speed_empty=r.speed, speed_loaded=r.speed_loaded or r.speed * 2.0 / 3.0)
+             for r in config.robots]
+    return World(layout, specs, seed=config.twin.seed if seed is None else seed)
+
+
+class TwinServer:
+    STATE_EVERY_S = 0.05  # wall seconds between state publications
+
+    def __init__(self, config: FleetConfig, world: World, speedup: float, record: Path | None = None,
+                 events_path: Path | None = None) -> None:
+        self.config, self.world, self.speedup = config, world, speedup
+        self.record, self.events_path = record, events_path
+        self.done_cmds: dict[tuple[str, str], DriveEvent] = {}
+        self.applied: set[tuple[str, str]] = set()
+        self.trails: dict[str, list[list[float]]] = {rid: [] for rid in world.robots}
+        self._n = 0
+        self._written = 0
+
+    def _id(self) -> str:
+        self._n += 1
+        return f"twin.{self._n}"
+
+    def _apply(self, cmd: DriveCommand, tr: Transport) -> None:
+        key = (cmd.robot, cmd.cmd_id)
+        if cmd.robot not in self.world.robots:
+            return
+        if key in self.done_cmds:  # a repeat of a finished command: say it again
+            tr.put(keys.twin_event(self.config.name, cmd.robot), encode(self.done_cmds[key]))
+            return
+        if key in self.applied:
+            return
+        self.applied.add(key)
+        try:
+            if cmd.action == "goto":
+                self.world.goto(cmd.robot, (cmd.x, cmd.y), cmd.cmd_id)
+            elif cmd.action in ("pick", "place"):
+                self.world.work(cmd.robot, cmd.action, cmd.pieces, cmd.cmd_id)
+            else:
+                self.world.cancel(cmd.robot)
+                self._finish(Event(self.world.time, cmd.robot, "cancelled", cmd.cmd_id), tr)
+        except ValueError as exc:  # e.g. a target inside a shelf
+            self._finish(Event(self.world.time, cmd.robot, "rejected", cmd.cmd_id, detail=str(exc)), tr)
+
+    def _finish(self, ev: Event, tr: Transport) -> None:
+        kind = {"arrived": "arrived", "done": "done", "cancelled": "cancelled", "rejected": "rejected"}[ev.kind]
+        msg = DriveEvent(sender="twin", msg_id=self._id(), robot=ev.robot, cmd_id=ev.cmd_id or "none", kind=kind,
+                         t=ev.t, detail=ev.detail)
+        self.done_cmds[(ev.robot, ev.cmd_id)] = msg
+        tr.put(keys.twin_event(self.config.name, ev.robot), encode(msg))
+
+    def _publish_states(self, tr: Transport) -> None:
+        f = self.config.name
+        for rid in self.world.robots:
+            s = self.world.state(rid)
+            tr.put(keys.twin_state(f, rid), encode(DriveState(
+                sender="twin", msg_id=self._id(), robot=rid, t=s["t"], x=s["x"], y=s["y"], vx=s["vx"], vy=s["vy"],
+                mode=s["mode"], cmd_id=s["cmd_id"], load=s["load"])))
+        tr.put(keys.twin_clock(f), encode(Clock(sender="twin", msg_id=self._id(), t=self.world.time,
+                                                speedup=self.speedup)))
+
+    def _flush_events(self) -> None:
+        if self.events_path is None:
+            return
+        new = self.world.events[self._written:]
+        if new:
+            with self.events_path.open("a") as fh:
+                for e in new:
+                    fh.write(json.dumps(e.__dict__) + "\n")
+            self._written = len(self.world.events)
+
+    def run(self, stop, max_s: float | None = None) -> None:
+        assert self.config.twin.listen is not None
+        cfg = peer_config([self.config.twin.listen], [r.listen for r in self.config.robots] + self.config.zenoh.connect,
+                          self.config.zenoh.lease_ms, self.config.zenoh.config_file)
+        if self.events_path is not None:
+            self.events_path.write_text("")
+        with Transport(cfg) as tr:
+            tr.subscribe(keys.twin_cmd_all(self.config.name))
+            tr.declare_token(keys.alive(self.config.name, "twin"))
+            log.info("twin up: layout %s, %d robots, speedup %g", self.world.layout.name, len(self.world.robots),
+                     self.speedup)
+            wall0 = time.monotonic()
+            sim0 = self.world.time
+            next_state = 0.0
+            next_trail = 0.0
+            while not stop.is_set() and (max_s is None or time.monotonic() - wall0 < max_s):
+                while True:
+                    try:
+                        ev = tr.events.get_nowait()
+                    except queue.Empty:
+                        break
+                    try:
+                        msg = decode(ev.payload)
+                    except WireError as exc:
+                        log.warning("bad command on %s: %s", ev.key, exc)
+                        continue
+                    if isinstance(msg, DriveCommand):
+                        self._apply(msg, tr)
+                target = sim0 + (time.monotonic() - wall0) * self.speedup
+                steps = 0
+                while self.world.time < target and steps < 2000:
+                    for done in self.world.step():
+                        self._finish(done, tr)
+                    steps += 1
+                    if self.world.time >= next_trail:
+                        next_trail = self.world.time + 0.5
+                        for rid, r in self.world.robots.items():
+                            x, y = r.body.position
+                            self.trails[rid].append([round(self.world.time, 3), round(x, 3), round(y, 3)])
+                now = time.monotonic()
+                if now >= next_state:
+                    next_state = now + self.STATE_EVERY_S
+                    self._publish_states(tr)
+                    self._flush_events()
+                time.sleep(0.002)
+            self._flush_events()
+            log.info("twin stopping at simulated t=%.2f s; %d contacts", self.world.time, self.world.contacts)
+        if self.record is not None:
+            write_record(self.record, self.world, self.trails)
+
+
+def write_record(path: Path, world: World, trails: dict[str, list[list[float]]]) -> None:
+    doc = {"layout": world.layout.name, "t_end": world.time,
+           "robots": {rid: {"radius": r.spec.radius, "start": list(r.spec.start)} for rid, r in world.robots.items()},
+           "trails": trails, "events": [e.__dict__ for e in world.events]}
+    path.write_text(json.dumps(doc))
