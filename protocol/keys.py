@@ -13,6 +13,7 @@ tn/<fleet>/twin/<id>/cmd             driver -> twin body: goto, pick, place, can
 tn/<fleet>/twin/<id>/state           twin -> driver: pose, velocity, mode (sampled)
 tn/<fleet>/twin/<id>/event           twin -> driver: completions (arrived, done, cancelled)
 tn/<fleet>/twin/clock                the twin's simulated clock
+tn/<fleet>/twin/alive                the twin's liveliness token
 ```
 Ids are restricted by the protocol to ``[A-Za-z0-9_.-]``, so they never contain the
 key separators or wildcards.
@@ -116,6 +117,11 @@ def twin_state(fleet: str, robot: str) -> str:
 
 def twin_event(fleet: str, robot: str) -> str:
     return f"{fleet_root(fleet)}/twin/{_check('robot', robot)}/event"
+
+
+def twin_alive(fleet: str) -> str:
+    """The twin's liveliness token: outside the robots' key space, so no election counts it."""
+    return f"{fleet_root(fleet)}/twin/alive"
 
 
 def twin_clock(fleet: str) -> str:

@@ -106,7 +106,7 @@ class TwinServer:
             self.events_path.write_text("")
         with Transport(cfg) as tr:
             tr.subscribe(keys.twin_cmd_all(self.config.name))
-            tr.declare_token(keys.alive(self.config.name, "twin"))
+            tr.declare_token(keys.twin_alive(self.config.name))
             log.info("twin up: layout %s, %d robots, speedup %g", self.world.layout.name, len(self.world.robots),
                      self.speedup)
             wall0 = time.monotonic()

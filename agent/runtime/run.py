@@ -34,6 +34,7 @@ from agent.runtime.negotiate import (
     jobs_of,
     plan_from_contracts,
 )
+from protocol import keys
 from protocol.instance import Instance, Plan
 from protocol.messages import Contracts, Order
 
@@ -124,7 +125,12 @@ def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, dr
         stack.callback(fleet.stop)
         fleet.start()
         obs = stack.enter_context(Observer(config))
-        obs.wait_for({r.id for r in inst.robots} | {"twin"}, timeout_s=30.0, fleet=fleet)
+        obs.wait_for({r.id for r in inst.robots}, timeout_s=30.0, fleet=fleet)
+        deadline = time.monotonic() + 30.0
+        while not obs.transport.live_tokens(keys.twin_alive(config.name)):
+            if twin.poll() is not None or time.monotonic() > deadline:
+                raise NegotiationError(f"the twin did not come up (see {workdir / 'twin.log'})")
+            time.sleep(0.1)
         time.sleep(1.0)
         contracts: dict[str, Contracts] = {}
         orders: list[tuple[str, set[str]]] = []

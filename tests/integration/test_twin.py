@@ -1,0 +1,74 @@
+"""The twin as its own process: executing plans, driver conformance, ground truth."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from agent.catalog import load_instance
+from agent.runtime.run import run_instance
+
+pytestmark = pytest.mark.slow
+
+
+def test_run_executes_every_job_once_and_respects_the_bounds(tmp_path):
+    inst = load_instance("paper-fig10")
+    report = run_instance(inst, layout="open", speedup=20.0, workdir=tmp_path)
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    # ground truth: each job's point was driven to by exactly one robot, once
+    arrived = [(e["robot"], e["cmd_id"].split(".")[1]) for e in events if e["kind"] == "arrived"]
+    jobs = [j for _, j in arrived]
+    assert sorted(jobs) == sorted(t.id for t in inst.tasks)
+    for rid, route in report.plan.routes.items():
+        assert [j for r, j in arrived if r == rid] == route  # in the order the plan says
+        bound = report.lower_bound_s.get(rid, 0.0)
+        assert report.completion_s[rid] >= bound - 1e-6  # never faster than physics allows
+        assert report.completion_s[rid] <= bound * 1.6 + 5.0  # and not wildly slower
+    assert report.plan.total_distance <= 46.64 * 1.02
+
+
+def test_run_on_the_warehouse_never_passes_through_a_shelf(tmp_path):
+    from protocol.instance import Instance, Robot, Task
+    from sim2d.layout import load_layout
+    from sim2d.roadmap import segments_blocked
+
+    layout = load_layout("paper-warehouse")
+    rng = np.random.default_rng(3)
+    boxes = layout.boxes()
+    pts = []
+    while len(pts) < 14:  # pick points in the aisles
+        p = rng.random(2) * (54, 45)
+        if not ((p[0] > boxes[:, 0] - 0.2) & (p[0] < boxes[:, 2] + 0.2) & (p[1] > boxes[:, 1] - 0.2)
+                & (p[1] < boxes[:, 3] + 0.2)).any():
+            pts.append(p)
+    robots = [Robot(id=f"CR{k}", start=(5.0 + 4 * k, 41.0), speed=1.5, capabilities={"move": 1, "grasp": 1})
+              for k in range(3)]
+    tasks = [Task(id=f"p{k}", at=(round(float(x), 2), round(float(y), 2)), kind="pick", requires={"grasp": 1})
+             for k, (x, y) in enumerate(pts)]
+    inst = Instance(name="warehouse-picks", robots=robots, tasks=tasks, metric="euclidean")
+    report = run_instance(inst, layout="paper-warehouse", speedup=40.0, workdir=tmp_path)
+    record = json.loads((tmp_path / "record.json").read_text())
+    shelves = load_layout("paper-warehouse").boxes(0.0)
+    for rid, trail in record["trails"].items():
+        xy = np.array([[x, y] for _, x, y in trail])
+        assert not segments_blocked(xy[:-1], xy[1:], shelves).any(), rid
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    picks = [e for e in events if e["kind"] == "pick"]
+    assert len(picks) == len(tasks)  # the arm worked once per job
+    dwell = [float(e["detail"].split("dwell=")[1]) for e in picks]
+    assert all(5.0 <= d <= 8.0 for d in dwell)  # one piece each: 5-8 s
+    assert all(report.completion_s[r] >= report.lower_bound_s.get(r, 0.0) - 1e-6 for r in report.completion_s)
+
+
+def test_world_rejects_a_bad_layout_in_one_line(tmp_path):
+    fleet = tmp_path / "f.json"
+    fleet.write_text(json.dumps({"name": "x", "robots": [{"id": "r", "start": [0, 0], "listen": "tcp/127.0.0.1:1"}],
+                                 "twin": {"listen": "tcp/127.0.0.1:2"}}))
+    res = subprocess.run([sys.executable, "-m", "agent.cli", "world", "--config", str(fleet), "--layout", "nope"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.strip().count("\n") == 0 and "nope" in res.stderr
