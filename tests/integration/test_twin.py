@@ -72,3 +72,30 @@ def test_world_rejects_a_bad_layout_in_one_line(tmp_path):
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert res.stderr.strip().count("\n") == 0 and "nope" in res.stderr
+
+
+def test_twin_driver_passes_the_conformance_kit(tmp_path):
+    """The kit every driver must pass, run against TwinDriver and a real twin process."""
+    import time
+
+    from agent.drivers.conformance import Harness, run_all
+    from agent.drivers.twin import TwinDriver
+    from agent.runtime.config import FleetConfig, RobotEntry, TwinSettings, dump_fleet
+    from agent.runtime.negotiate import free_ports
+    from agent.runtime.transport import Transport, peer_config
+
+    p_robot, p_twin = free_ports(2)
+    cfg = FleetConfig(name="conf", robots=[RobotEntry(id="R1", start=(2.0, 2.0), speed=1.5,
+                                                      listen=f"tcp/127.0.0.1:{p_robot}")],
+                      twin=TwinSettings(listen=f"tcp/127.0.0.1:{p_twin}", layout="open", speedup=10.0))
+    path = dump_fleet(cfg, tmp_path / "fleet.json")
+    twin = subprocess.Popen([sys.executable, "-m", "agent.cli", "world", "--config", str(path)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        with Transport(peer_config([f"tcp/127.0.0.1:{p_robot}"], [f"tcp/127.0.0.1:{p_twin}"])) as tr:
+            driver = TwinDriver(tr, "conf", "R1")
+            run_all(Harness(driver=driver, wait=time.sleep, start=(2.0, 2.0), reachable=(6.0, 5.0)))
+            driver.close()
+    finally:
+        twin.terminate()
+        twin.wait(timeout=15)
