@@ -324,6 +324,7 @@ def run(
     speedup: Annotated[float, typer.Option(help="Simulated seconds per wall second.")] = 20.0,
     drop: Annotated[float, typer.Option(help="Fault injection in every agent.", callback=_probability)] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of the agents.")] = 0,
+    keep: Annotated[Path | None, typer.Option(help="Keep logs, the event log and the twin record here.")] = None,
 ) -> None:
     """Negotiate over Zenoh, execute in the twin (a separate process), print plan and simulated times."""
     from agent.catalog import load_instance
@@ -339,7 +340,10 @@ def run(
     if not 0 < speedup <= 10_000:
         raise typer.BadParameter("must be in (0, 10000]", param_hint="--speedup")
     try:
-        report = run_instance(inst, layout, speedup, drop, seed, say=lambda m: err.print(m, highlight=False))
+        if keep is not None:
+            keep.mkdir(parents=True, exist_ok=True)
+        report = run_instance(inst, layout, speedup, drop, seed, workdir=keep,
+                              say=lambda m: err.print(m, highlight=False))
     except NegotiationError as exc:
         err.print(f"tendernet: run failed: {exc}", highlight=False, markup=False)
         raise typer.Exit(1) from None
@@ -349,10 +353,29 @@ def run(
         return
     sim = data["simulated"]
     for rid, route in report.plan.routes.items():
-        out.print(f"{rid:10s} {report.plan.per_robot_distance[rid]:8.3f} m  done at {sim['completion_s'][rid]:7.1f} s"
-                  f" (bound {sim['lower_bound_s'].get(rid, 0.0):7.1f} s)  {' '.join(route)}")
-    out.print(f"total distance {report.plan.total_distance:.3f}   all done at {report.overall_s:.1f} s simulated   "
-              f"robot contacts {report.contacts}")
+        out.print(f"{rid:10s} planned {report.plan.per_robot_distance[rid]:7.2f} m, drove "
+                  f"{sim['driven_m'].get(rid, 0.0):7.2f} m, done at {sim['completion_s'][rid]:7.1f} s"
+                  f" (bound {sim['lower_bound_s'].get(rid, 0.0):7.1f} s)  {' '.join(route)}", highlight=False)
+    out.print(f"total distance {report.plan.total_distance:.3f} ({report.plan.instance}'s metric), "
+              f"driven {sum(sim['driven_m'].values()):.2f} m; all done at {report.overall_s:.1f} s simulated; "
+              f"robot contacts {report.contacts}", highlight=False)
+
+
+@app.command()
+def replay(
+    record: Annotated[Path, typer.Argument(help="A twin record (world --record, or run --keep DIR/record.json).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Where to write frames, run.gif and gantt.png.")] = Path("out"),
+    frames: Annotated[int, typer.Option(help="How many PNG frames.", callback=_positive)] = 8,
+) -> None:
+    """Render a twin run: layout, robot trails and task points as PNG frames and a GIF, plus a Gantt chart."""
+    from sim2d.layout import LayoutError
+    from sim2d.replay import replay as render
+
+    try:
+        paths = render(record, out_dir, frames)
+    except LayoutError as exc:
+        raise typer.BadParameter(str(exc), param_hint="RECORD") from None
+    out.print(f"wrote {len(paths)} files to {out_dir}/ ({paths[-2].name}, {paths[-1].name}, frames)")
 
 
 def _fleet_file(path: Path):

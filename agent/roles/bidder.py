@@ -69,6 +69,7 @@ class Bidder:
     credit_beta: float = 10.0
     next_id: Callable[[], str] = field(default=lambda: "m")
     on_change: Callable[[list[HeldContract]], None] = field(default=lambda held: None)
+    cost_fn: Callable[[np.ndarray], np.ndarray] | None = None  # travel costs (e.g. around shelves)
     held: list[HeldContract] = field(default_factory=list)
     completed: list[HeldContract] = field(default_factory=list)  # done, in the order they were done
     executing: int = 0  # 1 while the first held job is being executed (stays first)
@@ -76,6 +77,10 @@ class Bidder:
     _pools: dict[str, _Pool] = field(default_factory=dict)
 
     # --- pricing ---------------------------------------------------------------------
+
+    def _dist(self, points: np.ndarray) -> np.ndarray:
+        """Travel costs between points: the layout's paths if given, else the fleet's metric."""
+        return self.cost_fn(points) if self.cost_fn is not None else distance_matrix(points, metric=self.metric)
 
     def _points(self, extra: list[JobSpec]) -> np.ndarray:
         pts = [self.robot.start, *[h.job.at for h in self.held], *[j.at for j in extra]]
@@ -91,7 +96,7 @@ class Bidder:
     def current_cost(self) -> float:
         if not self.held:
             return 0.0
-        dist = distance_matrix(self._points([]), metric=self.metric)
+        dist = self._dist(self._points([]))
         return route_cost(dist, 0, np.arange(1, len(self.held) + 1))
 
     def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
@@ -108,7 +113,7 @@ class Bidder:
             for jid in [jid for jid in cached.jobs if jid not in keep]:
                 self._drop(cached, jid)
             return cached
-        dist = distance_matrix(self._points(mine), metric=self.metric)
+        dist = self._dist(self._points(mine))
         anchor, committed, pending, n_open = self._list_state(dist)
         base = 1 + len(self.held)
         tasks = np.arange(base, base + len(mine))
@@ -207,7 +212,7 @@ class Bidder:
         h = len(self.held)
         if h - self.executing < 3:
             return
-        dist = distance_matrix(self._points([]), metric=self.metric)
+        dist = self._dist(self._points([]))
         anchor, _, pending, _ = self._list_state(dist)
         res = order_tasks(dist, np.array([anchor]), pending[None, :], self.rng, self.ga)
         head = self.held[: self.executing]
@@ -219,17 +224,31 @@ class Bidder:
                          contracts=[*self.completed, *self.held], credit=dict(self.credit),
                          tendering=list(tendering or []), executing=self.executing if self.held else 0)
 
-    def complete_head(self) -> None:
-        """The executing contract is done: the robot now stands at its job's point."""
-        done = self.held.pop(0)
-        self.completed.append(HeldContract(order_id=done.order_id, job=done.job, tenderer=done.tenderer, done=True))
-        self.robot.start = tuple(done.job.at)
+    def start_executing(self) -> HeldContract:
+        """The head of the list starts: it stays first from now on (prices change, so caches go)."""
+        self.executing = 1
+        self._changed()
+        return self.held[0]
+
+    def _take(self, contract: HeldContract) -> bool:
+        for k, h in enumerate(self.held):
+            if h is contract or (h.order_id == contract.order_id and h.job.job_id == contract.job.job_id):
+                del self.held[k]
+                return True
+        return False
+
+    def complete(self, contract: HeldContract) -> None:
+        """A contract was executed: the robot now stands at its job's point."""
+        if self._take(contract):
+            self.completed.append(HeldContract(order_id=contract.order_id, job=contract.job,
+                                               tenderer=contract.tenderer, done=True))
+        self.robot.start = tuple(contract.job.at)
         self.executing = 0
         self._changed()
 
-    def fail_head(self, position: tuple[float, float] | None = None) -> None:
-        """The executing contract failed: it goes (back to its tenderer); the robot stays where it is."""
-        self.held.pop(0)
+    def fail(self, contract: HeldContract, position: tuple[float, float] | None = None) -> None:
+        """A contract failed: it goes (back to its tenderer); the robot stays where it is."""
+        self._take(contract)
         if position is not None:
             self.robot.start = position
         self.executing = 0

@@ -89,8 +89,8 @@ class Executor:
             self.running, self.bidder.executing = None, 0
             run = None
         if run is None and held:
-            self.bidder.executing = 1
-            self.running = _Running(held[0], "goto", self._cmd_id(held[0].job.job_id, "goto"), now)
+            head = self.bidder.start_executing()
+            self.running = _Running(head, "goto", self._cmd_id(head.job.job_id, "goto"), now)
             self._send(now)
             out.append(self._progress("started"))
         elif run is not None and now - run.sent_at >= self.resend_s:
@@ -105,7 +105,7 @@ class Executor:
             out = [self._result(False)]
             self.failed += 1
             st = self.driver.state()
-            self.bidder.fail_head(None if st is None else (st.x, st.y))
+            self.bidder.fail(run.contract, None if st is None else (st.x, st.y))
             self.running = None
             return out
         job = run.contract.job
@@ -115,6 +115,6 @@ class Executor:
             return [self._progress("arrived")]
         out = [self._result(True)]
         self.finished += 1
-        self.bidder.complete_head()
+        self.bidder.complete(run.contract)
         self.running = None
         return out

@@ -10,11 +10,13 @@ move; a fleet whose robots hold other orders' jobs too is left as it is.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from agent.planning.distance import Metric
 from agent.planning.polish import polish_routes
-from agent.planning.problem import problem_from_arrays
+from agent.planning.problem import Problem, problem_from_arrays
 from agent.planning.route import route_cost
 from agent.roles.bidder import capable
 from protocol.messages import Capabilities, Contracts
@@ -24,7 +26,8 @@ Transfer = tuple[str, str, str]  # (job, from robot, to robot)
 
 def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
                    metric: Metric, rng: np.random.Generator, min_gain: float = 1e-3,
-                   rounds: int | None = None) -> list[Transfer]:
+                   rounds: int | None = None,
+                   cost_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Transfer]:
     robots = sorted(r for r in contracts if r in caps)
     if len(robots) < 2:
         return []
@@ -40,6 +43,8 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     points = np.array([j.at for j in jobs], dtype=np.float64)
     mask = np.array([[capable(caps[r].capabilities, j) for j in jobs] for r in robots])
     prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask)
+    if cost_fn is not None:  # the same travel costs the bidders price with
+        prob = Problem(**{**prob.__dict__, "dist": cost_fn(prob.coords)})
     node_of = {j.job_id: n + k for k, j in enumerate(jobs)}
     nodes = {r: [node_of[h.job.job_id] for h in open_lists[r]] for r in robots}
     fixed = {r: 1 if contracts[r].executing and nodes[r] else 0 for r in robots}

@@ -116,6 +116,14 @@ class Agent:
                              credit_initial=self.fleet.credit.initial, credit_beta=self.fleet.credit.beta,
                              on_change=self.journal.save)
         self.bidder.held = self.journal.load()
+        self.cost_fn = None
+        if self.fleet.twin.listen is not None and self.fleet.twin.price_by_layout:
+            from sim2d.layout import load_layout
+            from sim2d.roadmap import Roadmap
+
+            roadmap = Roadmap(load_layout(self.fleet.twin.layout), me.radius)
+            self.cost_fn = roadmap.distances  # price what the twin will drive: paths around shelves
+            self.bidder.cost_fn = self.cost_fn
         t = self.fleet.timing
         self.timing = Timing(bid_deadline_s=t.bid_deadline_s, confirm_deadline_s=t.confirm_deadline_s,
                              award_retries=t.award_retries)
@@ -296,7 +304,8 @@ class Agent:
             tender.start_transfers([], now)
             return
         t0 = time.monotonic()
-        transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng)
+        transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng,
+                                   cost_fn=self.cost_fn)
         log.info("order %s: improvement step proposes %d transfers (%.2f s)", order_id, len(transfers),
                  time.monotonic() - t0)
         tender.start_transfers(transfers, time.monotonic())

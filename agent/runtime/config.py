@@ -62,6 +62,7 @@ class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fie
     layout: str = "open"
     speedup: Annotated[float, msgspec.Meta(gt=0, le=10_000)] = 10.0
     seed: int = 0
+    price_by_layout: bool = True  # bidders price path lengths around the layout's obstacles
 
 
 class CreditSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

@@ -204,8 +204,11 @@ def allocate_wave(obs: Observer, order: Order, expected: set[str], timeout_s: fl
         time.sleep(0.1)
     held = holders(obs.contracts(), order.order_id)
     missing = sorted(j for j in expected if len(held.get(j, [])) != 1)
-    raise NegotiationError(f"order {order.order_id}: not allocated after {timeout_s:.0f}s "
-                           f"({len(missing)} jobs without exactly one holder: {', '.join(missing[:8])})")
+    if not missing:
+        raise NegotiationError(f"order {order.order_id}: allocated, but its tenderer never said settled "
+                               f"within {timeout_s:.0f}s")
+    detail = ", ".join(f"{j} held by {'+'.join(held.get(j, [])) or 'nobody'}" for j in missing[:8])
+    raise NegotiationError(f"order {order.order_id}: not allocated after {timeout_s:.0f}s ({detail})")
 
 
 def jobs_of(inst: Instance, wave: int) -> list[JobSpec]:

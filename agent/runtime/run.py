@@ -47,6 +47,7 @@ class RunReport:
     overall_s: float
     contacts: int
     events: int
+    driven_m: dict[str, float]  # what each robot actually drove in the twin (its trail)
 
     def as_dict(self) -> dict:
         import msgspec
@@ -56,7 +57,7 @@ class RunReport:
         return {**msgspec.structs.asdict(self.plan),
                 "simulated": {"completion_s": self.completion_s, "overall_s": self.overall_s,
                               "lower_bound_s": self.lower_bound_s, "margin_over_bound": margin,
-                              "robot_contacts": self.contacts, "events": self.events}}
+                              "robot_contacts": self.contacts, "events": self.events, "driven_m": self.driven_m}}
 
 
 def run_fleet_config(inst: Instance, layout: str, speedup: float, name: str) -> FleetConfig:
@@ -80,19 +81,19 @@ def _lower_bounds(events: list[dict], config: FleetConfig) -> tuple[dict[str, fl
     contacts = 0
     loaded: dict[str, bool] = {}
     t0 = min((float(e["t"]) for e in events if e["kind"] == "goto"), default=0.0)  # execution begins
+    pending: dict[tuple[str, str], float] = {}  # a command's share of the bound, counted once it finished
     for e in events:
-        rid, kind = e["robot"], e["kind"]
+        rid, kind, key = e["robot"], e["kind"], (e["robot"], e["cmd_id"])
         if kind == "contact":
             contacts += 1
-            continue
-        if kind == "goto":
+        elif kind == "goto":
             length = float(e["detail"].split("length=")[1])
-            v = speed[rid][1] if loaded.get(rid) else speed[rid][0]
-            bound[rid] = bound.get(rid, 0.0) + length / v
+            pending[key] = length / (speed[rid][1] if loaded.get(rid) else speed[rid][0])
         elif kind in ("pick", "place"):
-            bound[rid] = bound.get(rid, 0.0) + float(e["detail"].split("dwell=")[1])
+            pending[key] = float(e["detail"].split("dwell=")[1])
             loaded[rid] = kind == "pick"
         elif kind in ("arrived", "done"):
+            bound[rid] = bound.get(rid, 0.0) + pending.pop(key, 0.0)
             last[rid] = float(e["t"]) - t0
     return last, bound, contacts
 
@@ -152,8 +153,9 @@ def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, dr
         events = [json.loads(line) for line in events_path.read_text().splitlines() if line.strip()]
         last, bound, contacts = _lower_bounds(events, config)
         completion = {r.id: round(last.get(r.id, 0.0), 3) for r in inst.robots}
+        driven = {r: round(v, 3) for r, v in robot_path_lengths(json.loads(record_path.read_text())).items()}
         return RunReport(plan, completion, {r: round(v, 3) for r, v in bound.items()},
-                         max(completion.values(), default=0.0), contacts, len(events))
+                         max(completion.values(), default=0.0), contacts, len(events), driven)
 
 
 def _wait_done(obs: Observer, orders: list[tuple[str, set[str]]], timeout_s: float, fleet: Fleet,
