@@ -378,6 +378,30 @@ def replay(
     out.print(f"wrote {len(paths)} files to {out_dir}/ ({paths[-2].name}, {paths[-1].name}, frames)")
 
 
+@app.command("bench-twin")
+def bench_twin_cmd(
+    robots: Annotated[str, typer.Option(help="Comma-separated fleet sizes.")] = "4,20,50",
+    sim_s: Annotated[float, typer.Option("--sim-s", help="Simulated seconds per run.")] = 120.0,
+) -> None:
+    """Simulated seconds per wall second of the pymunk world for several fleet sizes (one core)."""
+    from agent.bench.twin import bench_twin
+
+    try:
+        sizes = [int(v) for v in robots.split(",")]
+    except ValueError:
+        raise typer.BadParameter(f"not a list of integers: {robots!r}", param_hint="--robots") from None
+    if not sizes or min(sizes) < 1 or sim_s <= 0:
+        raise typer.BadParameter("fleet sizes must be >= 1 and --sim-s > 0", param_hint="--robots")
+    table = Table(title="tendernet bench-twin (paper warehouse, pick-and-drive loop)")
+    for col in ("robots", "simulated s", "wall s", "sim s / wall s", "peak MiB", "contacts"):
+        table.add_column(col, justify="right")
+    for n in sizes:
+        r = bench_twin(n, sim_s)
+        table.add_row(str(n), f"{r['sim_s']:.0f}", f"{r['wall_s']:.2f}", f"{r['sim_per_wall']:.0f}",
+                      f"{r['peak_mib']:.1f}", str(r["contacts"]))
+    out.print(table)
+
+
 def _fleet_file(path: Path):
     from agent.runtime.config import load_fleet
 

@@ -116,6 +116,21 @@ class Roadmap:
                               f"({points[j][0]:g}, {points[j][1]:g}) on layout {self.layout.name!r}")
         return out
 
+    def free_point(self, p: tuple[float, float]) -> tuple[float, float]:
+        """``p``, or if it lies inside a grown obstacle (a robot pressed against a shelf), the
+        nearest point just outside it."""
+        x, y = p
+        for _ in range(4):  # overlapping boxes: a few pushes settle it
+            hit = [b for b in self.boxes if b[0] < x < b[2] and b[1] < y < b[3]]
+            if not hit:
+                break
+            b = hit[0]
+            moves = [(b[0] - 2 * _PUSH - x, 0.0), (b[2] + 2 * _PUSH - x, 0.0), (0.0, b[1] - 2 * _PUSH - y),
+                     (0.0, b[3] + 2 * _PUSH - y)]
+            dx, dy = min(moves, key=lambda m: abs(m[0]) + abs(m[1]))
+            x, y = x + dx, y + dy
+        return (float(x), float(y))
+
     def path(self, a: tuple[float, float], b: tuple[float, float]) -> np.ndarray:
         """Waypoints (k, 2) of a shortest path from a to b, both ends included."""
         pa, pb = np.array([a], dtype=np.float64), np.array([b], dtype=np.float64)

@@ -103,6 +103,11 @@ class World:
             self.robots[spec.id] = _Robot(spec, body, control)
         self.events: list[Event] = []
         self.contacts = 0
+        self._ids = list(self.robots)
+        self._index = {rid: k for k, rid in enumerate(self._ids)}
+        self._rank = np.argsort(np.argsort(self._ids))  # priority: the smaller id goes first
+        self._radius = np.array([r.spec.radius for r in self.robots.values()])
+        self._pos = np.zeros((len(self._ids), 2))
         self.space.on_collision(ROBOT, ROBOT, begin=self._on_contact)
 
     # --- commands -----------------------------------------------------------------------
@@ -117,7 +122,10 @@ class World:
         """Drive to ``target`` along the shortest collision-free path; returns its length."""
         r = self.robots[robot]
         here = tuple(r.body.position)
-        path = self.roadmap.path(here, target)
+        start = self.roadmap.free_point(here)  # pressed against a shelf: step off it first
+        path = self.roadmap.path(start, target)
+        if start != here:
+            path = np.vstack([np.array([here]), path])
         r.waypoints = [np.array(p) for p in path[1:]]
         length = float(np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum())
         r.mode, r.cmd_id, r.path_length = "moving", cmd_id, r.path_length + length
@@ -151,19 +159,14 @@ class World:
         if names:
             self._log(names[0], "contact", "", "-".join(names))
 
-    def _blocked_by(self, r: _Robot, direction: np.ndarray) -> str | None:
-        """Another robot with priority right ahead: this one yields (waits)."""
-        me = np.array(r.body.position)
-        for oid, other in self.robots.items():
-            if other is r:
-                continue
-            gap = np.array(other.body.position) - me
-            dist = float(np.hypot(*gap))
-            if dist < 2.2 * (r.spec.radius + other.spec.radius) and float(gap @ direction) > 0.3 * dist:
-                moving = other.mode == "moving"
-                if oid < r.spec.id or not moving:
-                    return oid if moving or oid < r.spec.id else None
-        return None
+    def _blocked_by(self, k: int, direction: np.ndarray) -> str | None:
+        """Another robot with priority (a smaller id) close ahead: this one yields (waits)."""
+        gap = self._pos - self._pos[k]
+        dist = np.hypot(gap[:, 0], gap[:, 1])
+        near = dist < 2.2 * (self._radius + self._radius[k])
+        ahead = gap @ direction > 0.3 * dist
+        hit = np.flatnonzero(near & ahead & (self._rank < self._rank[k]))
+        return self._ids[int(hit[0])] if hit.size else None
 
     def _control(self, rid: str, r: _Robot) -> list[Event]:
         done: list[Event] = []
@@ -190,7 +193,7 @@ class World:
             done.append(self._log(rid, "arrived", r.cmd_id))
             return done
         direction = gap / max(dist, 1e-9)
-        blocker = self._blocked_by(r, direction)
+        blocker = self._blocked_by(self._index[rid], direction)
         if blocker is not None:
             if r.waiting_since is None:
                 r.waiting_since = self.time
@@ -209,6 +212,7 @@ class World:
     def step(self) -> list[Event]:
         """One fixed step; returns the completions (arrived / done) that happened in it."""
         done: list[Event] = []
+        self._pos = np.array([tuple(r.body.position) for r in self.robots.values()])
         for rid, r in self.robots.items():
             done += self._control(rid, r)
         self.space.step(self.dt)
