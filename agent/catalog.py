@@ -35,7 +35,15 @@ def load_instance(name_or_path: str) -> Instance:
             raise InstanceError(f"{name_or_path}: cannot read ({exc.strerror})") from None
         label = str(path)
     try:
-        return decode_instance(data)
+        inst = decode_instance(data)
+        if inst.layout:
+            from sim2d.layout import LayoutError, load_layout
+
+            try:
+                load_layout(inst.layout)
+            except LayoutError as exc:
+                raise InstanceError(f"layout: {exc} - at `$.layout`") from None
+        return inst
     except InstanceError as exc:
         raise InstanceError(f"{label}: {exc}") from None
 

@@ -62,6 +62,7 @@ class Instance(msgspec.Struct, frozen=True, kw_only=True):
     waves_after: Literal["allocated", "completed"] = "allocated"
     credit: CreditParams = CreditParams()
     source: str = ""
+    layout: str = ""  # a sim2d layout (name or file): travel costs are then paths around its obstacles
 
 
 class Plan(msgspec.Struct, kw_only=True):

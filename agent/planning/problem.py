@@ -93,8 +93,13 @@ def problem_from_instance(inst: Instance) -> Problem:
         task_kind=[t.kind for t in inst.tasks],
         waves_after=inst.waves_after,
     )
-    return Problem(**{**prob.__dict__, "robot_ids": [r.id for r in inst.robots],
-                      "task_ids": [t.id for t in inst.tasks]})
+    fields = {**prob.__dict__, "robot_ids": [r.id for r in inst.robots], "task_ids": [t.id for t in inst.tasks]}
+    if inst.layout:  # price what the robots will drive: shortest paths around the shelves
+        from sim2d.layout import load_layout
+        from sim2d.roadmap import Roadmap
+
+        fields["dist"] = Roadmap(load_layout(inst.layout)).distances(prob.coords)
+    return Problem(**fields)
 
 
 @dataclass
