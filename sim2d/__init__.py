@@ -1,5 +1,6 @@
-"""The pymunk digital twin of the warehouse (chassis motion, arm dwell); see issue 4.
+"""The pymunk digital twin of the warehouse.
 
-Empty until the twin lands: the planner prices straight-line or Manhattan distances
-today, as the paper's section 4.2 does.
+``layout`` (data files of shelves and zones), ``roadmap`` (shortest collision-free
+paths), ``world`` (robot bodies, arm dwell, contacts, the ground-truth log), ``server``
+(the twin as its own process over Zenoh), ``replay`` (frames, GIF, Gantt chart).
 """
