@@ -285,7 +285,7 @@ def bench_fleet_cmd(
 
 @app.command()
 def world(
-    fleet_file: Annotated[Path, typer.Option("--config", help="Fleet file with a [twin] section.")],
+    fleet_file: Annotated[Path, typer.Option("--config", "--fleet", help="Fleet file with a [twin] section.")],
     layout: Annotated[str | None, typer.Option(help="Layout name or file (default: the fleet file's).")] = None,
     speedup: Annotated[float | None, typer.Option(help="Simulated seconds per wall second.")] = None,
     record: Annotated[Path | None, typer.Option(help="Write trails and events here on exit (for replay).")] = None,

@@ -99,3 +99,32 @@ def test_twin_driver_passes_the_conformance_kit(tmp_path):
     finally:
         twin.terminate()
         twin.wait(timeout=15)
+
+
+def test_replay_draws_frames_a_gif_and_a_gantt_chart(tmp_path):
+    from sim2d.layout import load_layout
+    from sim2d.server import write_record
+    from sim2d.world import RobotSpec, World
+
+    world = World(load_layout("paper-warehouse"), [RobotSpec("a", (6.0, 10.5)), RobotSpec("b", (20.0, 40.0))])
+    trails = {"a": [], "b": []}
+    world.goto("a", (6.0, 15.5), "a.j1.goto.1")
+    world.goto("b", (40.0, 5.0), "b.j2.goto.1")
+    while any(r.mode != "idle" for r in world.robots.values()):
+        world.step()
+        for rid, r in world.robots.items():
+            trails[rid].append([world.time, *r.body.position])
+    world.work("a", "pick", 1, "a.j1.work.2")
+    world.run_until_idle()
+    record = tmp_path / "run.json"
+    write_record(record, world, trails)
+    res = subprocess.run([sys.executable, "-m", "agent.cli", "replay", str(record), "--out", str(tmp_path / "pics"),
+                          "--frames", "3"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    pics = tmp_path / "pics"
+    assert (pics / "gantt.png").read_bytes()[:4] == b"\x89PNG"
+    assert (pics / "run.gif").read_bytes()[:3] == b"GIF"
+    assert len(list(pics.glob("frame-*.png"))) == 3
+    bad = subprocess.run([sys.executable, "-m", "agent.cli", "replay", str(tmp_path / "nope.json")],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0
