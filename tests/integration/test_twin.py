@@ -28,7 +28,9 @@ def test_run_executes_every_job_once_and_respects_the_bounds(tmp_path):
         bound = report.lower_bound_s.get(rid, 0.0)
         assert report.completion_s[rid] >= bound - 1e-6  # never faster than physics allows
         assert report.completion_s[rid] <= bound * 1.6 + 5.0  # and not wildly slower
-    assert report.plan.total_distance <= 46.64 * 1.02
+    # Robots start on their first contract while the auction goes on, so later awards are
+    # priced from where they have got to: close to, not always equal to, the offline plan.
+    assert report.plan.total_distance <= 46.64 * 1.15
 
 
 def test_run_on_the_warehouse_never_passes_through_a_shelf(tmp_path):
