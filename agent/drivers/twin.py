@@ -29,20 +29,21 @@ class TwinDriver:
         self._subs = [session.declare_subscriber(keys.twin_state(fleet, robot), self._on_state),
                       session.declare_subscriber(keys.twin_event(fleet, robot), self._on_event)]
 
-    def _on_state(self, sample) -> None:
+    @staticmethod
+    def _decode(sample):
         try:
-            msg = decode(sample.payload.to_bytes())
+            return decode(sample.payload.to_bytes())
         except WireError:
-            return
+            return None  # garbled: the twin repeats states, and completions on a repeated command
+
+    def _on_state(self, sample) -> None:
+        msg = self._decode(sample)
         if isinstance(msg, DriveState):
             with self._lock:
                 self._state = DriverState(msg.x, msg.y, msg.mode, msg.t, msg.load)
 
     def _on_event(self, sample) -> None:
-        try:
-            msg = decode(sample.payload.to_bytes())
-        except WireError:
-            return
+        msg = self._decode(sample)
         if isinstance(msg, DriveEvent):
             self._callback(Completion(msg.cmd_id, msg.kind, msg.t, msg.detail))
 
