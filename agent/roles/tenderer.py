@@ -276,7 +276,7 @@ class OrderTender:
         if msg.job_id in self.jobs:
             self.started.add(msg.job_id)
 
-    def on_result(self, msg: Result) -> list[Outgoing]:
+    def on_result(self, msg: Result, now: float = 0.0) -> list[Outgoing]:
         """Execution feedback: formula (7) for the contractor and the job's kind."""
         if msg.job_id in self.completed or msg.job_id not in self.jobs:
             return []
@@ -294,7 +294,7 @@ class OrderTender:
                 self.pending, self.transfer_from, self.phase = None, None, "idle"
             self.pool.pop(msg.job_id, None)
             self.assigned[msg.job_id] = msg.robot
-            self.changed_at = max(self.changed_at, self.opened_at)
+            self.changed_at = max(self.changed_at, now)
         kind = self.jobs[msg.job_id].kind
         old = self.credit.get((msg.robot, kind), self.credit_initial)
         new = update_credit(old, msg.completed, self.credit_xi, self.credit_beta)

@@ -359,7 +359,7 @@ class Agent:
             case Result():
                 tender = self.tenders.get(msg.order_id)
                 if tender is not None:
-                    self._send(tender.on_result(msg))
+                    self._send(tender.on_result(msg, now))
             case Progress():
                 tender = self.tenders.get(msg.order_id)
                 if tender is not None:

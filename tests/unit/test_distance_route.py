@@ -50,7 +50,10 @@ def test_insertion_into_empty_list_is_the_distance_from_start(rng):
     assert deltas[:, 0] == pytest.approx(d[0, 1:])
 
 
-def test_brute_force_sanity_of_route_cost(rng):
-    d = distance_matrix(rng.random((5, 2)))
-    costs = [route_cost(d, 0, p) for p in itertools.permutations([1, 2, 3, 4])]
-    assert min(costs) <= route_cost(d, 0, [1, 2, 3, 4])
+def test_route_cost_equals_the_sum_of_legs_for_every_order(rng):
+    pts = rng.random((5, 2))
+    d = distance_matrix(pts)
+    for perm in itertools.permutations([1, 2, 3, 4]):
+        path = pts[[0, *perm]]
+        legs = np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum()
+        assert route_cost(d, 0, perm) == pytest.approx(legs)
