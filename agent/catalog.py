@@ -6,13 +6,12 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-
-from protocol.instance import Instance, InstanceError, Robot, Task, check_instance, decode_instance
+from tendernet.protocol.instance import Instance, InstanceError, Robot, Task, check_instance, decode_instance
 
 
 def shipped_names() -> list[str]:
     """Names of the examples that ship inside the package (``paper-fig10`` ...)."""
-    files = resources.files("agent.examples")
+    files = resources.files("tendernet.agent.examples")
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".json"))
 
 
@@ -23,7 +22,7 @@ def load_instance(name_or_path: str) -> Instance:
     """
     path = Path(name_or_path)
     if name_or_path in shipped_names() and not path.exists():
-        data = resources.files("agent.examples").joinpath(f"{name_or_path}.json").read_bytes()
+        data = resources.files("tendernet.agent.examples").joinpath(f"{name_or_path}.json").read_bytes()
         label = f"{name_or_path} (shipped)"
     else:
         try:
@@ -37,7 +36,7 @@ def load_instance(name_or_path: str) -> Instance:
     try:
         inst = decode_instance(data)
         if inst.layout:
-            from sim2d.layout import LayoutError, load_layout
+            from tendernet.sim2d.layout import LayoutError, load_layout
 
             try:
                 load_layout(inst.layout)

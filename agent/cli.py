@@ -16,8 +16,7 @@ import msgspec
 import typer
 from rich.console import Console
 from rich.table import Table
-
-from protocol.instance import InstanceError
+from tendernet.protocol.instance import InstanceError
 
 # typer >= 0.29 vendors click; its usage errors all derive from TyperException.
 _USAGE_ERRORS: tuple[type[Exception], ...] = (typer.BadParameter.__mro__[1],)  # UsageError
@@ -70,14 +69,14 @@ def plan(
         help="GA generations (default 50, Table 6).", callback=_positive)] = None,
 ) -> None:
     """Allocate an instance in-process and print the plan."""
-    from agent.catalog import load_instance
-    from agent.planner import PlanOptions, plan_instance
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.planner import PlanOptions, plan_instance
 
     inst = load_instance(instance)
     opts = PlanOptions(paper_only=paper_only, population=population, generations=generations)
     result, alloc, problem = plan_instance(inst, method.value, seed, opts)
     if plot is not None:
-        from agent import plots
+        from tendernet.agent import plots
 
         plots.save_route_map(plot, problem, alloc.routes, f"{inst.name}: {result.method}, seed {seed}")
     if as_json:
@@ -101,7 +100,7 @@ def plan(
 @app.command()
 def examples() -> None:
     """List the instances that ship with tendernet."""
-    from agent.catalog import load_instance, shipped_names
+    from tendernet.agent.catalog import load_instance, shipped_names
 
     for name in shipped_names():
         inst = load_instance(name)
@@ -116,7 +115,7 @@ def experiment(
     populations: Annotated[str | None, typer.Option(help="fig7: comma-separated population sizes.")] = None,
 ) -> None:
     """Reproduce one of the paper's section 4.2 experiments (PNGs + JSON)."""
-    from agent import experiments
+    from tendernet.agent import experiments
 
     kwargs: dict = {}
     if seeds is not None and name.value in ("fig7", "fig10"):
@@ -149,9 +148,9 @@ def bench(
     json_out: Annotated[Path | None, typer.Option("--json", help="Also write the figures as JSON here.")] = None,
 ) -> None:
     """Total distance, makespan and wall time of every method; the gap to OR-Tools if installed."""
-    from agent.bench import ortools_ref
-    from agent.bench.run import METRICS, SIZES, VARIANTS, rows_as_dicts, run_bench
-    from agent.experiments import progress_bar
+    from tendernet.agent.bench import ortools_ref
+    from tendernet.agent.bench.run import METRICS, SIZES, VARIANTS, rows_as_dicts, run_bench
+    from tendernet.agent.experiments import progress_bar
 
     size_list = SIZES
     if sizes:
@@ -217,8 +216,8 @@ def agent(
     import signal
     import threading
 
-    from agent.runtime.agent import Agent
-    from agent.runtime.config import load_fleet
+    from tendernet.agent.runtime.agent import Agent
+    from tendernet.agent.runtime.config import load_fleet
 
     cfg = load_fleet(config)
     if cfg.name != fleet:
@@ -242,9 +241,9 @@ def negotiate(
     timeout_s: Annotated[float, typer.Option("--timeout-s", help="Give up on a wave after this long.")] = 120.0,
 ) -> None:
     """Start one agent process per robot on loopback, negotiate the instance over Zenoh, print the plan."""
-    from agent.catalog import load_instance
-    from agent.runtime.negotiate import NegotiationError
-    from agent.runtime.negotiate import negotiate as run_negotiation
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.negotiate import NegotiationError
+    from tendernet.agent.runtime.negotiate import negotiate as run_negotiation
 
     inst = load_instance(instance)
     try:
@@ -271,7 +270,7 @@ def bench_fleet_cmd(
     """Measure the runtime: N agent processes allocating T tasks over Zenoh on loopback."""
     from dataclasses import asdict
 
-    from agent.bench.fleet import bench_fleet
+    from tendernet.agent.bench.fleet import bench_fleet
 
     with err.status(f"{robots} agents negotiating {tasks} tasks ..."):
         res = bench_fleet(robots, tasks, seed, drop)
@@ -297,8 +296,8 @@ def world(
     import signal
     import threading
 
-    from sim2d.layout import LayoutError
-    from sim2d.server import TwinServer, world_for
+    from tendernet.sim2d.layout import LayoutError
+    from tendernet.sim2d.server import TwinServer, world_for
 
     cfg = _fleet_file(fleet_file)
     if cfg.twin.listen is None:
@@ -327,10 +326,10 @@ def run(
     keep: Annotated[Path | None, typer.Option(help="Keep logs, the event log and the twin record here.")] = None,
 ) -> None:
     """Negotiate over Zenoh, execute in the twin (a separate process), print plan and simulated times."""
-    from agent.catalog import load_instance
-    from agent.runtime.negotiate import NegotiationError
-    from agent.runtime.run import run_instance
-    from sim2d.layout import LayoutError, load_layout
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.negotiate import NegotiationError
+    from tendernet.agent.runtime.run import run_instance
+    from tendernet.sim2d.layout import LayoutError, load_layout
 
     inst = load_instance(instance)
     try:
@@ -368,8 +367,8 @@ def replay(
     frames: Annotated[int, typer.Option(help="How many PNG frames.", callback=_positive)] = 8,
 ) -> None:
     """Render a twin run: layout, robot trails and task points as PNG frames and a GIF, plus a Gantt chart."""
-    from sim2d.layout import LayoutError
-    from sim2d.replay import replay as render
+    from tendernet.sim2d.layout import LayoutError
+    from tendernet.sim2d.replay import replay as render
 
     try:
         paths = render(record, out_dir, frames)
@@ -384,7 +383,7 @@ def bench_twin_cmd(
     sim_s: Annotated[float, typer.Option("--sim-s", help="Simulated seconds per run.")] = 120.0,
 ) -> None:
     """Simulated seconds per wall second of the pymunk world for several fleet sizes (one core)."""
-    from agent.bench.twin import bench_twin
+    from tendernet.agent.bench.twin import bench_twin
 
     try:
         sizes = [int(v) for v in robots.split(",")]
@@ -403,7 +402,7 @@ def bench_twin_cmd(
 
 
 def _fleet_file(path: Path):
-    from agent.runtime.config import load_fleet
+    from tendernet.agent.runtime.config import load_fleet
 
     return load_fleet(path)
 
@@ -418,8 +417,8 @@ def up(
     fresh: Annotated[bool, typer.Option(help="Forget the contracts journaled by an earlier run.")] = False,
 ) -> None:
     """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
-    from agent.catalog import load_instance
-    from agent.runtime.fleetctl import run_up, state_dir
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.fleetctl import run_up, state_dir
 
     cfg = _fleet_file(fleet_file)
     inst = load_instance(orders) if orders else None
@@ -430,7 +429,7 @@ def up(
 
 
 def _resolve(fleet: str | None, config: Path | None):
-    from agent.runtime.fleetctl import resolve_fleet
+    from tendernet.agent.runtime.fleetctl import resolve_fleet
 
     try:
         return resolve_fleet(fleet, config)
@@ -447,9 +446,9 @@ def order(
     wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
 ) -> None:
     """Submit orders to a running fleet and wait until they are allocated."""
-    from agent.catalog import load_instance
-    from agent.runtime.fleetctl import submit_orders
-    from agent.runtime.negotiate import NegotiationError
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.fleetctl import submit_orders
+    from tendernet.agent.runtime.negotiate import NegotiationError
 
     cfg = _resolve(fleet, fleet_file)
     try:
@@ -467,7 +466,7 @@ def status(
     fleet_file: Annotated[Path | None, typer.Option("--config", help="The fleet's file, for its endpoints.")] = None,
 ) -> None:
     """Live robots, their task lists and credit, and the open tenders."""
-    from agent.runtime.fleetctl import fleet_status
+    from tendernet.agent.runtime.fleetctl import fleet_status
 
     cfg = _resolve(fleet, fleet_file)
     contracts, states = fleet_status(cfg)
@@ -495,7 +494,7 @@ def logs(
     follow: Annotated[bool, typer.Option("--follow", "-f", help="Keep printing new lines.")] = False,
 ) -> None:
     """Print (and follow) the fleet's log files, each line prefixed by its robot."""
-    from agent.runtime.fleetctl import follow_logs, state_dir
+    from tendernet.agent.runtime.fleetctl import follow_logs, state_dir
 
     try:
         for line in follow_logs(logdir or state_dir(fleet) / "logs", follow):

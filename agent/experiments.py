@@ -18,12 +18,11 @@ from pathlib import Path
 
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-from agent import plots
-from agent.catalog import load_instance, random_instance
-from agent.planner import PlanOptions, ga_params, plan_instance, route_lengths
-from agent.planning.distance import distance_matrix
-from agent.planning.ga import order_tasks
+from tendernet.agent import plots
+from tendernet.agent.catalog import load_instance, random_instance
+from tendernet.agent.planner import PlanOptions, ga_params, plan_instance, route_lengths
+from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.ga import order_tasks
 
 FIG7_POPULATIONS = [5, 10, 20, 30, 40, 50, 60, 100, 200, 250, 300]
 FIG7_INSTANCE_SEED = 7

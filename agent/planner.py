@@ -3,7 +3,7 @@
 The methods:
 
 * ``aga-cnp``: the improved auction (14)-(17) with the adaptive GA pricing each pooled
-  task, then the improvement step (:mod:`agent.planning.polish`); ``paper_only`` skips it;
+  task, then the improvement step (:mod:`tendernet.agent.planning.polish`); ``paper_only`` skips it;
 * ``sga-cnp``: the same auction with the simple GA (fixed rates, no Metropolis), the
   paper's baseline, never polished;
 * ``auction``: the traditional auction of Fig. 10a (append, no re-ordering);
@@ -18,18 +18,17 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-
-from agent.planning.allocate import (
+from tendernet.agent.planning.allocate import (
     Allocation,
     allocate_contract_net,
     allocate_improved,
     allocate_traditional_auction,
 )
-from agent.planning.auction import AuctionParams
-from agent.planning.ga import GAParams
-from agent.planning.problem import Problem, problem_from_instance
-from agent.planning.route import route_cost
-from protocol.instance import Instance, Plan
+from tendernet.agent.planning.auction import AuctionParams
+from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.planning.problem import Problem, problem_from_instance
+from tendernet.agent.planning.route import route_cost
+from tendernet.protocol.instance import Instance, Plan
 
 Method = Literal["aga-cnp", "sga-cnp", "auction", "cnp"]
 METHODS: tuple[str, ...] = ("aga-cnp", "sga-cnp", "auction", "cnp")

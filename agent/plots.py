@@ -12,9 +12,8 @@ matplotlib.use("Agg")  # files only; no screen on robots or CI
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
-
-from agent.planning.problem import Problem
-from agent.planning.route import route_cost
+from tendernet.agent.planning.problem import Problem
+from tendernet.agent.planning.route import route_cost
 
 _COLOURS = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors
 

@@ -100,14 +100,14 @@ def decode_layout(data: bytes, label: str = "layout") -> Layout:
 
 
 def shipped_layouts() -> list[str]:
-    return sorted(p.name[:-5] for p in resources.files("sim2d.layouts").iterdir() if p.name.endswith(".json"))
+    return sorted(p.name[:-5] for p in resources.files("tendernet.sim2d.layouts").iterdir() if p.name.endswith(".json"))
 
 
 def load_layout(name_or_path: str) -> Layout:
     """A layout file, or a shipped layout by name (``paper-warehouse``, ``paper-sec41``, ``open``)."""
     path = Path(name_or_path)
     if name_or_path in shipped_layouts() and not path.exists():
-        data = resources.files("sim2d.layouts").joinpath(f"{name_or_path}.json").read_bytes()
+        data = resources.files("tendernet.sim2d.layouts").joinpath(f"{name_or_path}.json").read_bytes()
         return decode_layout(data, f"{name_or_path} (shipped)")
     try:
         data = path.read_bytes()

@@ -18,8 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Rectangle
-
-from sim2d.layout import Layout, LayoutError, load_layout
+from tendernet.sim2d.layout import Layout, LayoutError, load_layout
 
 _COLOURS = plt.get_cmap("tab10").colors
 _ZONE_COLOURS = {"picking": "#b8e0b8", "parking": "#c8d8f0", "charging": "#f0e0a0", "storage": "#f4f4f4"}

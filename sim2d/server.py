@@ -1,4 +1,4 @@
-"""The twin server: a :class:`sim2d.world.World` as its own process, over Zenoh.
+"""The twin server: a :class:`tendernet.sim2d.world.World` as its own process, over Zenoh.
 
 It steps the physics at a fixed step on a simulated clock running ``speedup`` times
 faster than wall time, takes drive commands from ``tn/<fleet>/twin/<id>/cmd``, publishes
@@ -15,12 +15,12 @@ import queue
 import time
 from pathlib import Path
 
-from agent.runtime.config import FleetConfig
-from agent.runtime.transport import Transport, peer_config
-from protocol import keys
-from protocol.messages import Clock, DriveCommand, DriveEvent, DriveState, WireError, decode, encode
-from sim2d.layout import load_layout
-from sim2d.world import Event, RobotSpec, World
+from tendernet.agent.runtime.config import FleetConfig
+from tendernet.agent.runtime.transport import Transport, peer_config
+from tendernet.protocol import keys
+from tendernet.protocol.messages import Clock, DriveCommand, DriveEvent, DriveState, WireError, decode, encode
+from tendernet.sim2d.layout import load_layout
+from tendernet.sim2d.world import Event, RobotSpec, World
 
 log = logging.getLogger("tendernet.twin")
 

@@ -3,7 +3,7 @@
 Each robot is a dynamic disc dragged by a kinematic control body through a pivot joint
 whose force is bounded (pymunk's tank pattern), so acceleration is bounded and the
 physics, not the controller, keeps robots out of shelves: shelves and walls are static
-boxes.  Motion follows the roadmap's shortest path (:mod:`sim2d.roadmap`); the chassis
+boxes.  Motion follows the roadmap's shortest path (:mod:`tendernet.sim2d.roadmap`); the chassis
 is omnidirectional, so it steers straight at the next waypoint and slows only for the
 last one.  The arm is simulated as dwell: each pick or place takes a seeded 5-8 s per
 piece, the chassis held still; a robot carrying a load drives at its loaded speed.
@@ -20,9 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
-
-from sim2d.layout import Layout
-from sim2d.roadmap import Roadmap
+from tendernet.sim2d.layout import Layout
+from tendernet.sim2d.roadmap import Roadmap
 
 ROBOT, STATIC = 1, 2
 _ARRIVE_TOL = 0.05  # m: a goto is done this close to its target and nearly at rest

@@ -17,12 +17,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from agent.catalog import random_instance
-from agent.planner import PlanOptions, plan_instance
-from agent.runtime.config import TimingSettings
-from agent.runtime.negotiate import Fleet, Observer, allocate_wave, fleet_for, free_ports, jobs_of, plan_from_contracts
-from protocol.messages import Order
+from tendernet.agent.catalog import random_instance
+from tendernet.agent.planner import PlanOptions, plan_instance
+from tendernet.agent.runtime.config import TimingSettings
+from tendernet.agent.runtime.negotiate import (
+    Fleet,
+    Observer,
+    allocate_wave,
+    fleet_for,
+    free_ports,
+    jobs_of,
+    plan_from_contracts,
+)
+from tendernet.protocol.messages import Order
 
 _STATS_ORDER = re.compile(r"STATS order=\S+ awards=(\d+) rounds=(\d+) messages=(\d+) "
                           r"latency_p50=([\d.]+) latency_p99=([\d.]+)")

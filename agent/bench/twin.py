@@ -12,9 +12,8 @@ import time
 import tracemalloc
 
 import numpy as np
-
-from sim2d.layout import load_layout
-from sim2d.world import RobotSpec, World
+from tendernet.sim2d.layout import load_layout
+from tendernet.sim2d.world import RobotSpec, World
 
 
 def _free_points(layout, rng: np.random.Generator, n: int) -> list[tuple[float, float]]:

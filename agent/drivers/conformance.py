@@ -13,7 +13,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from agent.drivers.base import Completion, Driver
+from tendernet.agent.drivers.base import Completion, Driver
 
 
 @dataclass

@@ -6,10 +6,10 @@ import itertools
 import threading
 from collections.abc import Callable
 
-from agent.drivers.base import Completion, DriverState
-from agent.runtime.transport import Transport
-from protocol import keys
-from protocol.messages import DriveCommand, DriveEvent, DriveState, WireError, decode, encode
+from tendernet.agent.drivers.base import Completion, DriverState
+from tendernet.agent.runtime.transport import Transport
+from tendernet.protocol import keys
+from tendernet.protocol.messages import DriveCommand, DriveEvent, DriveState, WireError, decode, encode
 
 
 class TwinDriver:

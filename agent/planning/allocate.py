@@ -9,13 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from agent.planning.auction import AuctionParams, price_pool, score_bids
-from agent.planning.credit import CreditTable, credit_bid
-from agent.planning.ga import GAParams
-from agent.planning.polish import polish_routes
-from agent.planning.problem import Problem, TaskList
-from protocol.instance import CreditParams
+from tendernet.agent.planning.auction import AuctionParams, price_pool, score_bids
+from tendernet.agent.planning.credit import CreditTable, credit_bid
+from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.planning.polish import polish_routes
+from tendernet.agent.planning.problem import Problem, TaskList
+from tendernet.protocol.instance import CreditParams
 
 
 @dataclass

@@ -11,9 +11,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-
-from agent.planning.ga import GAParams, order_tasks
-from agent.planning.route import insert_at, insertion_deltas, route_cost
+from tendernet.agent.planning.ga import GAParams, order_tasks
+from tendernet.agent.planning.route import insert_at, insertion_deltas, route_cost
 
 
 @dataclass(frozen=True)

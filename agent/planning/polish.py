@@ -18,8 +18,7 @@ nodes), best improvement first.  The objective is the total distance (9).
 from __future__ import annotations
 
 import numpy as np
-
-from agent.planning.route import route_cost
+from tendernet.agent.planning.route import route_cost
 
 _K_NEIGHBOURS = 24
 _IMPROVE = 1e-9

@@ -10,11 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from agent.planning.capability import capability_matrix, capable
-from agent.planning.distance import Metric, distance_matrix
-from agent.planning.route import route_cost
-from protocol.instance import Instance
+from tendernet.agent.planning.capability import capability_matrix, capable
+from tendernet.agent.planning.distance import Metric, distance_matrix
+from tendernet.agent.planning.route import route_cost
+from tendernet.protocol.instance import Instance
 
 
 @dataclass(frozen=True)
@@ -95,8 +94,8 @@ def problem_from_instance(inst: Instance) -> Problem:
     )
     fields = {**prob.__dict__, "robot_ids": [r.id for r in inst.robots], "task_ids": [t.id for t in inst.tasks]}
     if inst.layout:  # price what the robots will drive: shortest paths around the shelves
-        from sim2d.layout import load_layout
-        from sim2d.roadmap import Roadmap
+        from tendernet.sim2d.layout import load_layout
+        from tendernet.sim2d.roadmap import Roadmap
 
         fields["dist"] = Roadmap(load_layout(inst.layout)).distances(prob.coords)
     return Problem(**fields)

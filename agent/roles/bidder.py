@@ -14,12 +14,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from agent.planning.auction import AuctionParams, BidPool, price_pool
-from agent.planning.distance import Metric, distance_matrix
-from agent.planning.ga import GAParams, order_tasks
-from agent.planning.route import route_cost
-from protocol.messages import (
+from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool
+from tendernet.agent.planning.distance import Metric, distance_matrix
+from tendernet.agent.planning.ga import GAParams, order_tasks
+from tendernet.agent.planning.route import route_cost
+from tendernet.protocol.messages import (
     Award,
     Awarded,
     Bid,

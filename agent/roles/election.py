@@ -3,7 +3,7 @@
 Every peer computes the same ranking from the same live set, so exactly one takes the
 order; when it dies, the next in the ranking takes over.  During a membership change
 two peers may briefly disagree; the bidders then only accept awards from the tenderer
-their own view ranks first (see :class:`agent.roles.bidder.Bidder`).
+their own view ranks first (see :class:`tendernet.agent.roles.bidder.Bidder`).
 """
 
 from __future__ import annotations

@@ -15,10 +15,10 @@ import queue
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from agent.drivers.base import Completion, Driver
-from agent.roles.bidder import Bidder
-from agent.roles.tenderer import Outgoing
-from protocol.messages import HeldContract, Progress, Result
+from tendernet.agent.drivers.base import Completion, Driver
+from tendernet.agent.roles.bidder import Bidder
+from tendernet.agent.roles.tenderer import Outgoing
+from tendernet.protocol.messages import HeldContract, Progress, Result
 
 ARM_ACTION = {"pick": "pick", "load": "pick", "place": "place", "unload": "place"}
 

@@ -2,7 +2,7 @@
 
 Once an order is allocated, its tenderer reads every live robot's list (their contracts
 queryables), runs the same improvement step as the in-process planner
-(:func:`agent.planning.polish.polish_routes`) and turns the result into transfers: job j
+(:func:`tendernet.agent.planning.polish.polish_routes`) and turns the result into transfers: job j
 moves from robot a to robot b.  A transfer is an award to b and, once b confirms, a
 cancel to a, so a job is never without a holder.  Only jobs of the tenderer's own order
 move; a fleet whose robots hold other orders' jobs too is left as it is.
@@ -13,13 +13,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-
-from agent.planning.distance import Metric
-from agent.planning.polish import polish_routes
-from agent.planning.problem import Problem, problem_from_arrays
-from agent.planning.route import route_cost
-from agent.roles.bidder import capable
-from protocol.messages import Capabilities, Contracts
+from tendernet.agent.planning.distance import Metric
+from tendernet.agent.planning.polish import polish_routes
+from tendernet.agent.planning.problem import Problem, problem_from_arrays
+from tendernet.agent.planning.route import route_cost
+from tendernet.agent.roles.bidder import capable
+from tendernet.protocol.messages import Capabilities, Contracts
 
 Transfer = tuple[str, str, str]  # (job, from robot, to robot)
 

@@ -19,11 +19,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from agent.planning.auction import AuctionParams, score_bids
-from agent.planning.credit import update_credit
-from agent.roles.bidder import capable
-from protocol.messages import (
+from tendernet.agent.planning.auction import AuctionParams, score_bids
+from tendernet.agent.planning.credit import update_credit
+from tendernet.agent.roles.bidder import capable
+from tendernet.protocol.messages import (
     Award,
     Awarded,
     Bid,
@@ -105,7 +104,7 @@ class OrderTender:
         return self.allocated() and not self.improved and bool(self.assigned)
 
     def start_transfers(self, transfers: list[tuple[str, str, str]], now: float) -> None:
-        """The improvement step's moves (see :mod:`agent.roles.improve`), done one at a time."""
+        """The improvement step's moves (see :mod:`tendernet.agent.roles.improve`), done one at a time."""
         self.improved = True
         self.transfers = [t for t in transfers if self.assigned.get(t[0]) == t[1] and t[0] not in self.started]
         self.deadline = min(self.deadline, now)

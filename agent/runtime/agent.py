@@ -19,17 +19,16 @@ from pathlib import Path
 
 import msgspec
 import numpy as np
-
-from agent.planning.ga import GAParams
-from agent.roles.bidder import Bidder, RobotSpec
-from agent.roles.election import tenderer_of
-from agent.roles.executor import Executor
-from agent.roles.improve import plan_transfers
-from agent.roles.tenderer import OrderTender, Outgoing, Timing
-from agent.runtime.config import FleetConfig
-from agent.runtime.transport import Event, Transport, peer_config
-from protocol import keys
-from protocol.messages import (
+from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.roles.bidder import Bidder, RobotSpec
+from tendernet.agent.roles.election import tenderer_of
+from tendernet.agent.roles.executor import Executor
+from tendernet.agent.roles.improve import plan_transfers
+from tendernet.agent.roles.tenderer import OrderTender, Outgoing, Timing
+from tendernet.agent.runtime.config import FleetConfig
+from tendernet.agent.runtime.transport import Event, Transport, peer_config
+from tendernet.protocol import keys
+from tendernet.protocol.messages import (
     Award,
     Awarded,
     Bid,
@@ -118,8 +117,8 @@ class Agent:
         self.bidder.held = self.journal.load()
         self.cost_fn = None
         if self.fleet.twin.listen is not None and self.fleet.twin.price_by_layout:
-            from sim2d.layout import load_layout
-            from sim2d.roadmap import Roadmap
+            from tendernet.sim2d.layout import load_layout
+            from tendernet.sim2d.roadmap import Roadmap
 
             roadmap = Roadmap(load_layout(self.fleet.twin.layout), me.radius)
             self.cost_fn = roadmap.distances  # price what the twin will drive: paths around shelves
@@ -158,7 +157,7 @@ class Agent:
         tr.declare_token(keys.alive(f, me))
         tr.watch_liveliness(keys.alive_all(f))
         if self.fleet.twin.listen is not None:  # execute the list in the twin
-            from agent.drivers.twin import TwinDriver
+            from tendernet.agent.drivers.twin import TwinDriver
 
             self.executor = Executor(self.bidder, TwinDriver(tr, f, me), self.next_id,
                                      wake=lambda: tr.events.put_nowait(Event("wake", "")))

@@ -25,8 +25,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import msgspec
-
-from protocol.instance import InstanceError
+from tendernet.protocol.instance import InstanceError
 
 Id = Annotated[str, msgspec.Meta(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Endpoint = Annotated[str, msgspec.Meta(pattern=r"^(tcp|udp|tls|quic)/.+:\d+$")]

@@ -13,10 +13,10 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from agent.runtime.config import FleetConfig, dump_fleet, load_fleet
-from agent.runtime.negotiate import Fleet, Observer, allocate_wave, holders, jobs_of
-from protocol.instance import Instance
-from protocol.messages import Contracts, Order, OrderState, WireError, decode
+from tendernet.agent.runtime.config import FleetConfig, dump_fleet, load_fleet
+from tendernet.agent.runtime.negotiate import Fleet, Observer, allocate_wave, holders, jobs_of
+from tendernet.protocol.instance import Instance
+from tendernet.protocol.messages import Contracts, Order, OrderState, WireError, decode
 
 
 def state_dir(fleet: str) -> Path:

@@ -22,14 +22,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from agent.planner import to_plan
-from agent.planning.problem import problem_from_instance
-from agent.runtime.agent import query_contracts
-from agent.runtime.config import FleetConfig, RobotEntry, TimingSettings, ZenohSettings, dump_fleet
-from agent.runtime.transport import Transport, peer_config
-from protocol import keys
-from protocol.instance import Instance, Plan
-from protocol.messages import Contracts, JobSpec, Order, OrderState, WireError, decode, encode
+from tendernet.agent.planner import to_plan
+from tendernet.agent.planning.problem import problem_from_instance
+from tendernet.agent.runtime.agent import query_contracts
+from tendernet.agent.runtime.config import FleetConfig, RobotEntry, TimingSettings, ZenohSettings, dump_fleet
+from tendernet.agent.runtime.transport import Transport, peer_config
+from tendernet.protocol import keys
+from tendernet.protocol.instance import Instance, Plan
+from tendernet.protocol.messages import Contracts, JobSpec, Order, OrderState, WireError, decode, encode
 
 
 class NegotiationError(RuntimeError):
@@ -77,7 +77,7 @@ class Fleet:
     def start_one(self, robot_id: str, path: Path | None = None, k: int = 0) -> subprocess.Popen:
         path = path or self.workdir / "fleet.json"
         log = open(self.workdir / f"{robot_id}.log", "ab")  # noqa: SIM115 - owned by the child
-        cmd = [sys.executable, "-m", "agent.cli", "agent", "--fleet", self.config.name, "--robot", robot_id,
+        cmd = [sys.executable, "-m", "tendernet.agent", "agent", "--fleet", self.config.name, "--robot", robot_id,
                "--config", str(path), "--journal", str(self.workdir / f"{robot_id}.journal.json"),
                "--drop", str(self.drop), "--seed", str(self.seed * 1000 + k)]
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)

@@ -21,9 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from agent.runtime.config import FleetConfig, TimingSettings, TwinSettings, dump_fleet
-from agent.runtime.negotiate import (
+from tendernet.agent.runtime.config import FleetConfig, TimingSettings, TwinSettings, dump_fleet
+from tendernet.agent.runtime.negotiate import (
     Fleet,
     NegotiationError,
     Observer,
@@ -34,9 +33,9 @@ from agent.runtime.negotiate import (
     jobs_of,
     plan_from_contracts,
 )
-from protocol import keys
-from protocol.instance import Instance, Plan
-from protocol.messages import Contracts, Order
+from tendernet.protocol import keys
+from tendernet.protocol.instance import Instance, Plan
+from tendernet.protocol.messages import Contracts, Order
 
 
 @dataclass
@@ -107,7 +106,7 @@ def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, dr
         path = dump_fleet(config, workdir / "fleet.json")
         events_path, record_path = workdir / "events.jsonl", workdir / "record.json"
         twin_log = open(workdir / "twin.log", "ab")  # noqa: SIM115 - handed to the child
-        twin = subprocess.Popen([sys.executable, "-m", "agent.cli", "world", "--config", str(path), "--events",
+        twin = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "world", "--config", str(path), "--events",
                                  str(events_path), "--record", str(record_path)],
                                 stdout=twin_log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         twin_log.close()

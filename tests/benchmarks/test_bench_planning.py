@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from agent.catalog import load_instance, random_instance
-from agent.planner import PlanOptions, plan_instance
-from agent.planning.auction import AuctionParams, price_pool
-from agent.planning.distance import distance_matrix
-from agent.planning.ga import GAParams, order_tasks
+from tendernet.agent.catalog import load_instance, random_instance
+from tendernet.agent.planner import PlanOptions, plan_instance
+from tendernet.agent.planning.auction import AuctionParams, price_pool
+from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.ga import GAParams, order_tasks
 
 
 @pytest.fixture(scope="module")

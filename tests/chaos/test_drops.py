@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import pytest
-
-from agent.catalog import load_instance
-from agent.runtime.negotiate import negotiate
-from protocol.instance import check_plan
+from tendernet.agent.catalog import load_instance
+from tendernet.agent.runtime.negotiate import negotiate
+from tendernet.protocol.instance import check_plan
 
 pytestmark = pytest.mark.slow
 
@@ -25,10 +24,18 @@ def test_tenderer_killed_mid_order_under_drops(tmp_path):
     robot takes the order over and every job still ends with exactly one live holder."""
     import time
 
-    from agent.roles.election import tenderer_of
-    from agent.runtime.config import TimingSettings
-    from agent.runtime.negotiate import Fleet, Observer, allocate_wave, fleet_for, free_ports, holders, jobs_of
-    from protocol.messages import Order
+    from tendernet.agent.roles.election import tenderer_of
+    from tendernet.agent.runtime.config import TimingSettings
+    from tendernet.agent.runtime.negotiate import (
+        Fleet,
+        Observer,
+        allocate_wave,
+        fleet_for,
+        free_ports,
+        holders,
+        jobs_of,
+    )
+    from tendernet.protocol.messages import Order
 
     inst = load_instance("paper-fig11")
     config = fleet_for(inst, f"chaos{tmp_path.name[-6:]}".replace("_", ""), free_ports(len(inst.robots)),

@@ -10,17 +10,17 @@ import sys
 import time
 
 import pytest
+from tendernet.agent.catalog import load_instance
+from tendernet.agent.runtime.config import dump_fleet
+from tendernet.agent.runtime.negotiate import fleet_for, free_ports
 
-from agent.catalog import load_instance
-from agent.runtime.config import dump_fleet
-from agent.runtime.negotiate import fleet_for, free_ports
 from tests.integration.conftest import FAST
 
 pytestmark = pytest.mark.slow
 
 
 def cli(*args: str, cwd, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "agent.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "tendernet.agent", *args], capture_output=True, text=True,
                           timeout=timeout, cwd=cwd)
 
 
@@ -29,7 +29,7 @@ def test_up_order_status_logs_and_a_dying_agent(tmp_path):
     name = f"cli{os.getpid()}"
     fleet_file = dump_fleet(fleet_for(inst, name, free_ports(3), FAST), tmp_path / "fleet.json")
     env_cwd = tmp_path
-    up = subprocess.Popen([sys.executable, "-m", "agent.cli", "up", str(fleet_file)], cwd=env_cwd,
+    up = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "up", str(fleet_file)], cwd=env_cwd,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         lines = []

@@ -8,21 +8,20 @@ import sys
 import time
 
 import pytest
-
-from agent.catalog import load_instance
-from agent.planner import PlanOptions, plan_instance
-from agent.roles.election import tenderer_of
-from agent.runtime.negotiate import allocate_wave, holders, jobs_of
-from protocol import keys
-from protocol.instance import decode_plan
-from protocol.messages import Order
+from tendernet.agent.catalog import load_instance
+from tendernet.agent.planner import PlanOptions, plan_instance
+from tendernet.agent.roles.election import tenderer_of
+from tendernet.agent.runtime.negotiate import allocate_wave, holders, jobs_of
+from tendernet.protocol import keys
+from tendernet.protocol.instance import decode_plan
+from tendernet.protocol.messages import Order
 
 pytestmark = pytest.mark.slow
 
 
 def test_negotiate_fig10_matches_the_in_process_plan():
     inst = load_instance("paper-fig10")
-    res = subprocess.run([sys.executable, "-m", "agent.cli", "negotiate", "paper-fig10", "--json"],
+    res = subprocess.run([sys.executable, "-m", "tendernet.agent", "negotiate", "paper-fig10", "--json"],
                          capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     plan = decode_plan(res.stdout.encode(), inst)  # each task exactly once
@@ -34,7 +33,7 @@ def test_negotiate_fig10_matches_the_in_process_plan():
 
 def test_sec41_respects_capabilities_over_the_wire():
     inst = load_instance("paper-sec41")
-    res = subprocess.run([sys.executable, "-m", "agent.cli", "negotiate", "paper-sec41", "--json"],
+    res = subprocess.run([sys.executable, "-m", "tendernet.agent", "negotiate", "paper-sec41", "--json"],
                          capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     plan = json.loads(res.stdout)
@@ -119,7 +118,7 @@ def test_a_restarted_agent_resumes_from_its_journal_without_duplicates(running_f
 
 def test_execution_feedback_updates_credit_over_the_wire(running_fleet):
     """A contractor's result reaches the tenderer, which applies (7) and tells the robot."""
-    from protocol.messages import Result, encode
+    from tendernet.protocol.messages import Result, encode
 
     inst = load_instance("paper-sec41")
     fleet, obs = running_fleet(inst)

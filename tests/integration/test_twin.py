@@ -8,9 +8,8 @@ import sys
 
 import numpy as np
 import pytest
-
-from agent.catalog import load_instance
-from agent.runtime.run import run_instance
+from tendernet.agent.catalog import load_instance
+from tendernet.agent.runtime.run import run_instance
 
 pytestmark = pytest.mark.slow
 
@@ -34,9 +33,9 @@ def test_run_executes_every_job_once_and_respects_the_bounds(tmp_path):
 
 
 def test_run_on_the_warehouse_never_passes_through_a_shelf(tmp_path):
-    from protocol.instance import Instance, Robot, Task
-    from sim2d.layout import load_layout
-    from sim2d.roadmap import segments_blocked
+    from tendernet.protocol.instance import Instance, Robot, Task
+    from tendernet.sim2d.layout import load_layout
+    from tendernet.sim2d.roadmap import segments_blocked
 
     layout = load_layout("paper-warehouse")
     rng = np.random.default_rng(3)
@@ -70,7 +69,7 @@ def test_world_rejects_a_bad_layout_in_one_line(tmp_path):
     fleet = tmp_path / "f.json"
     fleet.write_text(json.dumps({"name": "x", "robots": [{"id": "r", "start": [0, 0], "listen": "tcp/127.0.0.1:1"}],
                                  "twin": {"listen": "tcp/127.0.0.1:2"}}))
-    res = subprocess.run([sys.executable, "-m", "agent.cli", "world", "--config", str(fleet), "--layout", "nope"],
+    res = subprocess.run([sys.executable, "-m", "tendernet.agent", "world", "--config", str(fleet), "--layout", "nope"],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert res.stderr.strip().count("\n") == 0 and "nope" in res.stderr
@@ -80,18 +79,18 @@ def test_twin_driver_passes_the_conformance_kit(tmp_path):
     """The kit every driver must pass, run against TwinDriver and a real twin process."""
     import time
 
-    from agent.drivers.conformance import Harness, run_all
-    from agent.drivers.twin import TwinDriver
-    from agent.runtime.config import FleetConfig, RobotEntry, TwinSettings, dump_fleet
-    from agent.runtime.negotiate import free_ports
-    from agent.runtime.transport import Transport, peer_config
+    from tendernet.agent.drivers.conformance import Harness, run_all
+    from tendernet.agent.drivers.twin import TwinDriver
+    from tendernet.agent.runtime.config import FleetConfig, RobotEntry, TwinSettings, dump_fleet
+    from tendernet.agent.runtime.negotiate import free_ports
+    from tendernet.agent.runtime.transport import Transport, peer_config
 
     p_robot, p_twin = free_ports(2)
     cfg = FleetConfig(name="conf", robots=[RobotEntry(id="R1", start=(2.0, 2.0), speed=1.5,
                                                       listen=f"tcp/127.0.0.1:{p_robot}")],
                       twin=TwinSettings(listen=f"tcp/127.0.0.1:{p_twin}", layout="open", speedup=10.0))
     path = dump_fleet(cfg, tmp_path / "fleet.json")
-    twin = subprocess.Popen([sys.executable, "-m", "agent.cli", "world", "--config", str(path)],
+    twin = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "world", "--config", str(path)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         with Transport(peer_config([f"tcp/127.0.0.1:{p_robot}"], [f"tcp/127.0.0.1:{p_twin}"])) as tr:
@@ -104,9 +103,9 @@ def test_twin_driver_passes_the_conformance_kit(tmp_path):
 
 
 def test_replay_draws_frames_a_gif_and_a_gantt_chart(tmp_path):
-    from sim2d.layout import load_layout
-    from sim2d.server import write_record
-    from sim2d.world import RobotSpec, World
+    from tendernet.sim2d.layout import load_layout
+    from tendernet.sim2d.server import write_record
+    from tendernet.sim2d.world import RobotSpec, World
 
     world = World(load_layout("paper-warehouse"), [RobotSpec("a", (6.0, 10.5)), RobotSpec("b", (20.0, 40.0))])
     trails = {"a": [], "b": []}
@@ -120,13 +119,14 @@ def test_replay_draws_frames_a_gif_and_a_gantt_chart(tmp_path):
     world.run_until_idle()
     record = tmp_path / "run.json"
     write_record(record, world, trails)
-    res = subprocess.run([sys.executable, "-m", "agent.cli", "replay", str(record), "--out", str(tmp_path / "pics"),
-                          "--frames", "3"], capture_output=True, text=True, timeout=120)
+    res = subprocess.run([sys.executable, "-m", "tendernet.agent", "replay", str(record),
+                          "--out", str(tmp_path / "pics"), "--frames", "3"],
+                         capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     pics = tmp_path / "pics"
     assert (pics / "gantt.png").read_bytes()[:4] == b"\x89PNG"
     assert (pics / "run.gif").read_bytes()[:3] == b"GIF"
     assert len(list(pics.glob("frame-*.png"))) == 3
-    bad = subprocess.run([sys.executable, "-m", "agent.cli", "replay", str(tmp_path / "nope.json")],
+    bad = subprocess.run([sys.executable, "-m", "tendernet.agent", "replay", str(tmp_path / "nope.json")],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0

@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
-
-from agent.catalog import load_instance
-from agent.planner import PlanOptions, plan_instance
-from agent.planning.allocate import allocate_improved
-from agent.planning.problem import problem_from_arrays
+from tendernet.agent.catalog import load_instance
+from tendernet.agent.planner import PlanOptions, plan_instance
+from tendernet.agent.planning.allocate import allocate_improved
+from tendernet.agent.planning.problem import problem_from_arrays
 
 
 def test_traditional_auction_reproduces_fig10a(fig10):

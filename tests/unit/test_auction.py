@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
-
-from agent.planning.auction import (
+from tendernet.agent.planning.auction import (
     AuctionParams,
     BidPool,
     bid_value,
@@ -10,9 +9,9 @@ from agent.planning.auction import (
     score,
     score_bids,
 )
-from agent.planning.distance import distance_matrix
-from agent.planning.ga import GAParams
-from agent.planning.route import route_cost
+from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.planning.route import route_cost
 
 
 def test_bid_formula_14_hand_computed():

@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
-
-from agent.planning.capability import capability_matrix, capable, eligible_bidders
-from agent.planning.credit import CreditTable, credit_bid, normalised_credit, update_credit
+from tendernet.agent.planning.capability import capability_matrix, capable, eligible_bidders
+from tendernet.agent.planning.credit import CreditTable, credit_bid, normalised_credit, update_credit
 
 
 def test_capability_filter_formula_4_sec41_tables():

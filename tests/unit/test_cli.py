@@ -7,9 +7,8 @@ import subprocess
 import sys
 
 import pytest
-
-from agent.cli import main
-from protocol.instance import decode_instance, decode_plan
+from tendernet.agent.cli import main
+from tendernet.protocol.instance import decode_instance, decode_plan
 
 
 def run(capsys, *args: str) -> tuple[int, str, str]:
@@ -35,7 +34,7 @@ def test_plan_table_and_plot(capsys, tmp_path):
 
 
 def test_plan_by_path(capsys, tmp_path, fig10):
-    from protocol.instance import encode
+    from tendernet.protocol.instance import encode
 
     path = tmp_path / "mine.json"
     path.write_bytes(encode(fig10))
@@ -103,7 +102,7 @@ def test_bench_small(capsys, tmp_path):
 
 def test_console_script_is_installed(tmp_path):
     """The README's entry point, as a user runs it."""
-    res = subprocess.run([sys.executable, "-m", "agent.cli", "plan", "paper-fig10", "--json"],
+    res = subprocess.run([sys.executable, "-m", "tendernet.agent", "plan", "paper-fig10", "--json"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     fig10 = decode_instance(open_shipped("paper-fig10"))
@@ -113,4 +112,4 @@ def test_console_script_is_installed(tmp_path):
 def open_shipped(name: str) -> bytes:
     from importlib import resources
 
-    return resources.files("agent.examples").joinpath(f"{name}.json").read_bytes()
+    return resources.files("tendernet.agent.examples").joinpath(f"{name}.json").read_bytes()

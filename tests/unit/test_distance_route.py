@@ -2,9 +2,8 @@ import itertools
 
 import numpy as np
 import pytest
-
-from agent.planning.distance import distance_matrix
-from agent.planning.route import cheapest_insertion, insert_at, insertion_deltas, route_cost, route_costs
+from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.route import cheapest_insertion, insert_at, insertion_deltas, route_cost, route_costs
 
 
 def test_metrics_hand_computed():

@@ -5,9 +5,8 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from agent.planning.distance import distance_matrix
-from agent.planning.ga import (
+from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.ga import (
     GAParams,
     _adaptive_rate,
     _fitness,
@@ -18,7 +17,7 @@ from agent.planning.ga import (
     order_crossover,
     order_tasks,
 )
-from agent.planning.route import route_cost
+from tendernet.agent.planning.route import route_cost
 
 
 def _perms(seed: int, rows: int, length: int) -> np.ndarray:

@@ -1,9 +1,8 @@
 import json
 
 import pytest
-
-from agent.catalog import load_instance, shipped_names
-from protocol.instance import InstanceError, decode_instance, decode_plan, encode
+from tendernet.agent.catalog import load_instance, shipped_names
+from tendernet.protocol.instance import InstanceError, decode_instance, decode_plan, encode
 
 GOOD = {"name": "t", "metric": "euclidean",
         "robots": [{"id": "R1", "start": [0, 0], "speed": 0.5, "capabilities": {"move": 1}}],

@@ -1,8 +1,7 @@
 import numpy as np
-
-from agent.planning.distance import distance_matrix
-from agent.planning.polish import polish_routes
-from agent.planning.route import route_cost
+from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.polish import polish_routes
+from tendernet.agent.planning.route import route_cost
 
 
 def _total(d, anchors, routes):

@@ -6,10 +6,9 @@ import msgspec
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
-
-from agent.catalog import random_instance
-from agent.planner import METHODS, PlanOptions, plan_instance
-from protocol.instance import Instance, check_plan, decode_plan, encode
+from tendernet.agent.catalog import random_instance
+from tendernet.agent.planner import METHODS, PlanOptions, plan_instance
+from tendernet.protocol.instance import Instance, check_plan, decode_plan, encode
 
 
 def _recomputed(inst: Instance, routes: dict[str, list[str]]) -> tuple[float, float]:

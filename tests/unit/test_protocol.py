@@ -8,9 +8,8 @@ import msgspec
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from protocol import keys
-from protocol.messages import (
+from tendernet.protocol import keys
+from tendernet.protocol.messages import (
     PROTOCOL_VERSION,
     Award,
     Awarded,

@@ -6,9 +6,8 @@ import json
 
 import numpy as np
 import pytest
-
-from sim2d.layout import LayoutError, decode_layout, load_layout, shipped_layouts
-from sim2d.roadmap import Roadmap, segments_blocked
+from tendernet.sim2d.layout import LayoutError, decode_layout, load_layout, shipped_layouts
+from tendernet.sim2d.roadmap import Roadmap, segments_blocked
 
 
 def test_shipped_layouts():
@@ -66,7 +65,7 @@ def test_open_plane_is_straight_lines():
 
 
 def test_sec41_points_are_all_reachable():
-    from agent.catalog import load_instance
+    from tendernet.agent.catalog import load_instance
 
     inst = load_instance("paper-sec41")
     rm = Roadmap(load_layout("paper-sec41"))

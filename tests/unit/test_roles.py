@@ -6,14 +6,13 @@ import itertools
 
 import numpy as np
 import pytest
-
-from agent.catalog import load_instance
-from agent.planning.distance import distance_matrix
-from agent.planning.route import route_cost
-from agent.roles.bidder import Bidder, RobotSpec
-from agent.roles.election import ranking, tenderer_of
-from agent.roles.tenderer import OrderTender, Timing
-from protocol.messages import (
+from tendernet.agent.catalog import load_instance
+from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.route import route_cost
+from tendernet.agent.roles.bidder import Bidder, RobotSpec
+from tendernet.agent.roles.election import ranking, tenderer_of
+from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.protocol.messages import (
     Award,
     Bid,
     CallForBids,
@@ -209,7 +208,7 @@ def test_rendezvous_election_is_stable_and_total():
 def test_state_in_flight_does_not_strip_a_confirmed_transfer():
     """A state published before the tenderer saw a transfer's confirmation must not make
     the new holder drop the job (else, after the old holder's cancel, nobody holds it)."""
-    from protocol.messages import OrderState
+    from tendernet.protocol.messages import OrderState
 
     b = Bidder(RobotSpec("b", (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0), next_id=nid)
     job = JobSpec(job_id="j", at=(1.0, 0.0))

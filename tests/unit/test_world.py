@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from sim2d.layout import load_layout
-from sim2d.roadmap import segments_blocked
-from sim2d.world import RobotSpec, World
+from tendernet.sim2d.layout import load_layout
+from tendernet.sim2d.roadmap import segments_blocked
+from tendernet.sim2d.world import RobotSpec, World
 
 
 def _drive(world: World, robot: str, target, cmd: str) -> float:
@@ -83,8 +82,8 @@ def test_the_world_is_deterministic_for_a_seed():
 
 
 def test_offline_planning_prices_paths_around_shelves():
-    from agent.planner import plan_instance
-    from protocol.instance import Instance, Robot, Task
+    from tendernet.agent.planner import plan_instance
+    from tendernet.protocol.instance import Instance, Robot, Task
 
     inst = Instance(name="around", layout="paper-warehouse", robots=[Robot(id="r", start=(6.0, 10.5), speed=1.5)],
                     tasks=[Task(id="t", at=(6.0, 15.5))])
