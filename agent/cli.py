@@ -16,7 +16,7 @@ import msgspec
 import typer
 from rich.console import Console
 from rich.table import Table
-from tendernet.protocol.instance import InstanceError
+from tendernet.protocol.errors import TendernetError
 
 # typer >= 0.29 vendors click; its usage errors all derive from TyperException.
 _USAGE_ERRORS: tuple[type[Exception], ...] = (typer.BadParameter.__mro__[1],)  # UsageError
@@ -217,7 +217,7 @@ def agent(
     import threading
 
     from tendernet.agent.runtime.agent import Agent
-    from tendernet.agent.runtime.config import load_fleet
+    from tendernet.protocol.fleet import load_fleet
 
     cfg = load_fleet(config)
     if cfg.name != fleet:
@@ -402,7 +402,7 @@ def bench_twin_cmd(
 
 
 def _fleet_file(path: Path):
-    from tendernet.agent.runtime.config import load_fleet
+    from tendernet.protocol.fleet import load_fleet
 
     return load_fleet(path)
 
@@ -518,7 +518,7 @@ def main(argv: list[str] | None = None) -> int:
         message = message.replace("Value error, ", "")
         err.print(f"tendernet: error: {message}", highlight=False, markup=False, soft_wrap=True)
         return 2
-    except InstanceError as exc:
+    except TendernetError as exc:
         err.print(f"tendernet: error: {exc}", highlight=False, markup=False, soft_wrap=True)
         return 2
     except typer.Abort:

@@ -25,6 +25,7 @@ from tendernet.agent.planning.allocate import (
     allocate_traditional_auction,
 )
 from tendernet.agent.planning.auction import AuctionParams
+from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.planning.problem import Problem, problem_from_instance
 from tendernet.agent.planning.route import route_cost
@@ -57,12 +58,18 @@ def ga_params(method: str, options: PlanOptions) -> GAParams:
     return ga
 
 
+def credit_params(inst: Instance) -> CreditParams:
+    """The instance's ``credit`` section as the planner's parameter object."""
+    c = inst.credit
+    return CreditParams(alpha=c.alpha, beta=c.beta, xi=c.xi, initial=c.initial)
+
+
 def allocate(problem: Problem, inst: Instance, method: str, seed: int,
              options: PlanOptions = PlanOptions()) -> Allocation:
     if method == "auction":
         return allocate_traditional_auction(problem)
     if method == "cnp":
-        return allocate_contract_net(problem, inst.credit)
+        return allocate_contract_net(problem, credit_params(inst))
     if method not in ("aga-cnp", "sga-cnp"):
         raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
     # The SGA baseline is the paper's procedure; only aga-cnp adds the improvement step.
@@ -72,7 +79,7 @@ def allocate(problem: Problem, inst: Instance, method: str, seed: int,
         top_k = 8 if polish else None
     params = AuctionParams(**{**options.auction.__dict__, "price_top_k": top_k})
     return allocate_improved(problem, np.random.default_rng(seed), ga_params(method, options),
-                             params, inst.credit, polish=polish)
+                             params, credit_params(inst), polish=polish)
 
 
 def route_lengths(problem: Problem, routes: list[list[int]]) -> np.ndarray:

@@ -6,6 +6,10 @@ route naming an unknown robot, finite coordinates).  Every failure is an
 :class:`InstanceError` whose message names the JSON path of the fault, e.g.
 ``at `$.robots[1].speed```, so the CLI can print it on one line.
 
+Ids (instance name, robot and task ids, kinds, capability names) are the wire's
+:data:`~tendernet.protocol.types.Id`: an instance the agents could not negotiate fails
+here, at load time, naming the path (``at `$.tasks[3].id```).
+
 Evolution rules: new fields get defaults; fields are never reordered or re-typed.
 Unknown fields are ignored (the format says fields may be added), so an older reader
 accepts a newer file.
@@ -18,38 +22,40 @@ import math
 from typing import Annotated, Literal
 
 import msgspec
-
-Coord = tuple[float, float]
-NonNegative = Annotated[float, msgspec.Meta(ge=0)]
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-Id = Annotated[str, msgspec.Meta(min_length=1, max_length=128)]
+from tendernet.protocol.errors import TendernetError
+from tendernet.protocol.types import Coord, Id, NonNegative, Positive
 
 
-class InstanceError(ValueError):
+class InstanceError(TendernetError, ValueError):
     """A malformed or inconsistent instance or plan; the message names the JSON path."""
 
 
-class CreditParams(msgspec.Struct, frozen=True, kw_only=True):
-    """Credit mechanism parameters of formulas (6) and (7); section 4.1 / Table 2 defaults."""
+class Credit(msgspec.Struct, frozen=True, kw_only=True):
+    """The ``credit`` section of an instance and of a fleet file: formulas (6) and (7).
+
+    Section 4.1 / Table 2 defaults.  The planner's own parameter object is
+    ``tendernet.agent.planning.credit.CreditParams``; the adapters convert.  Unknown
+    keys are ignored here as everywhere in the instance format (fields may be added).
+    """
 
     alpha: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.3  # credit weight in bid (6)
     beta: Positive = 10.0  # credit upper limit
     xi: NonNegative = 2.0  # reward per completed task (7)
-    initial: NonNegative = 5.0  # initial credit per robot and task type
+    initial: NonNegative = 5.0  # initial credit per robot and task kind
 
 
 class Robot(msgspec.Struct, frozen=True, kw_only=True):
     id: Id
     start: Coord
     speed: Positive = 1.0
-    capabilities: dict[str, NonNegative] = {}
+    capabilities: dict[Id, NonNegative] = {}
 
 
 class Task(msgspec.Struct, frozen=True, kw_only=True):
     id: Id
     at: Coord
     kind: Id = "move"
-    requires: dict[str, NonNegative] = {}
+    requires: dict[Id, NonNegative] = {}
     wave: Annotated[int, msgspec.Meta(ge=0)] = 0
     service_s: NonNegative = 0.0
 
@@ -60,7 +66,7 @@ class Instance(msgspec.Struct, frozen=True, kw_only=True):
     tasks: list[Task]
     metric: Literal["euclidean", "manhattan"] = "euclidean"
     waves_after: Literal["allocated", "completed"] = "allocated"
-    credit: CreditParams = CreditParams()
+    credit: Credit = Credit()
     source: str = ""
     layout: str = ""  # a sim2d layout (name or file): travel costs are then paths around its obstacles
 

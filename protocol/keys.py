@@ -4,9 +4,8 @@
 tn/<fleet>/robot/<id>/alive          liveliness token (membership, failure detection)
 tn/<fleet>/robot/<id>/caps           capability announcement (put)
 tn/<fleet>/robot/<id>/contracts      queryable: the contracts this robot holds (recovery)
-tn/<fleet>/robot/<id>/inbox          messages addressed to one robot (award, cancel ...)
+tn/<fleet>/robot/<id>/inbox          messages addressed to one robot (call for bids, award, cancel ...)
 tn/<fleet>/order/<order>             new orders
-tn/<fleet>/tender/<order>/cfp        calls for bids of an order's tender
 tn/<fleet>/tender/<order>/reply      bids, no-bids, confirms, declines to its tenderer
 tn/<fleet>/tender/<order>/news       awarded notices and credit updates for every bidder
 tn/<fleet>/twin/<id>/cmd             driver -> twin body: goto, pick, place, cancel
@@ -23,12 +22,14 @@ from __future__ import annotations
 
 import re
 
-_ID = re.compile(r"^[A-Za-z0-9_.\-]{1,128}$")
+from tendernet.protocol.types import ID_MAX, ID_PATTERN
+
+_ID = re.compile(ID_PATTERN)
 ROOT = "tn"
 
 
 def _check(kind: str, value: str) -> str:
-    if not _ID.match(value):
+    if not (len(value) <= ID_MAX and _ID.match(value)):
         raise ValueError(f"{kind} {value!r} is not a valid id (letters, digits, '_', '.', '-'; 1-128)")
     return value
 
@@ -71,14 +72,6 @@ def order(fleet: str, order_id: str) -> str:
 
 def order_all(fleet: str) -> str:
     return f"{fleet_root(fleet)}/order/*"
-
-
-def cfp(fleet: str, order_id: str) -> str:
-    return f"{fleet_root(fleet)}/tender/{_check('order', order_id)}/cfp"
-
-
-def cfp_all(fleet: str) -> str:
-    return f"{fleet_root(fleet)}/tender/*/cfp"
 
 
 def reply(fleet: str, order_id: str) -> str:

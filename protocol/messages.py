@@ -15,22 +15,25 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import msgspec
+from tendernet.protocol.errors import TendernetError
+from tendernet.protocol.types import Count, Finite, Id, NonNegative
 
 PROTOCOL_VERSION = 1
 MAX_JOBS = 5000  # per order / call for bids: bounds what a hostile message can make a bidder price
 
-Id = Annotated[str, msgspec.Meta(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9_.\-]+$")]
-Finite = Annotated[float, msgspec.Meta(ge=-1e12, le=1e12)]
-NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
-Count = Annotated[int, msgspec.Meta(ge=0, le=2**31)]
 
 
-class WireError(ValueError):
+class WireError(TendernetError, ValueError):
     """A message that cannot be decoded, is invalid, or speaks another protocol version."""
 
 
 class Msg(msgspec.Struct, frozen=True, kw_only=True, tag_field="type", forbid_unknown_fields=False):
-    """Common header of every message."""
+    """Common header of every message.
+
+    Unknown fields are tolerated on purpose: a peer running a newer minor revision may
+    add a field (with a default, by the evolution rules), and an older peer must still
+    understand the rest rather than drop the message.
+    """
 
     v: int = PROTOCOL_VERSION
     sender: Id
@@ -190,6 +193,7 @@ class DriveCommand(Msg, frozen=True, tag="drive"):
     x: Finite = 0.0
     y: Finite = 0.0
     pieces: Count = 0
+    job_id: Annotated[str, msgspec.Meta(max_length=128)] = ""  # the contract served (for the twin's log)
 
 
 class DriveState(Msg, frozen=True, tag="drive_state"):

@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import msgspec
+
+from tendernet.protocol.errors import TendernetError
 import numpy as np
 
 Id = Annotated[str, msgspec.Meta(min_length=1, max_length=64)]
@@ -25,7 +27,7 @@ Positive = Annotated[float, msgspec.Meta(gt=0, le=10_000)]
 Coord = tuple[float, float]
 
 
-class LayoutError(ValueError):
+class LayoutError(TendernetError, ValueError):
     """A malformed or inconsistent layout file; the message names the file and JSON path."""
 
 

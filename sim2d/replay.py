@@ -7,7 +7,6 @@ ground-truth events.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -18,21 +17,16 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Rectangle
-from tendernet.sim2d.layout import Layout, LayoutError, load_layout
+from tendernet.protocol.twinlog import TwinRecord, read_record
+from tendernet.sim2d.layout import Layout, load_layout
 
 _COLOURS = plt.get_cmap("tab10").colors
 _ZONE_COLOURS = {"picking": "#b8e0b8", "parking": "#c8d8f0", "charging": "#f0e0a0", "storage": "#f4f4f4"}
 
 
-def load_record(path: Path) -> dict:
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise LayoutError(f"{path}: not a twin record ({exc})") from None
-    for key in ("layout", "trails", "events"):
-        if key not in doc:
-            raise LayoutError(f"{path}: not a twin record (no {key!r})")
-    return doc
+def load_record(path: Path) -> TwinRecord:
+    """The record; :class:`~tendernet.protocol.twinlog.TwinLogError` names a bad file."""
+    return read_record(path)
 
 
 def _draw_layout(ax, layout: Layout) -> None:
@@ -51,14 +45,14 @@ def _draw_layout(ax, layout: Layout) -> None:
     ax.set_aspect("equal")
 
 
-def _task_points(doc: dict) -> np.ndarray:
-    pts = [(e["x"], e["y"]) for e in doc["events"] if e["kind"] == "arrived"]
+def _task_points(doc: TwinRecord) -> np.ndarray:
+    pts = [(e.x, e.y) for e in doc.events if e.kind == "arrived"]
     return np.array(pts) if pts else np.zeros((0, 2))
 
 
-def frames(doc: dict, out: Path, count: int = 8) -> list[Path]:
-    layout = load_layout(doc["layout"])
-    t_end = max((tr[-1][0] for tr in doc["trails"].values() if tr), default=0.0)
+def frames(doc: TwinRecord, out: Path, count: int = 8) -> list[Path]:
+    layout = load_layout(doc.layout)
+    t_end = max((tr[-1][0] for tr in doc.trails.values() if tr), default=0.0)
     paths = []
     tasks = _task_points(doc)
     for k, t in enumerate(np.linspace(0, t_end, count)):
@@ -66,12 +60,12 @@ def frames(doc: dict, out: Path, count: int = 8) -> list[Path]:
         _draw_layout(ax, layout)
         if len(tasks):
             ax.scatter(tasks[:, 0], tasks[:, 1], marker="x", s=25, c="k", zorder=2)
-        for i, (rid, trail) in enumerate(sorted(doc["trails"].items())):
+        for i, (rid, trail) in enumerate(sorted(doc.trails.items())):
             xy = np.array([[x, y] for tt, x, y in trail if tt <= t]) if trail else np.zeros((0, 2))
             if len(xy):
                 ax.plot(xy[:, 0], xy[:, 1], "-", color=_COLOURS[i % 10], lw=1.2, zorder=3)
                 ax.scatter(*xy[-1], s=60, color=_COLOURS[i % 10], edgecolor="k", zorder=4, label=rid)
-        ax.set_title(f"{doc['layout']}: t = {t:.1f} s (simulated)", fontsize=10)
+        ax.set_title(f"{doc.layout}: t = {t:.1f} s (simulated)", fontsize=10)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="upper right")
         path = out / f"frame-{k:03d}.png"
@@ -82,9 +76,9 @@ def frames(doc: dict, out: Path, count: int = 8) -> list[Path]:
     return paths
 
 
-def gif(doc: dict, out: Path, fps: int = 10, max_frames: int = 120) -> Path:
-    layout = load_layout(doc["layout"])
-    trails = {rid: np.array(tr) for rid, tr in sorted(doc["trails"].items()) if tr}
+def gif(doc: TwinRecord, out: Path, fps: int = 10, max_frames: int = 120) -> Path:
+    layout = load_layout(doc.layout)
+    trails = {rid: np.array(tr) for rid, tr in sorted(doc.trails.items()) if tr}
     t_end = max((tr[-1, 0] for tr in trails.values()), default=0.0)
     times = np.linspace(0, t_end, max(2, min(max_frames, int(t_end / 0.5) + 1)))
     fig, ax = plt.subplots(figsize=(7, 5.5))
@@ -104,7 +98,7 @@ def gif(doc: dict, out: Path, fps: int = 10, max_frames: int = 120) -> Path:
             if len(seen):
                 lines[rid].set_data(seen[:, 1], seen[:, 2])
                 dots[rid].set_data([seen[-1, 1]], [seen[-1, 2]])
-        title.set_text(f"{doc['layout']}: t = {t:.1f} s (simulated)")
+        title.set_text(f"{doc.layout}: t = {t:.1f} s (simulated)")
         return [*lines.values(), *dots.values(), title]
 
     anim = FuncAnimation(fig, update, frames=len(times), blit=False)
@@ -114,19 +108,18 @@ def gif(doc: dict, out: Path, fps: int = 10, max_frames: int = 120) -> Path:
     return path
 
 
-def gantt(doc: dict, out: Path) -> Path:
+def gantt(doc: TwinRecord, out: Path) -> Path:
     """Travel and arm dwell per robot over simulated time, like the paper's Figures 5 and 6."""
     bars: dict[str, list[tuple[float, float, str, str]]] = {}
     started: dict[tuple[str, str], tuple[float, str]] = {}
-    for e in doc["events"]:
-        key = (e["robot"], e["cmd_id"])
-        if e["kind"] in ("goto", "pick", "place"):
-            started[key] = (e["t"], e["kind"])
-        elif e["kind"] in ("arrived", "done") and key in started:
+    for e in doc.events:
+        key = (e.robot, e.cmd_id)
+        if e.kind in ("goto", "pick", "place"):
+            started[key] = (e.t, e.kind)
+        elif e.kind in ("arrived", "done") and key in started:
             t0, kind = started.pop(key)
-            job = e["cmd_id"].split(".")[1] if e["cmd_id"].count(".") >= 2 else ""
-            bars.setdefault(e["robot"], []).append((t0, e["t"] - t0, "travel" if kind == "goto" else "arm", job))
-    robots = sorted(doc["trails"])
+            bars.setdefault(e.robot, []).append((t0, e.t - t0, "travel" if kind == "goto" else "arm", e.job_id))
+    robots = sorted(doc.trails)
     fig, ax = plt.subplots(figsize=(10, 0.6 * len(robots) + 1.5))
     for i, rid in enumerate(robots):
         for t0, dur, what, job in bars.get(rid, []):

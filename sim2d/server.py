@@ -9,18 +9,19 @@ is applied once per ``cmd_id``: a driver that repeats one gets the same completi
 
 from __future__ import annotations
 
-import json
 import logging
 import queue
 import time
 from pathlib import Path
 
-from tendernet.agent.runtime.config import FleetConfig
-from tendernet.agent.runtime.transport import Transport, peer_config
 from tendernet.protocol import keys
+from tendernet.protocol.bus import Bus, peer_config
+from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import Clock, DriveCommand, DriveEvent, DriveState, WireError, decode, encode
+from tendernet.protocol.twinlog import RobotRecord, TwinEvent, TwinRecord, write_events
+from tendernet.protocol.twinlog import write_record as write_twin_record
 from tendernet.sim2d.layout import load_layout
-from tendernet.sim2d.world import Event, RobotSpec, World
+from tendernet.sim2d.world import RobotSpec, World
 
 log = logging.getLogger("tendernet.twin")
 
@@ -50,7 +51,7 @@ class TwinServer:
         self._n += 1
         return f"twin.{self._n}"
 
-    def _apply(self, cmd: DriveCommand, tr: Transport) -> None:
+    def _apply(self, cmd: DriveCommand, tr: Bus) -> None:
         key = (cmd.robot, cmd.cmd_id)
         if cmd.robot not in self.world.robots:
             return
@@ -62,23 +63,28 @@ class TwinServer:
         self.applied.add(key)
         try:
             if cmd.action == "goto":
-                self.world.goto(cmd.robot, (cmd.x, cmd.y), cmd.cmd_id)
+                self.world.goto(cmd.robot, (cmd.x, cmd.y), cmd.cmd_id, cmd.job_id)
             elif cmd.action in ("pick", "place"):
-                self.world.work(cmd.robot, cmd.action, cmd.pieces, cmd.cmd_id)
+                self.world.work(cmd.robot, cmd.action, cmd.pieces, cmd.cmd_id, cmd.job_id)
             else:
                 self.world.cancel(cmd.robot)
-                self._finish(Event(self.world.time, cmd.robot, "cancelled", cmd.cmd_id), tr)
+                self._finish(TwinEvent(t=self.world.time, robot=cmd.robot, kind="cancelled", cmd_id=cmd.cmd_id), tr)
         except ValueError as exc:  # e.g. a target inside a shelf
-            self._finish(Event(self.world.time, cmd.robot, "rejected", cmd.cmd_id, detail=str(exc)), tr)
+            self._finish(TwinEvent(t=self.world.time, robot=cmd.robot, kind="rejected", cmd_id=cmd.cmd_id,
+                                   job_id=cmd.job_id, reason=str(exc)[:200]), tr)
+        except Exception:  # a world bug must not end the twin: the command is refused, the rest goes on
+            log.exception("command %s for %s failed", cmd.cmd_id, cmd.robot)
+            self._finish(TwinEvent(t=self.world.time, robot=cmd.robot, kind="rejected", cmd_id=cmd.cmd_id,
+                                   job_id=cmd.job_id, reason="internal error in the twin"), tr)
 
-    def _finish(self, ev: Event, tr: Transport) -> None:
+    def _finish(self, ev: TwinEvent, tr: Bus) -> None:
         kind = {"arrived": "arrived", "done": "done", "cancelled": "cancelled", "rejected": "rejected"}[ev.kind]
         msg = DriveEvent(sender="twin", msg_id=self._id(), robot=ev.robot, cmd_id=ev.cmd_id or "none", kind=kind,
-                         t=ev.t, detail=ev.detail)
+                         t=ev.t, detail=ev.reason)
         self.done_cmds[(ev.robot, ev.cmd_id)] = msg
         tr.put(keys.twin_event(self.config.name, ev.robot), encode(msg))
 
-    def _publish_states(self, tr: Transport) -> None:
+    def _publish_states(self, tr: Bus) -> None:
         f = self.config.name
         for rid in self.world.robots:
             s = self.world.state(rid)
@@ -93,9 +99,7 @@ class TwinServer:
             return
         new = self.world.events[self._written:]
         if new:
-            with self.events_path.open("a") as fh:
-                for e in new:
-                    fh.write(json.dumps(e.__dict__) + "\n")
+            write_events(self.events_path, new)
             self._written = len(self.world.events)
 
     def run(self, stop, max_s: float | None = None) -> None:
@@ -103,8 +107,8 @@ class TwinServer:
         cfg = peer_config([self.config.twin.listen], [r.listen for r in self.config.robots] + self.config.zenoh.connect,
                           self.config.zenoh.lease_ms, self.config.zenoh.config_file)
         if self.events_path is not None:
-            self.events_path.write_text("")
-        with Transport(cfg) as tr:
+            self.events_path.write_bytes(b"")
+        with Bus(cfg) as tr:
             tr.subscribe(keys.twin_cmd_all(self.config.name))
             tr.declare_token(keys.twin_alive(self.config.name))
             log.info("twin up: layout %s, %d robots, speedup %g", self.world.layout.name, len(self.world.robots),
@@ -150,7 +154,9 @@ class TwinServer:
 
 
 def write_record(path: Path, world: World, trails: dict[str, list[list[float]]]) -> None:
-    doc = {"layout": world.layout.name, "t_end": world.time,
-           "robots": {rid: {"radius": r.spec.radius, "start": list(r.spec.start)} for rid, r in world.robots.items()},
-           "trails": trails, "events": [e.__dict__ for e in world.events]}
-    path.write_text(json.dumps(doc))
+    record = TwinRecord(layout=world.layout.name, t_end=world.time,
+                        robots={rid: RobotRecord(radius=r.spec.radius, start=tuple(r.spec.start))  # type: ignore[arg-type]
+                                for rid, r in world.robots.items()},
+                        trails={rid: [tuple(p) for p in tr] for rid, tr in trails.items()},  # type: ignore[misc]
+                        events=list(world.events))
+    write_twin_record(path, record)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
+from tendernet.protocol.twinlog import TwinEvent, TwinEventKind
 from tendernet.sim2d.layout import Layout
 from tendernet.sim2d.roadmap import Roadmap
 
@@ -40,23 +41,13 @@ class RobotSpec:
 
 
 @dataclass
-class Event:
-    t: float
-    robot: str
-    kind: str  # "goto" | "arrived" | "pick" | "place" | "done" | "contact" | "cancel" | "yield"
-    cmd_id: str = ""
-    x: float = 0.0
-    y: float = 0.0
-    detail: str = ""
-
-
-@dataclass
 class _Robot:
     spec: RobotSpec
     body: pymunk.Body
     control: pymunk.Body
     mode: str = "idle"  # idle | moving | dwell
     cmd_id: str = ""
+    job_id: str = ""  # the contract the current command serves (for the log)
     waypoints: list[np.ndarray] = field(default_factory=list)
     dwell_until: float = 0.0
     dwell_kind: str = ""
@@ -100,7 +91,7 @@ class World:
             joint.max_bias, joint.max_force = 0.0, spec.mass * spec.accel
             self.space.add(body, shape, control, joint)
             self.robots[spec.id] = _Robot(spec, body, control)
-        self.events: list[Event] = []
+        self.events: list[TwinEvent] = []
         self.contacts = 0
         self._ids = list(self.robots)
         self._index = {rid: k for k, rid in enumerate(self._ids)}
@@ -111,13 +102,18 @@ class World:
 
     # --- commands -----------------------------------------------------------------------
 
-    def _log(self, robot: str, kind: str, cmd_id: str = "", detail: str = "") -> Event:
-        x, y = self.robots[robot].body.position if robot in self.robots else (0.0, 0.0)
-        ev = Event(round(self.time, 6), robot, kind, cmd_id, float(x), float(y), detail)
+    def _log(self, robot: str, kind: TwinEventKind, cmd_id: str = "", **fields: object) -> TwinEvent:
+        r = self.robots.get(robot)
+        x, y = r.body.position if r is not None else (0.0, 0.0)
+        job_id = fields.pop("job_id", None)
+        if job_id is None:
+            job_id = r.job_id if r is not None and cmd_id and cmd_id == r.cmd_id else ""
+        ev = TwinEvent(t=round(self.time, 6), robot=robot, kind=kind, cmd_id=cmd_id, job_id=job_id,  # type: ignore[arg-type]
+                       x=float(x), y=float(y), **fields)  # type: ignore[arg-type]
         self.events.append(ev)
         return ev
 
-    def goto(self, robot: str, target: tuple[float, float], cmd_id: str) -> float:
+    def goto(self, robot: str, target: tuple[float, float], cmd_id: str, job_id: str = "") -> float:
         """Drive to ``target`` along the shortest collision-free path; returns its length."""
         r = self.robots[robot]
         here = tuple(r.body.position)
@@ -127,20 +123,20 @@ class World:
             path = np.vstack([np.array([here]), path])
         r.waypoints = [np.array(p) for p in path[1:]]
         length = float(np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum())
-        r.mode, r.cmd_id, r.path_length = "moving", cmd_id, r.path_length + length
-        self._log(robot, "goto", cmd_id, f"{target[0]:.3f},{target[1]:.3f} length={length:.3f}")
+        r.mode, r.cmd_id, r.job_id, r.path_length = "moving", cmd_id, job_id, r.path_length + length
+        self._log(robot, "goto", cmd_id, target=(float(target[0]), float(target[1])), length_m=length)
         return length
 
-    def work(self, robot: str, kind: str, pieces: int, cmd_id: str) -> float:
+    def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "") -> float:
         """Arm dwell for ``pieces`` picks (kind "pick") or places ("place"); returns the dwell."""
         r = self.robots[robot]
         dwell = float(self.rng.uniform(*self.dwell_range, size=max(pieces, 0)).sum())
-        r.mode, r.cmd_id, r.dwell_kind = "dwell", cmd_id, kind
+        r.mode, r.cmd_id, r.job_id, r.dwell_kind = "dwell", cmd_id, job_id, kind
         r.dwell_until, r.dwell_total = self.time + dwell, r.dwell_total + dwell
         r.waypoints = []
         if kind == "pick":
             r.load += pieces
-        self._log(robot, kind, cmd_id, f"pieces={pieces} dwell={dwell:.3f}")
+        self._log(robot, "pick" if kind == "pick" else "place", cmd_id, pieces=pieces, dwell_s=dwell)
         return dwell
 
     def cancel(self, robot: str) -> None:
@@ -156,7 +152,7 @@ class World:
         names = sorted(rid for rid, r in self.robots.items() if r.body in (a.body, b.body))
         self.contacts += 1
         if names:
-            self._log(names[0], "contact", "", "-".join(names))
+            self._log(names[0], "contact", "", other="-".join(names[1:]))
 
     def _blocked_by(self, k: int, direction: np.ndarray) -> str | None:
         """Another robot with priority (a smaller id) close ahead: this one yields (waits)."""
@@ -167,15 +163,15 @@ class World:
         hit = np.flatnonzero(near & ahead & (self._rank < self._rank[k]))
         return self._ids[int(hit[0])] if hit.size else None
 
-    def _control(self, rid: str, r: _Robot) -> list[Event]:
-        done: list[Event] = []
+    def _control(self, rid: str, r: _Robot) -> list[TwinEvent]:
+        done: list[TwinEvent] = []
         if r.mode == "dwell":
             r.control.velocity = (0.0, 0.0)
             if self.time >= r.dwell_until - 1e-9:
                 if r.dwell_kind == "place":
                     r.load = 0
                 r.mode = "idle"
-                done.append(self._log(rid, "done", r.cmd_id, r.dwell_kind))
+                done.append(self._log(rid, "done", r.cmd_id))
             return done
         if r.mode != "moving":
             r.control.velocity = (0.0, 0.0)
@@ -196,7 +192,7 @@ class World:
         if blocker is not None:
             if r.waiting_since is None:
                 r.waiting_since = self.time
-                self._log(rid, "yield", r.cmd_id, blocker)
+                self._log(rid, "yield", r.cmd_id, other=blocker)
             if self.time - r.waiting_since < 10.0:  # bounded: then push on (a contact may follow)
                 r.control.velocity = (0.0, 0.0)
                 return done
@@ -208,9 +204,9 @@ class World:
         r.control.velocity = tuple(direction * speed)
         return done
 
-    def step(self) -> list[Event]:
+    def step(self) -> list[TwinEvent]:
         """One fixed step; returns the completions (arrived / done) that happened in it."""
-        done: list[Event] = []
+        done: list[TwinEvent] = []
         self._pos = np.array([tuple(r.body.position) for r in self.robots.values()])
         for rid, r in self.robots.items():
             done += self._control(rid, r)

@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 from tendernet.agent.catalog import random_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
-from tendernet.agent.runtime.config import TimingSettings
 from tendernet.agent.runtime.negotiate import (
     Fleet,
     Observer,
@@ -29,6 +28,7 @@ from tendernet.agent.runtime.negotiate import (
     jobs_of,
     plan_from_contracts,
 )
+from tendernet.protocol.fleet import TimingSettings
 from tendernet.protocol.messages import Order
 
 _STATS_ORDER = re.compile(r"STATS order=\S+ awards=(\d+) rounds=(\d+) messages=(\d+) "

@@ -2,13 +2,14 @@
 
 A driver turns the executor's intentions into a robot's actions and reports back:
 
-* ``goto(x, y, cmd_id)``: drive the chassis to a point (the driver plans the path);
-* ``pick(pieces, cmd_id)`` / ``place(pieces, cmd_id)``: the arm works, the chassis stands;
+* ``goto(x, y, cmd_id, job_id)``: drive the chassis to a point (the driver plans the path);
+* ``pick(pieces, cmd_id, job_id)`` / ``place(...)``: the arm works, the chassis stands;
 * ``cancel()``: stop what is running;
 * ``state()``: the latest pose and mode, or None before the first report;
 * completions arrive through the callback given to ``on_complete``, from any thread: the
   agent only enqueues them.  A command repeated with the same ``cmd_id`` must not run
-  twice; its completion may be reported again.
+  twice; its completion may be reported again.  ``cmd_id`` is opaque; ``job_id`` names
+  the contract the command serves, for the robot's own logs (it may be ignored).
 
 Commands return at once; a driver never blocks the agent's loop.
 """
@@ -39,11 +40,11 @@ class Completion:
 
 @runtime_checkable
 class Driver(Protocol):
-    def goto(self, x: float, y: float, cmd_id: str) -> None: ...
+    def goto(self, x: float, y: float, cmd_id: str, job_id: str = "") -> None: ...
 
-    def pick(self, pieces: int, cmd_id: str) -> None: ...
+    def pick(self, pieces: int, cmd_id: str, job_id: str = "") -> None: ...
 
-    def place(self, pieces: int, cmd_id: str) -> None: ...
+    def place(self, pieces: int, cmd_id: str, job_id: str = "") -> None: ...
 
     def cancel(self) -> None: ...
 

@@ -10,11 +10,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from tendernet.agent.planning.auction import AuctionParams, price_pool, score_bids
-from tendernet.agent.planning.credit import CreditTable, credit_bid
+from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import Problem, TaskList
-from tendernet.protocol.instance import CreditParams
 
 
 @dataclass

@@ -2,7 +2,37 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+
+@dataclass(frozen=True)
+class CreditParams:
+    """Parameters of formulas (6) and (7); section 4.1 / Table 2 defaults.
+
+    The instance and fleet files carry the same four numbers (their ``credit`` section);
+    the adapters that read them build this object, which checks them once here.
+    """
+
+    alpha: float = 0.3  # credit weight in the bid (6)
+    beta: float = 10.0  # credit upper limit
+    xi: float = 2.0  # reward per completed task (7)
+    initial: float = 5.0  # initial credit per robot and task kind
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.alpha <= 1.0:
+            raise ValueError(f"credit alpha = {self.alpha} not understood: must be within [0, 1].")
+        if not self.beta > 0.0:
+            raise ValueError(f"credit beta = {self.beta} not understood: must be > 0.")
+        if self.xi < 0.0:
+            raise ValueError(f"credit xi = {self.xi} not understood: must be >= 0.")
+        if self.initial < 0.0:
+            raise ValueError(f"credit initial = {self.initial} not understood: must be >= 0.")
+
+    def normalised(self, credit: float) -> float:
+        """CrV* = CrV / beta."""
+        return credit / self.beta
 
 
 def normalised_credit(credit: np.ndarray | float, beta: float) -> np.ndarray | float:

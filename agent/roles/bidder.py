@@ -229,6 +229,12 @@ class Bidder:
         self._changed()
         return self.held[0]
 
+    def stop_executing(self) -> None:
+        """The running contract was withdrawn or stopped: nothing is being executed now."""
+        if self.executing:
+            self.executing = 0
+            self._changed()
+
     def _take(self, contract: HeldContract) -> bool:
         for k, h in enumerate(self.held):
             if h is contract or (h.order_id == contract.order_id and h.job.job_id == contract.job.job_id):
@@ -252,9 +258,6 @@ class Bidder:
             self.robot.start = position
         self.executing = 0
         self._changed()
-
-    def forget_order(self, order_id: str) -> None:
-        self._pools.pop(order_id, None)
 
     def _changed(self) -> None:
         self.version += 1

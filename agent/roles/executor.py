@@ -14,10 +14,11 @@ from __future__ import annotations
 import queue
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 from tendernet.agent.drivers.base import Completion, Driver
 from tendernet.agent.roles.bidder import Bidder
-from tendernet.agent.roles.tenderer import Outgoing
+from tendernet.agent.roles.send import Send
 from tendernet.protocol.messages import HeldContract, Progress, Result
 
 ARM_ACTION = {"pick": "pick", "load": "pick", "place": "place", "unload": "place"}
@@ -26,7 +27,7 @@ ARM_ACTION = {"pick": "pick", "load": "pick", "place": "place", "unload": "place
 @dataclass
 class _Running:
     contract: HeldContract
-    phase: str  # "goto" | "work"
+    phase: Literal["goto", "work"]
     cmd_id: str
     sent_at: float
 
@@ -55,27 +56,27 @@ class Executor:
         assert self.running is not None
         run, job = self.running, self.running.contract.job
         if run.phase == "goto":
-            self.driver.goto(job.at[0], job.at[1], run.cmd_id)
+            self.driver.goto(job.at[0], job.at[1], run.cmd_id, job_id=job.job_id)
         elif ARM_ACTION[job.kind] == "pick":
-            self.driver.pick(job.pieces, run.cmd_id)
+            self.driver.pick(job.pieces, run.cmd_id, job_id=job.job_id)
         else:
-            self.driver.place(job.pieces, run.cmd_id)
+            self.driver.place(job.pieces, run.cmd_id, job_id=job.job_id)
         run.sent_at = now
 
-    def _progress(self, state: str) -> Outgoing:
+    def _progress(self, state: str) -> Send:
         c = self.running.contract  # type: ignore[union-attr]
-        return ("reply", c.order_id, Progress(sender=self.bidder.robot.id, msg_id=self.next_id(),
+        return Send("reply", c.order_id, Progress(sender=self.bidder.robot.id, msg_id=self.next_id(),
                                               robot=self.bidder.robot.id, order_id=c.order_id, job_id=c.job.job_id,
                                               state=state))  # type: ignore[arg-type]
 
-    def _result(self, ok: bool) -> Outgoing:
+    def _result(self, ok: bool) -> Send:
         c = self.running.contract  # type: ignore[union-attr]
-        return ("reply", c.order_id, Result(sender=self.bidder.robot.id, msg_id=self.next_id(),
+        return Send("reply", c.order_id, Result(sender=self.bidder.robot.id, msg_id=self.next_id(),
                                             robot=self.bidder.robot.id, order_id=c.order_id, job_id=c.job.job_id,
                                             completed=ok))
 
-    def tick(self, now: float) -> list[Outgoing]:
-        out: list[Outgoing] = []
+    def tick(self, now: float) -> list[Send]:
+        out: list[Send] = []
         while True:
             try:
                 done = self.completions.get_nowait()
@@ -86,7 +87,8 @@ class Executor:
         held = self.bidder.held
         if run is not None and (not held or held[0] is not run.contract):
             self.driver.cancel()  # the contract was withdrawn while it ran
-            self.running, self.bidder.executing = None, 0
+            self.running = None
+            self.bidder.stop_executing()
             run = None
         if run is None and held:
             head = self.bidder.start_executing()
@@ -97,7 +99,7 @@ class Executor:
             self._send(now)  # no word yet: say it again, same id
         return out
 
-    def _on_completion(self, done: Completion, now: float) -> list[Outgoing]:
+    def _on_completion(self, done: Completion, now: float) -> list[Send]:
         run = self.running
         if run is None or done.cmd_id != run.cmd_id:
             return []  # a repeat of something already handled

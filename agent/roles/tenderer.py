@@ -17,11 +17,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from tendernet.agent.planning.auction import AuctionParams, score_bids
 from tendernet.agent.planning.credit import update_credit
 from tendernet.agent.roles.bidder import capable
+from tendernet.agent.roles.send import Send
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -33,7 +35,6 @@ from tendernet.protocol.messages import (
     CreditUpdate,
     Decline,
     JobSpec,
-    Msg,
     NoBid,
     Order,
     OrderState,
@@ -41,7 +42,7 @@ from tendernet.protocol.messages import (
     Result,
 )
 
-Outgoing = tuple[str, str, Msg]  # (destination kind, robot or order id, message)
+Phase = Literal["idle", "collecting", "awarding", "done"]
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,7 @@ class OrderTender:
     started: set[str] = field(default_factory=set)  # execution began: no longer transferable
     unassignable: list[str] = field(default_factory=list)
     round: int = 0
-    phase: str = "idle"  # idle -> collecting -> awarding -> idle ... ; "done" when the pool is empty
+    phase: Phase = "idle"  # idle -> collecting -> awarding -> idle ... ; "done" when the pool is empty
     expected: set[str] = field(default_factory=set)
     answers: dict[str, Bid | NoBid] = field(default_factory=dict)
     deadline: float = 0.0
@@ -113,9 +114,9 @@ class OrderTender:
     # --- the round machine --------------------------------------------------------------
 
     def tick(self, now: float, live: dict[str, Capabilities],
-             known: dict[str, Capabilities] | None = None) -> list[Outgoing]:
+             known: dict[str, Capabilities] | None = None) -> list[Send]:
         """Advance the round machine; ``live``: robots with a token, ``known``: the whole table."""
-        out: list[Outgoing] = []
+        out: list[Send] = []
         if self.phase == "collecting":
             self.expected &= set(live)  # a bidder that left will not answer
             if self.expected <= set(self.answers) or now >= self.deadline:
@@ -124,7 +125,7 @@ class OrderTender:
                 # the silent ones may have lost the call (or their answer): ask again;
                 # a bidder answers a repeated call from its bid pool, unchanged
                 silent = sorted(self.expected - set(self.answers))
-                out += [("inbox", r, self.cfp) for r in silent]
+                out += [Send("inbox", r, self.cfp) for r in silent]
                 self.resend_at = now + self.timing.bid_deadline_s / 3
         elif self.phase == "awarding" and now >= self.deadline:
             out += self._award_timeout(now, live)
@@ -136,7 +137,7 @@ class OrderTender:
         return out
 
     def _open_round(self, now: float, live: dict[str, Capabilities],
-                    known: dict[str, Capabilities]) -> list[Outgoing]:
+                    known: dict[str, Capabilities]) -> list[Send]:
         if not self.pool:
             self.phase = "done"
             return []
@@ -158,9 +159,9 @@ class OrderTender:
         cfp = CallForBids(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
                           tenderer=self.me, pool=list(self.pool.values()))
         self.cfp, self.resend_at, self.opened_at = cfp, now + self.timing.bid_deadline_s / 3, now
-        return [("inbox", r, cfp) for r in sorted(eligible)]
+        return [Send("inbox", r, cfp) for r in sorted(eligible)]
 
-    def _close_round(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
+    def _close_round(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
         bids = [a for r, a in sorted(self.answers.items()) if isinstance(a, Bid) and r in live
                 and a.job_id in self.pool and self.strikes.get((a.job_id, r), 0) < self.timing.strikes]
         self.phase, self.deadline = "idle", now
@@ -176,7 +177,7 @@ class OrderTender:
         self.pending, self.tries = (win.job_id, win.robot), 0
         return self._send_award(now)
 
-    def _next_transfer(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
+    def _next_transfer(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
         while self.transfers:
             job_id, old, new = self.transfers.pop(0)
             if self.assigned.get(job_id) == old and new in live and old in live and job_id not in self.started:
@@ -185,16 +186,16 @@ class OrderTender:
         self.phase = "done" if not self.pool else "idle"
         return []
 
-    def _send_award(self, now: float) -> list[Outgoing]:
+    def _send_award(self, now: float) -> list[Send]:
         assert self.pending is not None
         job_id, robot = self.pending
         self.phase, self.tries = "awarding", self.tries + 1
         self.deadline = now + self.timing.confirm_deadline_s
         award = Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
                       robot=robot, job=self.jobs[job_id])
-        return [("inbox", robot, award)]
+        return [Send("inbox", robot, award)]
 
-    def _award_timeout(self, now: float, live: dict[str, Capabilities]) -> list[Outgoing]:
+    def _award_timeout(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
         assert self.pending is not None
         job_id, robot = self.pending
         if robot in live and self.tries < self.timing.award_retries:
@@ -202,7 +203,7 @@ class OrderTender:
         self._strike(job_id, robot)
         self.pending, self.transfer_from, self.phase, self.deadline = None, None, "idle", now
         # it may have confirmed into a lost message: make sure it lets the job go
-        return [("inbox", robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
+        return [Send("inbox", robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
                                         job_id=job_id, robot=robot))]
 
     def _strike(self, job_id: str, robot: str) -> None:
@@ -223,15 +224,15 @@ class OrderTender:
         if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:
             self.answers.setdefault(msg.robot, msg)
 
-    def on_confirm(self, msg: Confirm, now: float) -> list[Outgoing]:
+    def on_confirm(self, msg: Confirm, now: float) -> list[Send]:
         owner = self.assigned.get(msg.job_id)
         if owner == msg.robot:  # duplicate confirmation
             return []
         if self.pending == (msg.job_id, msg.robot):
             self.assigned[msg.job_id] = msg.robot
-            out: list[Outgoing] = []
+            out: list[Send] = []
             if self.transfer_from is not None:  # the new holder confirmed: the old one lets go
-                out.append(("inbox", self.transfer_from, Cancel(
+                out.append(Send("inbox", self.transfer_from, Cancel(
                     sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, job_id=msg.job_id,
                     robot=self.transfer_from)))
                 self.transfer_from = None
@@ -241,7 +242,7 @@ class OrderTender:
                 self.latencies.append(now - self.opened_at)
             self.pending, self.phase, self.deadline = None, "idle", now
             self.changed_at = now
-            out.append(("news", self.order.order_id, Awarded(
+            out.append(Send("news", self.order.order_id, Awarded(
                 sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
                 job_id=msg.job_id, robot=msg.robot)))
             self.messages_out += len(out)
@@ -249,7 +250,7 @@ class OrderTender:
         # A late confirmation of an award that timed out: the job is someone else's now,
         # or back in the pool; either way this robot must not keep it.
         self.messages_out += 1
-        return [("inbox", msg.robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
+        return [Send("inbox", msg.robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
                                              job_id=msg.job_id, robot=msg.robot))]
 
     def on_decline(self, msg: Decline, now: float) -> None:
@@ -275,11 +276,11 @@ class OrderTender:
         if msg.job_id in self.jobs:
             self.started.add(msg.job_id)
 
-    def on_result(self, msg: Result, now: float = 0.0) -> list[Outgoing]:
+    def on_result(self, msg: Result, now: float = 0.0) -> list[Send]:
         """Execution feedback: formula (7) for the contractor and the job's kind."""
         if msg.job_id in self.completed or msg.job_id not in self.jobs:
             return []
-        out: list[Outgoing] = []
+        out: list[Send] = []
         holder = self.assigned.get(msg.job_id)
         if holder != msg.robot:
             if not msg.completed:
@@ -287,7 +288,7 @@ class OrderTender:
             # it finished a job that a transfer had just given to someone else: the work
             # is done, so the other copy is withdrawn
             if holder is not None:
-                out.append(("inbox", holder, Cancel(sender=self.me, msg_id=self.next_id(),
+                out.append(Send("inbox", holder, Cancel(sender=self.me, msg_id=self.next_id(),
                                                     order_id=self.order.order_id, job_id=msg.job_id, robot=holder)))
             if self.pending is not None and self.pending[0] == msg.job_id:
                 self.pending, self.transfer_from, self.phase = None, None, "idle"
@@ -305,7 +306,7 @@ class OrderTender:
             self.pool[msg.job_id] = self.jobs[msg.job_id]
             if self.phase == "done":
                 self.phase = "idle"
-        out.append(("news", self.order.order_id, CreditUpdate(sender=self.me, msg_id=self.next_id(),
+        out.append(Send("news", self.order.order_id, CreditUpdate(sender=self.me, msg_id=self.next_id(),
                                                                robot=msg.robot, kind=kind, credit=new)))
         self.messages_out += len(out)
         return out

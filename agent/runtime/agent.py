@@ -10,24 +10,24 @@ from __future__ import annotations
 
 import itertools
 import logging
-import os
 import queue
 import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import msgspec
 import numpy as np
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.roles.executor import Executor
 from tendernet.agent.roles.improve import plan_transfers
-from tendernet.agent.roles.tenderer import OrderTender, Outgoing, Timing
-from tendernet.agent.runtime.config import FleetConfig
-from tendernet.agent.runtime.transport import Event, Transport, peer_config
+from tendernet.agent.roles.send import Send
+from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.agent.runtime.journal import Journal
 from tendernet.protocol import keys
+from tendernet.protocol.bus import Bus, BusEvent, peer_config
+from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -39,7 +39,6 @@ from tendernet.protocol.messages import (
     Contracts,
     CreditUpdate,
     Decline,
-    HeldContract,
     Msg,
     NoBid,
     Order,
@@ -55,10 +54,10 @@ from tendernet.protocol.messages import (
 log = logging.getLogger("tendernet.agent")
 
 
-def query_contracts(transport: Transport, fleet: str, live: set[str]) -> dict[str, Contracts]:
+def query_contracts(bus: Bus, fleet: str, live: set[str]) -> dict[str, Contracts]:
     """robot -> its contract list, from the contracts queryables of the live robots."""
     out: dict[str, Contracts] = {}
-    for raw in transport.query(keys.contracts_all(fleet), timeout_s=1.0):
+    for raw in bus.query(keys.contracts_all(fleet), timeout_s=1.0):
         try:
             msg = decode(raw)
         except WireError:
@@ -66,30 +65,6 @@ def query_contracts(transport: Transport, fleet: str, live: set[str]) -> dict[st
         if isinstance(msg, Contracts) and msg.robot in live:
             out[msg.robot] = msg
     return out
-
-
-class Journal:
-    """The robot's accepted contracts on local disk, rewritten atomically on every change."""
-
-    def __init__(self, path: Path | None) -> None:
-        self.path = path
-
-    def load(self) -> list[HeldContract]:
-        if self.path is None or not self.path.exists():
-            return []
-        try:
-            return msgspec.json.decode(self.path.read_bytes(), type=list[HeldContract])
-        except msgspec.DecodeError as exc:
-            log.error("journal %s unreadable (%s); starting empty", self.path, exc)
-            return []
-
-    def save(self, held: list[HeldContract]) -> None:
-        if self.path is None:
-            return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_suffix(".tmp")
-        tmp.write_bytes(msgspec.json.encode(held))
-        os.replace(tmp, self.path)
 
 
 @dataclass
@@ -109,7 +84,7 @@ class Agent:
         boot = f"{int(time.time() * 1000) % 10**9:09d}"
         counter = itertools.count()
         self.next_id = lambda: f"{me.id}.{boot}.{next(counter)}"
-        self.journal = Journal(self.journal_path)
+        self.journal = Journal(self.journal_path, me.id)
         self.bidder = Bidder(RobotSpec(me.id, tuple(me.start), me.speed, dict(me.capabilities)), self.fleet.metric,
                              np.random.default_rng(self.seed), GAParams(), next_id=self.next_id,
                              credit_initial=self.fleet.credit.initial, credit_beta=self.fleet.credit.beta,
@@ -138,18 +113,18 @@ class Agent:
         self._next_state = 0.0
         self._snapshot: tuple = ()
         self.executor: Executor | None = None
-        self.transport: Transport | None = None
+        self.bus: Bus | None = None
 
     # --- wiring -----------------------------------------------------------------------
 
-    def open(self) -> Transport:
+    def open(self) -> Bus:
         others = [r.listen for r in self.fleet.robots if r.id != self.me.id]
         if self.fleet.twin.listen is not None:
             others.append(self.fleet.twin.listen)
         cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
                           self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
-        tr = Transport(cfg, drop=self.drop, seed=self.seed).__enter__()
-        self.transport = tr
+        tr = Bus(cfg, drop=self.drop, seed=self.seed).__enter__()
+        self.bus = tr
         f, me = self.fleet.name, self.me.id
         for key in (keys.inbox(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
             tr.subscribe(key)
@@ -160,7 +135,7 @@ class Agent:
             from tendernet.agent.drivers.twin import TwinDriver
 
             self.executor = Executor(self.bidder, TwinDriver(tr, f, me), self.next_id,
-                                     wake=lambda: tr.events.put_nowait(Event("wake", "")))
+                                     wake=lambda: tr.events.put_nowait(BusEvent("wake", "")))
         self.live.add(me)
         self.caps[me] = self._my_caps()
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
@@ -168,10 +143,10 @@ class Agent:
         return tr
 
     def close(self) -> None:
-        if self.transport is not None:
+        if self.bus is not None:
             self.report()
-            self.transport.close()
-            self.transport = None
+            self.bus.close()
+            self.bus = None
 
     def report(self) -> None:
         """One summary line per tendered order and one for the transport (read by the benchmarks)."""
@@ -179,9 +154,9 @@ class Agent:
             lat = np.array(t.latencies) if t.latencies else np.zeros(1)
             log.info("STATS order=%s awards=%d rounds=%d messages=%d latency_p50=%.4f latency_p99=%.4f",
                      order_id, t.awards, t.round, t.messages_out, np.percentile(lat, 50), np.percentile(lat, 99))
-        if self.transport is not None:
+        if self.bus is not None:
             bad = sum(self.bad.values())
-            log.info("STATS transport sent=%d dropped=%d bad_in=%d", self.transport.sent, self.transport.dropped, bad)
+            log.info("STATS transport sent=%d dropped=%d bad_in=%d", self.bus.sent, self.bus.dropped, bad)
 
     def _my_caps(self) -> Capabilities:
         # position: where this robot's open list starts (it moves as contracts complete)
@@ -189,24 +164,24 @@ class Agent:
                             capabilities=dict(self.me.capabilities), speed=self.me.speed,
                             position=tuple(self.bidder.robot.start))
 
-    def _send(self, out: list[Outgoing]) -> None:
-        assert self.transport is not None
+    def _send(self, out: list[Send]) -> None:
+        assert self.bus is not None
         f = self.fleet.name
-        for dest, target, msg in out:
-            key = {"inbox": keys.inbox, "news": keys.news, "reply": keys.reply}[dest](f, target)
-            self.transport.put(key, encode(msg))
+        for item in out:
+            key = {"inbox": keys.inbox, "news": keys.news, "reply": keys.reply}[item.dest](f, item.target)
+            self.bus.put(key, encode(item.msg))
 
     # --- the loop -----------------------------------------------------------------------
 
     def step(self, timeout: float = 0.02) -> None:
         """Handle what arrived (up to a bounded batch), then advance every timer."""
-        assert self.transport is not None
+        assert self.bus is not None
         now = time.monotonic()
         if now >= self._next_announce:
-            self.transport.put(keys.caps(self.fleet.name, self.me.id), encode(self._my_caps()))
+            self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self._my_caps()))
             self._next_announce = now + self.fleet.timing.announce_s
         try:
-            event = self.transport.events.get(timeout=timeout)
+            event = self.bus.events.get(timeout=timeout)
         except queue.Empty:
             event = None
         handled = 0
@@ -214,7 +189,7 @@ class Agent:
             self._on_event(event, time.monotonic())
             handled += 1
             try:
-                event = self.transport.events.get_nowait()
+                event = self.bus.events.get_nowait()
             except queue.Empty:
                 event = None
         now = time.monotonic()
@@ -233,14 +208,14 @@ class Agent:
             if tender.wants_improvement():
                 self._improve(order_id, tender, live_caps, now)
             if publish_state and tender.state_worth_repeating(now):
-                self._send([("news", order_id, tender.state())])
+                self._send([Send("news", order_id, tender.state())])
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
                     self.bidder.executing)
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
             self._contracts_bytes = encode(self.bidder.contracts(sorted(self.tenders)))
 
-    def _on_event(self, event: Event, now: float) -> None:
+    def _on_event(self, event: BusEvent, now: float) -> None:
         if event.kind == "wake":  # a driver completion: the executor picks it up below
             return
         if event.kind in ("alive", "gone"):
@@ -296,8 +271,8 @@ class Agent:
 
     def _improve(self, order_id: str, tender: OrderTender, live_caps: dict[str, Capabilities], now: float) -> None:
         """The improvement step for an allocated order: transfers between robots (roles/improve.py)."""
-        assert self.transport is not None
-        lists = query_contracts(self.transport, self.fleet.name, self.live)
+        assert self.bus is not None
+        lists = query_contracts(self.bus, self.fleet.name, self.live)
         lists[self.me.id] = self.bidder.contracts()
         if set(lists) < set(live_caps):  # somebody did not answer: leave the plan as it is
             tender.start_transfers([], now)
@@ -311,8 +286,8 @@ class Agent:
 
     def _collect_contracts(self, order_id: str) -> dict[str, str]:
         """job -> robot for one order, from every live robot's contracts queryable and our list."""
-        assert self.transport is not None
-        lists = query_contracts(self.transport, self.fleet.name, self.live)
+        assert self.bus is not None
+        lists = query_contracts(self.bus, self.fleet.name, self.live)
         lists[self.me.id] = self.bidder.contracts()
         held: dict[str, str] = {}
         for robot, msg in sorted(lists.items()):
@@ -330,11 +305,11 @@ class Agent:
             case CallForBids():
                 if self.claimed_by.get(msg.order_id, msg.tenderer) == msg.tenderer:
                     reply = self.bidder.on_cfp(msg)
-                    self._send([("reply", msg.order_id, reply)])
+                    self._send([Send("reply", msg.order_id, reply)])
             case Award():
                 rightful = self.claimed_by.get(msg.order_id) in (None, msg.sender)
                 reply = self.bidder.on_award(msg, tenderer_ok=rightful)
-                self._send([("reply", msg.order_id, reply)])
+                self._send([Send("reply", msg.order_id, reply)])
             case Cancel():
                 if msg.robot == self.me.id:
                     self.bidder.on_cancel(msg)

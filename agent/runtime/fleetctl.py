@@ -13,8 +13,8 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from tendernet.agent.runtime.config import FleetConfig, dump_fleet, load_fleet
 from tendernet.agent.runtime.negotiate import Fleet, Observer, allocate_wave, holders, jobs_of
+from tendernet.protocol.fleet import FleetConfig, dump_fleet, load_fleet
 from tendernet.protocol.instance import Instance
 from tendernet.protocol.messages import Contracts, Order, OrderState, WireError, decode
 
@@ -112,7 +112,7 @@ def fleet_status(config: FleetConfig, listen_s: float = 1.5) -> tuple[dict[str, 
         deadline = time.monotonic() + listen_s  # tenderers repeat their state every second
         while time.monotonic() < deadline:
             try:
-                event = obs.transport.events.get(timeout=0.1)
+                event = obs.bus.events.get(timeout=0.1)
             except Exception:  # queue.Empty
                 continue
             try:

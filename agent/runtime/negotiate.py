@@ -25,9 +25,9 @@ from pathlib import Path
 from tendernet.agent.planner import to_plan
 from tendernet.agent.planning.problem import problem_from_instance
 from tendernet.agent.runtime.agent import query_contracts
-from tendernet.agent.runtime.config import FleetConfig, RobotEntry, TimingSettings, ZenohSettings, dump_fleet
-from tendernet.agent.runtime.transport import Transport, peer_config
 from tendernet.protocol import keys
+from tendernet.protocol.bus import Bus, peer_config
+from tendernet.protocol.fleet import FleetConfig, RobotEntry, TimingSettings, ZenohSettings, dump_fleet
 from tendernet.protocol.instance import Instance, Plan
 from tendernet.protocol.messages import Contracts, JobSpec, Order, OrderState, WireError, decode, encode
 
@@ -114,20 +114,20 @@ class Observer:
     def __init__(self, config: FleetConfig) -> None:
         self.config = config
         cfg = peer_config([], [r.listen for r in config.robots] + config.zenoh.connect, config.zenoh.lease_ms)
-        self.transport = Transport(cfg)
+        self.bus = Bus(cfg)
         self._n = 0
         self.states: dict[str, OrderState] = {}
 
     def __enter__(self) -> Observer:
-        self.transport.__enter__()
-        self.transport.subscribe(keys.news_all(self.config.name))
+        self.bus.__enter__()
+        self.bus.subscribe(keys.news_all(self.config.name))
         return self
 
     def drain(self) -> None:
         """Take the tenderers' order states off the queue (the latest per order wins)."""
         while True:
             try:
-                event = self.transport.events.get_nowait()
+                event = self.bus.events.get_nowait()
             except queue.Empty:
                 return
             try:
@@ -143,7 +143,7 @@ class Observer:
         return state is not None and state.settled
 
     def __exit__(self, *exc: object) -> None:
-        self.transport.close()
+        self.bus.close()
 
     def next_id(self) -> str:
         self._n += 1
@@ -151,7 +151,7 @@ class Observer:
 
     def live(self) -> set[str]:
         robots = set()
-        for key in self.transport.live_tokens(keys.alive_all(self.config.name)):
+        for key in self.bus.live_tokens(keys.alive_all(self.config.name)):
             robot = keys.robot_of(key)
             if robot:
                 robots.add(robot)
@@ -168,10 +168,10 @@ class Observer:
         raise NegotiationError(f"robots not live after {timeout_s:.0f}s: {sorted(robots - self.live())}")
 
     def contracts(self) -> dict[str, Contracts]:
-        return query_contracts(self.transport, self.config.name, self.live())
+        return query_contracts(self.bus, self.config.name, self.live())
 
     def submit(self, order: Order) -> None:
-        self.transport.put(keys.order(self.config.name, order.order_id), encode(order))
+        self.bus.put(keys.order(self.config.name, order.order_id), encode(order))
 
 
 def holders(contracts: dict[str, Contracts], order_id: str | None = None) -> dict[str, list[str]]:

@@ -11,7 +11,6 @@ speed limit plus its arm dwell.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import subprocess
 import sys
@@ -21,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tendernet.agent.runtime.config import FleetConfig, TimingSettings, TwinSettings, dump_fleet
 from tendernet.agent.runtime.negotiate import (
     Fleet,
     NegotiationError,
@@ -34,8 +32,10 @@ from tendernet.agent.runtime.negotiate import (
     plan_from_contracts,
 )
 from tendernet.protocol import keys
+from tendernet.protocol.fleet import FleetConfig, TimingSettings, TwinSettings, dump_fleet
 from tendernet.protocol.instance import Instance, Plan
 from tendernet.protocol.messages import Contracts, Order
+from tendernet.protocol.twinlog import TwinEvent, TwinRecord, read_events, read_record
 
 
 @dataclass
@@ -73,27 +73,26 @@ def _all_done(contracts: dict[str, Contracts], order_id: str, expected: set[str]
     return expected <= done
 
 
-def _lower_bounds(events: list[dict], config: FleetConfig) -> tuple[dict[str, float], dict[str, float], int]:
+def _lower_bounds(events: list[TwinEvent], config: FleetConfig) -> tuple[dict[str, float], dict[str, float], int]:
     speed = {r.id: (r.speed, r.speed_loaded or r.speed * 2.0 / 3.0) for r in config.robots}
     bound: dict[str, float] = {}
     last: dict[str, float] = {}
     contacts = 0
     loaded: dict[str, bool] = {}
-    t0 = min((float(e["t"]) for e in events if e["kind"] == "goto"), default=0.0)  # execution begins
+    t0 = min((e.t for e in events if e.kind == "goto"), default=0.0)  # execution begins
     pending: dict[tuple[str, str], float] = {}  # a command's share of the bound, counted once it finished
     for e in events:
-        rid, kind, key = e["robot"], e["kind"], (e["robot"], e["cmd_id"])
-        if kind == "contact":
+        rid, key = e.robot, (e.robot, e.cmd_id)
+        if e.kind == "contact":
             contacts += 1
-        elif kind == "goto":
-            length = float(e["detail"].split("length=")[1])
-            pending[key] = length / (speed[rid][1] if loaded.get(rid) else speed[rid][0])
-        elif kind in ("pick", "place"):
-            pending[key] = float(e["detail"].split("dwell=")[1])
-            loaded[rid] = kind == "pick"
-        elif kind in ("arrived", "done"):
+        elif e.kind == "goto":
+            pending[key] = e.length_m / (speed[rid][1] if loaded.get(rid) else speed[rid][0])
+        elif e.kind in ("pick", "place"):
+            pending[key] = e.dwell_s
+            loaded[rid] = e.kind == "pick"
+        elif e.kind in ("arrived", "done"):
             bound[rid] = bound.get(rid, 0.0) + pending.pop(key, 0.0)
-            last[rid] = float(e["t"]) - t0
+            last[rid] = e.t - t0
     return last, bound, contacts
 
 
@@ -127,7 +126,7 @@ def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, dr
         obs = stack.enter_context(Observer(config))
         obs.wait_for({r.id for r in inst.robots}, timeout_s=30.0, fleet=fleet)
         deadline = time.monotonic() + 30.0
-        while not obs.transport.live_tokens(keys.twin_alive(config.name)):
+        while not obs.bus.live_tokens(keys.twin_alive(config.name)):
             if twin.poll() is not None or time.monotonic() > deadline:
                 raise NegotiationError(f"the twin did not come up (see {workdir / 'twin.log'})")
             time.sleep(0.1)
@@ -149,10 +148,10 @@ def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, dr
         plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp+twin", seed, 0.0)
         fleet.stop()
         stop_twin()
-        events = [json.loads(line) for line in events_path.read_text().splitlines() if line.strip()]
+        events = read_events(events_path)
         last, bound, contacts = _lower_bounds(events, config)
         completion = {r.id: round(last.get(r.id, 0.0), 3) for r in inst.robots}
-        driven = {r: round(v, 3) for r, v in robot_path_lengths(json.loads(record_path.read_text())).items()}
+        driven = {r: round(v, 3) for r, v in robot_path_lengths(read_record(record_path)).items()}
         return RunReport(plan, completion, {r: round(v, 3) for r, v in bound.items()},
                          max(completion.values(), default=0.0), contacts, len(events), driven)
 
@@ -175,10 +174,10 @@ def _wait_done(obs: Observer, orders: list[tuple[str, set[str]]], timeout_s: flo
     raise NegotiationError(f"not every job done in the twin after {timeout_s:.0f}s")
 
 
-def robot_path_lengths(record: dict) -> dict[str, float]:
+def robot_path_lengths(record: TwinRecord) -> dict[str, float]:
     """Distance each robot actually drove, from a twin record's trails."""
     out = {}
-    for rid, trail in record["trails"].items():
+    for rid, trail in record.trails.items():
         pts = np.array([[x, y] for _, x, y in trail]) if trail else np.zeros((0, 2))
         out[rid] = float(np.sqrt((np.diff(pts, axis=0) ** 2).sum(axis=1)).sum()) if len(pts) > 1 else 0.0
     return out

@@ -25,7 +25,6 @@ def test_tenderer_killed_mid_order_under_drops(tmp_path):
     import time
 
     from tendernet.agent.roles.election import tenderer_of
-    from tendernet.agent.runtime.config import TimingSettings
     from tendernet.agent.runtime.negotiate import (
         Fleet,
         Observer,
@@ -35,6 +34,7 @@ def test_tenderer_killed_mid_order_under_drops(tmp_path):
         holders,
         jobs_of,
     )
+    from tendernet.protocol.fleet import TimingSettings
     from tendernet.protocol.messages import Order
 
     inst = load_instance("paper-fig11")

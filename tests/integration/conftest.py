@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from tendernet.agent.runtime.config import TimingSettings
 from tendernet.agent.runtime.negotiate import Fleet, Observer, fleet_for, free_ports
+from tendernet.protocol.fleet import TimingSettings
 
 FAST = TimingSettings(bid_deadline_s=0.5, confirm_deadline_s=0.3, award_retries=4)
 

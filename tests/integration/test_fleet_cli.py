@@ -11,8 +11,8 @@ import time
 
 import pytest
 from tendernet.agent.catalog import load_instance
-from tendernet.agent.runtime.config import dump_fleet
 from tendernet.agent.runtime.negotiate import fleet_for, free_ports
+from tendernet.protocol.fleet import dump_fleet
 
 from tests.integration.conftest import FAST
 

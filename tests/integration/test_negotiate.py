@@ -89,7 +89,7 @@ def test_garbage_on_the_wire_does_not_crash_an_agent(running_fleet):
     for k in range(50):  # hostile and garbled messages on every key the agents listen to
         for key in (keys.inbox(f, "Robot1"), keys.order(f, "bad"), keys.news(f, "x"), keys.reply(f, "x"),
                     keys.caps(f, "Robot2")):
-            obs.transport.put(key, bytes([k % 256]) * (k + 1))
+            obs.bus.put(key, bytes([k % 256]) * (k + 1))
     _, contracts = _allocate(obs, fleet, inst)
     assert sum(len(c.contracts) for c in contracts.values()) == len(inst.tasks)
     assert not fleet.dead()
@@ -130,7 +130,7 @@ def test_execution_feedback_updates_credit_over_the_wire(running_fleet):
     deadline = time.monotonic() + 20
     credit = {}
     while time.monotonic() < deadline:
-        obs.transport.put(keys.reply(fleet.config.name, "wave0"), encode(result))  # repeats are idempotent
+        obs.bus.put(keys.reply(fleet.config.name, "wave0"), encode(result))  # repeats are idempotent
         time.sleep(0.5)
         credit = obs.contracts()[robot].credit
         if credit.get(job.kind) == 7.0:

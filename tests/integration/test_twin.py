@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.runtime.run import run_instance
+from tendernet.protocol.twinlog import read_events, read_record
 
 pytestmark = pytest.mark.slow
 
@@ -17,9 +18,9 @@ pytestmark = pytest.mark.slow
 def test_run_executes_every_job_once_and_respects_the_bounds(tmp_path):
     inst = load_instance("paper-fig10")
     report = run_instance(inst, layout="open", speedup=20.0, workdir=tmp_path)
-    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    events = read_events(tmp_path / "events.jsonl")
     # ground truth: each job's point was driven to by exactly one robot, once
-    arrived = [(e["robot"], e["cmd_id"].split(".")[1]) for e in events if e["kind"] == "arrived"]
+    arrived = [(e.robot, e.job_id) for e in events if e.kind == "arrived"]
     jobs = [j for _, j in arrived]
     assert sorted(jobs) == sorted(t.id for t in inst.tasks)
     for rid, route in report.plan.routes.items():
@@ -52,15 +53,16 @@ def test_run_on_the_warehouse_never_passes_through_a_shelf(tmp_path):
              for k, (x, y) in enumerate(pts)]
     inst = Instance(name="warehouse-picks", robots=robots, tasks=tasks, metric="euclidean")
     report = run_instance(inst, layout="paper-warehouse", speedup=40.0, workdir=tmp_path)
-    record = json.loads((tmp_path / "record.json").read_text())
+    record = read_record(tmp_path / "record.json")
     shelves = load_layout("paper-warehouse").boxes(0.0)
-    for rid, trail in record["trails"].items():
+    for rid, trail in record.trails.items():
         xy = np.array([[x, y] for _, x, y in trail])
         assert not segments_blocked(xy[:-1], xy[1:], shelves).any(), rid
-    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
-    picks = [e for e in events if e["kind"] == "pick"]
+    events = read_events(tmp_path / "events.jsonl")
+    picks = [e for e in events if e.kind == "pick"]
     assert len(picks) == len(tasks)  # the arm worked once per job
-    dwell = [float(e["detail"].split("dwell=")[1]) for e in picks]
+    assert sorted(e.job_id for e in picks) == sorted(t.id for t in tasks)
+    dwell = [e.dwell_s for e in picks]
     assert all(5.0 <= d <= 8.0 for d in dwell)  # one piece each: 5-8 s
     assert all(report.completion_s[r] >= report.lower_bound_s.get(r, 0.0) - 1e-6 for r in report.completion_s)
 
@@ -81,9 +83,9 @@ def test_twin_driver_passes_the_conformance_kit(tmp_path):
 
     from tendernet.agent.drivers.conformance import Harness, run_all
     from tendernet.agent.drivers.twin import TwinDriver
-    from tendernet.agent.runtime.config import FleetConfig, RobotEntry, TwinSettings, dump_fleet
     from tendernet.agent.runtime.negotiate import free_ports
-    from tendernet.agent.runtime.transport import Transport, peer_config
+    from tendernet.protocol.bus import Bus, peer_config
+    from tendernet.protocol.fleet import FleetConfig, RobotEntry, TwinSettings, dump_fleet
 
     p_robot, p_twin = free_ports(2)
     cfg = FleetConfig(name="conf", robots=[RobotEntry(id="R1", start=(2.0, 2.0), speed=1.5,
@@ -93,10 +95,9 @@ def test_twin_driver_passes_the_conformance_kit(tmp_path):
     twin = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "world", "--config", str(path)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        with Transport(peer_config([f"tcp/127.0.0.1:{p_robot}"], [f"tcp/127.0.0.1:{p_twin}"])) as tr:
+        with Bus(peer_config([f"tcp/127.0.0.1:{p_robot}"], [f"tcp/127.0.0.1:{p_twin}"])) as tr:
             driver = TwinDriver(tr, "conf", "R1")
             run_all(Harness(driver=driver, wait=time.sleep, start=(2.0, 2.0), reachable=(6.0, 5.0)))
-            driver.close()
     finally:
         twin.terminate()
         twin.wait(timeout=15)
@@ -109,8 +110,8 @@ def test_replay_draws_frames_a_gif_and_a_gantt_chart(tmp_path):
 
     world = World(load_layout("paper-warehouse"), [RobotSpec("a", (6.0, 10.5)), RobotSpec("b", (20.0, 40.0))])
     trails = {"a": [], "b": []}
-    world.goto("a", (6.0, 15.5), "a.j1.goto.1")
-    world.goto("b", (40.0, 5.0), "b.j2.goto.1")
+    world.goto("a", (6.0, 15.5), "a.j1.goto.1", job_id="j.1")  # ids may hold dots
+    world.goto("b", (40.0, 5.0), "b.j2.goto.1", job_id="j2")
     while any(r.mode != "idle" for r in world.robots.values()):
         world.step()
         for rid, r in world.robots.items():

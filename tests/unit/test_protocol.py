@@ -113,7 +113,7 @@ def test_oversized_calls_are_rejected_before_a_bidder_prices_them():
 
 def test_keys_are_built_in_one_place_and_reject_wildcards():
     assert keys.alive("f1", "Robot1") == "tn/f1/robot/Robot1/alive"
-    assert keys.cfp("f1", "o-7") == "tn/f1/tender/o-7/cfp"
+    assert keys.reply("f1", "o-7") == "tn/f1/tender/o-7/reply"
     assert keys.robot_of(keys.caps("f1", "qim02")) == "qim02"
     assert keys.robot_of("tn/f1/order/x") is None
     for bad in ("a/b", "*", "**", "", "x y"):

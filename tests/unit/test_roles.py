@@ -67,7 +67,8 @@ def negotiate(inst, drop=0.0, seed=0, kill=None):
             del live[kill[0]]
             bidders.pop(kill[0])
             tender.on_robot_lost(kill[0], now)
-        for dest, robot, msg in tender.tick(now, live):
+        for item in tender.tick(now, live):
+            dest, robot, msg = item.dest, item.target, item.msg
             if rng.random() < drop or dest != "inbox" or robot not in bidders:
                 continue
             b = bidders[robot]
@@ -79,9 +80,9 @@ def negotiate(inst, drop=0.0, seed=0, kill=None):
             elif isinstance(msg, Award):
                 reply = b.on_award(msg)
                 if rng.random() >= drop and isinstance(reply, Confirm):
-                    for d2, r2, m2 in tender.on_confirm(reply, now):
-                        if d2 == "inbox" and isinstance(m2, Cancel):
-                            bidders[r2].on_cancel(m2)
+                    for sent in tender.on_confirm(reply, now):
+                        if sent.dest == "inbox" and isinstance(sent.msg, Cancel):
+                            bidders[sent.target].on_cancel(sent.msg)
                 elif isinstance(reply, Decline):
                     tender.on_decline(reply, now)
             elif isinstance(msg, Cancel):
@@ -167,7 +168,7 @@ def test_tenderer_closes_a_round_when_everyone_answered():
     live = {r: Capabilities(sender=r, msg_id="c", robot=r, capabilities={}, speed=1.0, position=(0.0, 0.0))
             for r in ("a", "b")}
     out = t.tick(0.0, live)
-    assert sorted(r for _, r, _ in out) == ["a", "b"] and t.phase == "collecting"
+    assert sorted(s.target for s in out) == ["a", "b"] and t.phase == "collecting"
     t.on_answer(NoBid(sender="a", msg_id="n", order_id="o", round=1, robot="a"))
     assert t.tick(0.1, live) == [] and t.phase == "collecting"
     t.on_answer(Bid(sender="b", msg_id="b1", order_id="o", round=1, robot="b", job_id="j", bid=1.0, new_cost=1.0,
@@ -175,14 +176,14 @@ def test_tenderer_closes_a_round_when_everyone_answered():
     t.on_answer(Bid(sender="b", msg_id="b2", order_id="o", round=0, robot="b", job_id="j", bid=0.0, new_cost=1.0,
                     completion_s=1.0, current_s=0.0))  # a stale round: ignored
     out = t.tick(0.2, live)  # long before the deadline
-    assert [(d, r, type(m).__name__) for d, r, m in out] == [("inbox", "b", "Award")]
+    assert [(s.dest, s.target, type(s.msg).__name__) for s in out] == [("inbox", "b", "Award")]
     news = t.on_confirm(Confirm(sender="b", msg_id="c1", order_id="o", round=1, robot="b", job_id="j"), 0.3)
-    assert news[0][0] == "news" and t.allocated()
+    assert news[0].dest == "news" and t.allocated()
     assert t.on_confirm(Confirm(sender="b", msg_id="c1", order_id="o", round=1, robot="b", job_id="j"), 0.3) == []
     late = t.on_confirm(Confirm(sender="a", msg_id="c2", order_id="o", round=1, robot="a", job_id="j"), 0.4)
-    assert isinstance(late[0][2], Cancel)  # a late confirmation never makes a second holder
+    assert isinstance(late[0].msg, Cancel)  # a late confirmation never makes a second holder
     cu = t.on_result(Result(sender="b", msg_id="r", robot="b", order_id="o", job_id="j", completed=True))
-    assert cu[0][2].credit == 7.0  # (7): 5 + xi
+    assert cu[0].msg.credit == 7.0  # (7): 5 + xi
 
 
 def test_unassignable_jobs_are_dropped_and_reported():
@@ -228,10 +229,10 @@ def test_tenderer_transfers_keep_one_holder():
     assert t.wants_improvement()
     t.start_transfers([("j", "a", "b")], 0.0)
     out = t.tick(0.0, live)
-    assert [(r, type(m).__name__) for _, r, m in out] == [("b", "Award")]
+    assert [(s.target, type(s.msg).__name__) for s in out] == [("b", "Award")]
     assert t.state().pending == {"j": "b"} and not t.settled()
     out = t.on_confirm(Confirm(sender="b", msg_id="c", order_id="o", round=0, robot="b", job_id="j"), 0.1)
-    assert ("inbox", "a") in [(d, r) for d, r, _ in out]  # the old holder is told to let go
+    assert ("inbox", "a") in [(s.dest, s.target) for s in out]  # the old holder is told to let go
     assert t.assigned == {"j": "b"}
     t.tick(0.2, live)
     assert t.settled()

@@ -1,4 +1,8 @@
-"""The fleet file: robots, their endpoints, Zenoh and timing settings (TOML or JSON).
+"""The fleet file: robots, their endpoints, Zenoh, timing, credit, twin and drivers (TOML or JSON).
+
+It is a deployment contract read by every process of a fleet (agents, the twin, order
+feeders, ``status``), just as the instance file is the planning contract, so it lives
+in ``protocol/`` and imports nothing of the agent.
 
 ```toml
 name = "paper"              # fleet name: the key space is tn/<name>/...
@@ -16,7 +20,13 @@ listen = "tcp/127.0.0.1:7501"
 ```
 Every agent listens on its own endpoint and connects to every other robot's (peers do
 not forward for other peers, so the fleet is a full mesh).  Unknown keys are rejected
-with their path, like instance files.
+with their path (:class:`FleetError`), like instance files.
+
+The driver that moves each robot is chosen here too: ``driver = "twin"`` (the pymunk
+twin of the ``[twin]`` section), ``"none"`` (plan but never execute), or
+``"package.module:Class"`` for a real robot's driver, with its ``driver_options``
+(a robot's own entry overrides the fleet's ``[driver]``).  The default, ``"auto"``,
+is the twin when a ``[twin]`` endpoint is set, else none.
 """
 
 from __future__ import annotations
@@ -25,20 +35,35 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import msgspec
-from tendernet.protocol.instance import InstanceError
+from tendernet.protocol.errors import TendernetError
+from tendernet.protocol.instance import Credit
+from tendernet.protocol.types import Coord, Endpoint, Id
 
-Id = Annotated[str, msgspec.Meta(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9_.\-]+$")]
-Endpoint = Annotated[str, msgspec.Meta(pattern=r"^(tcp|udp|tls|quic)/.+:\d+$")]
+
+class FleetError(TendernetError, ValueError):
+    """A fleet file that cannot be read or does not make sense; the message names the path."""
+
+
+DriverName = Annotated[str, msgspec.Meta(pattern=r"^(auto|none|twin|[A-Za-z_][\w.]*:[A-Za-z_]\w*)$")]
+DriverOption = str | float | int | bool | list[str] | list[float]
+
+
+class DriverSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """Which driver moves a robot, and what it is built with (see the module docstring)."""
+
+    kind: DriverName = "auto"
+    options: dict[str, DriverOption] = {}
 
 
 class RobotEntry(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     id: Id
-    start: tuple[float, float]
+    start: Coord
     speed: Annotated[float, msgspec.Meta(gt=0, le=100)] = 1.0
     capabilities: dict[Id, Annotated[float, msgspec.Meta(ge=0)]] = {}
     listen: Endpoint
     speed_loaded: Annotated[float, msgspec.Meta(gt=0, le=100)] | None = None  # default 2/3 of speed (Table 7)
     radius: Annotated[float, msgspec.Meta(gt=0, le=10)] | None = None  # footprint; default: the layout's
+    driver: DriverSettings | None = None  # None: the fleet's [driver]
 
 
 class ZenohSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -64,49 +89,55 @@ class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fie
     price_by_layout: bool = True  # bidders price path lengths around the layout's obstacles
 
 
-class CreditSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
-    alpha: float = 0.3
-    beta: Annotated[float, msgspec.Meta(gt=0)] = 10.0
-    xi: Annotated[float, msgspec.Meta(ge=0)] = 2.0
-    initial: Annotated[float, msgspec.Meta(ge=0)] = 5.0
-
-
 class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     name: Id
     robots: list[RobotEntry]
     metric: Literal["euclidean", "manhattan"] = "euclidean"
     zenoh: ZenohSettings = ZenohSettings()
     timing: TimingSettings = TimingSettings()
-    credit: CreditSettings = CreditSettings()
+    credit: Credit = Credit()
     twin: TwinSettings = TwinSettings()
+    driver: DriverSettings = DriverSettings()
+
+    def driver_of(self, robot_id: str) -> DriverSettings:
+        """The robot's driver settings, ``auto`` resolved: the twin if there is one, else none."""
+        chosen = self.robot(robot_id).driver or self.driver
+        if chosen.kind == "auto":
+            return DriverSettings(kind="twin" if self.twin.listen is not None else "none", options=chosen.options)
+        return chosen
 
     def robot(self, robot_id: str) -> RobotEntry:
         for r in self.robots:
             if r.id == robot_id:
                 return r
-        raise InstanceError(f"robot {robot_id!r} is not in fleet {self.name!r} "
+        raise FleetError(f"robot {robot_id!r} is not in fleet {self.name!r} "
                             f"(robots: {', '.join(r.id for r in self.robots)})")
 
 
 def load_fleet(path: str | Path) -> FleetConfig:
-    """Read a fleet file; :class:`InstanceError` names the file and the path of a fault."""
+    """Read a fleet file; :class:`FleetError` names the file and the path of a fault."""
     path = Path(path)
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise InstanceError(f"{path}: cannot read ({exc.strerror})") from None
+        raise FleetError(f"{path}: cannot read ({exc.strerror})") from None
     try:
         if path.suffix == ".json":
             cfg = msgspec.json.decode(data, type=FleetConfig)
         else:
             cfg = msgspec.toml.decode(data, type=FleetConfig)
     except msgspec.DecodeError as exc:
-        raise InstanceError(f"{path}: {exc}") from None
+        raise FleetError(f"{path}: {exc}") from None
+    except RecursionError:
+        raise FleetError(f"{path}: nested too deeply to be a fleet file") from None
     seen: set[str] = set()
     for k, r in enumerate(cfg.robots):
         if r.id in seen:
-            raise InstanceError(f"{path}: duplicate robot id {r.id!r} - at `$.robots[{k}].id`")
+            raise FleetError(f"{path}: duplicate robot id {r.id!r} - at `$.robots[{k}].id`")
         seen.add(r.id)
+        if cfg.driver_of(r.id).kind == "twin" and cfg.twin.listen is None:
+            where = f"$.robots[{k}].driver.kind" if r.driver is not None else "$.driver.kind"
+            raise FleetError(f"{path}: driver 'twin' needs a [twin] listen endpoint - at `{where}`")
     return cfg
 
 

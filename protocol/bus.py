@@ -1,0 +1,230 @@
+"""The one module that owns a Zenoh session: the bus every tendernet process talks on.
+
+It lives in ``protocol/`` because the peer settings are part of the wire: peer mode,
+multicast scouting off, the connect retry, the lease and the shared-memory workaround
+(ZENOH.md pitfalls 5 and 7) must be the same on every process, like
+``PROTOCOL_VERSION``.  It is the only module of ``protocol/`` that imports zenoh, and no
+other module of ``protocol/`` imports it.
+
+Callbacks only enqueue or hand on (pitfall 2: a slow callback stalls the whole link);
+the owner's single thread takes :class:`BusEvent` s off :attr:`Bus.events`.  The queue
+is bounded for messages (a flood is dropped and counted, like loss on the network, which
+the protocol tolerates) but never drops membership events.  The session is always
+closed, also on errors (pitfall 1: a live subscriber at exit hangs the process).  Fault
+injection lives here too: with ``drop`` > 0 each outgoing message is dropped with that
+probability, from a seeded generator, so chaos runs are repeatable.  Every Zenoh
+failure a user can cause (a bad endpoint, a port in use, an unreadable Zenoh config)
+is a :class:`BusError` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import queue
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import zenoh
+from tendernet.protocol.errors import BusError
+
+__all__ = ["Bus", "BusError", "BusEvent", "BusEventKind", "peer_config"]
+
+log = logging.getLogger("tendernet.bus")
+
+BusEventKind = Literal["msg", "alive", "gone", "wake", "reply", "reply_done"]
+MAX_QUEUED_MESSAGES = 20_000  # beyond this, incoming messages are dropped (and counted)
+
+
+@dataclass(frozen=True)
+class BusEvent:
+    """What the owner's loop takes off the queue.
+
+    ``msg``: a sample on a subscribed key; ``alive`` / ``gone``: a liveliness token
+    appeared or vanished; ``wake``: someone asked the loop to run (a driver completion);
+    ``reply`` / ``reply_done``: one answer to, and the end of, a :meth:`Bus.query_async`
+    whose ``tag`` they carry.
+    """
+
+    kind: BusEventKind
+    key: str
+    payload: bytes = b""
+    tag: str = ""
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text[:300] or type(exc).__name__
+
+
+def peer_config(listen: list[str], connect: list[str], lease_ms: int = 2000, base_file: str = "") -> zenoh.Config:
+    """A peer-mode config: explicit endpoints, multicast scouting off (ZENOH.md, pitfall 5).
+
+    ``base_file`` is a full Zenoh JSON5 config (TLS, ACL, ...); the settings above are
+    written over it, so every process of a fleet agrees on them.
+    """
+    try:
+        cfg = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
+    except Exception as exc:  # zenoh raises ZError (or OSError) for a missing or malformed file
+        raise BusError(f"Zenoh config {base_file}: unreadable ({_one_line(exc)})") from None
+    try:
+        cfg.insert_json5("mode", '"peer"')
+        cfg.insert_json5("scouting/multicast/enabled", "false")
+        cfg.insert_json5("listen/endpoints", json.dumps(listen))
+        cfg.insert_json5("connect/endpoints", json.dumps(connect))
+        cfg.insert_json5("connect/retry", json.dumps({"period_init_ms": 100, "period_max_ms": 1000,
+                                                      "period_increase_factor": 2}))
+        cfg.insert_json5("transport/link/tx/lease", str(lease_ms))
+        cfg.insert_json5("transport/shared_memory/transport_optimization/messages", '["put"]')  # pitfall 7
+    except Exception as exc:
+        raise BusError(f"Zenoh refused the peer settings ({_one_line(exc)}); endpoints: "
+                       f"listen {listen}, connect {connect}") from None
+    return cfg
+
+
+class Bus:
+    """A Zenoh peer session feeding one event queue; use as a context manager."""
+
+    def __init__(self, config: zenoh.Config, drop: float = 0.0, seed: int = 0,
+                 max_queued: int = MAX_QUEUED_MESSAGES) -> None:
+        self._config = config
+        self.events: queue.Queue[BusEvent] = queue.Queue()
+        self.drop = drop
+        self.max_queued = max_queued
+        self._rng = np.random.default_rng(seed)
+        self._lock = threading.Lock()
+        self._keep: list[object] = []  # declared entities live as long as the session
+        self.session: zenoh.Session | None = None
+        self.sent = 0
+        self.dropped = 0  # outgoing, by the fault injector
+        self.overflow = 0  # incoming, dropped because the queue was full
+
+    # --- lifetime ---------------------------------------------------------------------
+
+    def __enter__(self) -> Bus:
+        return self.open()
+
+    def open(self) -> Bus:
+        try:
+            self.session = zenoh.open(self._config)
+        except Exception as exc:  # ZError: port in use, unreachable endpoint with exit_on_failure, ...
+            raise BusError(f"cannot open the Zenoh session ({_one_line(exc)})") from None
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self.session is not None:
+            for entity in reversed(self._keep):
+                with contextlib.suppress(Exception):  # best effort on the way out
+                    entity.undeclare()  # type: ignore[attr-defined]
+            self._keep.clear()
+            self.session.close()
+            self.session = None
+
+    @property
+    def _s(self) -> zenoh.Session:
+        if self.session is None:
+            raise BusError("the bus is not open")
+        return self.session
+
+    # --- the queue --------------------------------------------------------------------
+
+    def _enqueue(self, event: BusEvent) -> None:
+        if event.kind == "msg" and self.events.qsize() >= self.max_queued:
+            self.overflow += 1  # a flood: shed it like loss on the network
+            return
+        self.events.put_nowait(event)
+
+    def wake(self) -> None:
+        """Make the owner's loop run now (e.g. a driver's completion arrived)."""
+        self.events.put_nowait(BusEvent("wake", ""))
+
+    # --- declarations -----------------------------------------------------------------
+
+    def subscribe(self, key: str, callback: Callable[[str, bytes], None] | None = None) -> None:
+        """Samples on ``key``: enqueued as ``msg`` events, or handed to ``callback(key, payload)``.
+
+        A callback runs on a Zenoh thread: it must only store or enqueue, never block.
+        """
+        def on_sample(sample: zenoh.Sample) -> None:
+            k, payload = str(sample.key_expr), sample.payload.to_bytes()
+            if callback is None:
+                self._enqueue(BusEvent("msg", k, payload))
+                return
+            try:
+                callback(k, payload)
+            except Exception:  # zenoh would swallow it silently: say it
+                log.exception("subscriber callback on %s failed", key)
+
+        self._keep.append(self._s.declare_subscriber(key, on_sample))
+
+    def declare_token(self, key: str) -> None:
+        self._keep.append(self._s.liveliness().declare_token(key))
+
+    def watch_liveliness(self, pattern: str) -> None:
+        """``alive`` / ``gone`` events for the tokens under ``pattern`` (the present ones first)."""
+        def on_token(sample: zenoh.Sample) -> None:
+            kind: BusEventKind = "alive" if sample.kind == zenoh.SampleKind.PUT else "gone"
+            self._enqueue(BusEvent(kind, str(sample.key_expr)))
+
+        self._keep.append(self._s.liveliness().declare_subscriber(pattern, on_token, history=True))
+
+    def serve(self, key: str, answer: Callable[[], bytes]) -> None:
+        """A queryable answering with ``answer()``, which must not block (it runs on Zenoh's thread)."""
+        def on_query(query: zenoh.Query) -> None:
+            try:
+                query.reply(key, answer())
+            except Exception:  # a failing answer must not kill the callback thread
+                log.exception("queryable %s failed", key)
+
+        self._keep.append(self._s.declare_queryable(key, on_query))
+
+    # --- traffic ----------------------------------------------------------------------
+
+    def put(self, key: str, payload: bytes) -> bool:
+        """Send one message; returns False if the fault injector dropped it."""
+        with self._lock:
+            self.sent += 1
+            if self.drop and self._rng.random() < self.drop:
+                self.dropped += 1
+                return False
+        self._s.put(key, payload)
+        return True
+
+    def query(self, selector: str, timeout_s: float = 1.0) -> list[bytes]:
+        """All replies to a query (blocking, bounded by ``timeout_s``): for feeders and tools."""
+        out = []
+        replies = self._s.get(selector, timeout=timeout_s, target=zenoh.QueryTarget.ALL,
+                              consolidation=zenoh.QueryConsolidation(zenoh.ConsolidationMode.NONE))
+        for reply in replies:
+            if reply.ok is not None:
+                out.append(reply.ok.payload.to_bytes())
+        return out
+
+    def query_async(self, selector: str, tag: str, timeout_s: float = 1.0) -> None:
+        """A query that never blocks: each answer arrives as a ``reply`` event tagged ``tag``,
+        then one ``reply_done`` (after the last answer, or at the timeout)."""
+        def on_reply(reply: zenoh.Reply) -> None:
+            if reply.ok is not None:
+                self.events.put_nowait(BusEvent("reply", str(reply.ok.key_expr), reply.ok.payload.to_bytes(), tag))
+
+        def on_done() -> None:
+            self.events.put_nowait(BusEvent("reply_done", selector, b"", tag))
+
+        self._s.get(selector, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout_s,
+                    target=zenoh.QueryTarget.ALL,
+                    consolidation=zenoh.QueryConsolidation(zenoh.ConsolidationMode.NONE))
+
+    def live_tokens(self, pattern: str, timeout_s: float = 1.0) -> list[str]:
+        """Keys of the liveliness tokens currently alive under ``pattern``."""
+        keys = []
+        for reply in self._s.liveliness().get(pattern, timeout=timeout_s):
+            if reply.ok is not None:
+                keys.append(str(reply.ok.key_expr))
+        return keys
