@@ -45,7 +45,7 @@ class FleetError(TendernetError, ValueError):
 
 
 DriverName = Annotated[str, msgspec.Meta(pattern=r"^(auto|none|twin|[A-Za-z_][\w.]*:[A-Za-z_]\w*)$")]
-DriverOption = str | float | int | bool | list[str] | list[float]
+DriverOption = str | float | int | bool | list[str | float | int]
 
 
 class DriverSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

@@ -18,9 +18,8 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import msgspec
-
-from tendernet.protocol.errors import TendernetError
 import numpy as np
+from tendernet.protocol.errors import TendernetError
 
 Id = Annotated[str, msgspec.Meta(min_length=1, max_length=64)]
 Positive = Annotated[float, msgspec.Meta(gt=0, le=10_000)]
