@@ -13,10 +13,12 @@ import logging
 import queue
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tendernet.agent.drivers.base import Driver
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
@@ -77,6 +79,7 @@ class Agent:
     drop: float = 0.0
     seed: int = 0
     extra_connect: list[str] = field(default_factory=list)
+    clock: Callable[[], float] = time.monotonic  # the loop's only source of time (tests pass a fake)
 
     def __post_init__(self) -> None:
         me = self.fleet.robot(self.robot_id)
@@ -117,24 +120,29 @@ class Agent:
 
     # --- wiring -----------------------------------------------------------------------
 
-    def open(self) -> Bus:
+    def open(self, bus: Bus | None = None, driver: Driver | None = None) -> Bus:
+        """Join the fleet: on ``bus`` if given (a test's fake), else a new Zenoh session; execute
+        through ``driver`` if given, else the twin's when the fleet has one."""
         others = [r.listen for r in self.fleet.robots if r.id != self.me.id]
         if self.fleet.twin.listen is not None:
             others.append(self.fleet.twin.listen)
-        cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
-                          self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
-        tr = Bus(cfg, drop=self.drop, seed=self.seed).__enter__()
-        self.bus = tr
+        if bus is None:
+            cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
+                              self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
+            bus = Bus(cfg, drop=self.drop, seed=self.seed).__enter__()
+        tr = self.bus = bus
         f, me = self.fleet.name, self.me.id
         for key in (keys.inbox(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
             tr.subscribe(key)
         tr.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
         tr.declare_token(keys.alive(f, me))
         tr.watch_liveliness(keys.alive_all(f))
-        if self.fleet.twin.listen is not None:  # execute the list in the twin
+        if driver is None and self.fleet.twin.listen is not None:  # execute the list in the twin
             from tendernet.agent.drivers.twin import TwinDriver
 
-            self.executor = Executor(self.bidder, TwinDriver(tr, f, me), self.next_id,
+            driver = TwinDriver(tr, f, me)
+        if driver is not None:
+            self.executor = Executor(self.bidder, driver, self.next_id,
                                      wake=lambda: tr.events.put_nowait(BusEvent("wake", "")))
         self.live.add(me)
         self.caps[me] = self._my_caps()
@@ -176,7 +184,7 @@ class Agent:
     def step(self, timeout: float = 0.02) -> None:
         """Handle what arrived (up to a bounded batch), then advance every timer."""
         assert self.bus is not None
-        now = time.monotonic()
+        now = self.clock()
         if now >= self._next_announce:
             self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self._my_caps()))
             self._next_announce = now + self.fleet.timing.announce_s
@@ -186,13 +194,13 @@ class Agent:
             event = None
         handled = 0
         while event is not None and handled < 500:
-            self._on_event(event, time.monotonic())
+            self._on_event(event, self.clock())
             handled += 1
             try:
                 event = self.bus.events.get_nowait()
             except queue.Empty:
                 event = None
-        now = time.monotonic()
+        now = self.clock()
         if self.executor is not None:
             before = self.bidder.version
             self._send(self.executor.tick(now))
@@ -277,12 +285,12 @@ class Agent:
         if set(lists) < set(live_caps):  # somebody did not answer: leave the plan as it is
             tender.start_transfers([], now)
             return
-        t0 = time.monotonic()
+        t0 = self.clock()
         transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng,
                                    cost_fn=self.cost_fn)
         log.info("order %s: improvement step proposes %d transfers (%.2f s)", order_id, len(transfers),
-                 time.monotonic() - t0)
-        tender.start_transfers(transfers, time.monotonic())
+                 self.clock() - t0)
+        tender.start_transfers(transfers, self.clock())
 
     def _collect_contracts(self, order_id: str) -> dict[str, str]:
         """job -> robot for one order, from every live robot's contracts queryable and our list."""

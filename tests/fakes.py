@@ -1,0 +1,321 @@
+"""In-process fakes of the agent's seams: a clock, a robot driver, the bus and the network.
+
+With them several :class:`tendernet.agent.runtime.agent.Agent` s negotiate in one thread,
+in milliseconds, with no Zenoh session, no process and no sleep:
+
+```python
+clock = FakeClock()
+net = FakeNetwork(drop=0.2, seed=1)            # seeded loss of each delivery
+agent = Agent(fleet, "r1", clock=clock)
+agent.open(bus=net.bus("r1"), driver=FakeDriver())
+agent.step(0)                                   # never blocks: the queue is read with timeout 0
+clock.advance(0.05)
+```
+
+* :class:`FakeClock`: a monotonic clock (callable) the test moves by hand.
+* :class:`FakeDriver`: the :class:`~tendernet.agent.drivers.base.Driver` protocol; it records
+  every command and completes one only when the test says so (``complete`` / ``reject``).
+* :class:`FakeNetwork` / :class:`FakeBus`: the surface of :class:`~tendernet.protocol.bus.Bus`
+  the agent uses.  A put is delivered at once to every open bus (the sender's own included,
+  as in Zenoh) that subscribed to a key expression intersecting the key; a query is answered
+  by every matching queryable; a liveliness token gives ``alive`` to every bus watching a
+  matching pattern, and closing or :meth:`FakeBus.kill` ing its bus gives ``gone``.
+"""
+
+from __future__ import annotations
+
+import functools
+import queue
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from tendernet.agent.drivers.base import Completion, DriverState
+from tendernet.protocol.bus import BusEvent
+from tendernet.protocol.errors import BusError
+
+# --- key expressions ------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=4096)
+def intersects(a: str, b: str) -> bool:
+    """Whether two key expressions share a key: ``*`` is one chunk, ``**`` any number (also 0)."""
+    return _chunks_meet(tuple(a.split("/")), tuple(b.split("/")))
+
+
+def _chunks_meet(a: tuple[str, ...], b: tuple[str, ...]) -> bool:
+    if not a or not b:
+        rest = a or b
+        return all(c == "**" for c in rest)
+    if a[0] == "**":
+        return _chunks_meet(a[1:], b) or _chunks_meet(a, b[1:])
+    if b[0] == "**":
+        return _chunks_meet(a, b[1:]) or _chunks_meet(a[1:], b)
+    if a[0] == b[0] or "*" in (a[0], b[0]):
+        return _chunks_meet(a[1:], b[1:])
+    return False
+
+
+# --- the clock ------------------------------------------------------------------------
+
+
+class FakeClock:
+    """A monotonic clock in seconds; ``clock()`` reads it, the test moves it."""
+
+    def __init__(self, t: float = 0.0) -> None:
+        self.t = float(t)
+
+    def __call__(self) -> float:
+        return self.t
+
+    def advance(self, dt: float) -> float:
+        if dt < 0:
+            raise ValueError(f"a monotonic clock does not go back ({dt})")
+        self.t += dt
+        return self.t
+
+    def set(self, t: float) -> None:
+        if t < self.t:
+            raise ValueError(f"a monotonic clock does not go back ({self.t} -> {t})")
+        self.t = float(t)
+
+
+# --- the driver -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Command:
+    """One call the executor made on the driver (a re-send is recorded again)."""
+
+    action: str  # goto | pick | place
+    cmd_id: str
+    job_id: str
+    x: float = 0.0
+    y: float = 0.0
+    pieces: int = 0
+
+
+class FakeDriver:
+    """A :class:`~tendernet.agent.drivers.base.Driver` that does nothing until told.
+
+    ``commands`` lists every goto/pick/place in call order, ``cancels`` counts ``cancel()``;
+    ``complete(cmd_id)`` reports a command finished (``arrived`` for a goto, ``done``
+    otherwise, unless ``kind`` says), ``reject(cmd_id)`` reports it refused.  The completion
+    goes through the callback given to :meth:`on_complete`, as a real driver's would.
+    """
+
+    def __init__(self, state: DriverState | None = None) -> None:
+        self.commands: list[Command] = []
+        self.cancels = 0
+        self.completed: list[Completion] = []
+        self._state = state
+        self._callbacks: list[Callable[[Completion], None]] = []
+
+    # the Driver protocol
+    def goto(self, x: float, y: float, cmd_id: str, job_id: str = "") -> None:
+        self.commands.append(Command("goto", cmd_id, job_id, x=x, y=y))
+
+    def pick(self, pieces: int, cmd_id: str, job_id: str = "") -> None:
+        self.commands.append(Command("pick", cmd_id, job_id, pieces=pieces))
+
+    def place(self, pieces: int, cmd_id: str, job_id: str = "") -> None:
+        self.commands.append(Command("place", cmd_id, job_id, pieces=pieces))
+
+    def cancel(self) -> None:
+        self.cancels += 1
+
+    def state(self) -> DriverState | None:
+        return self._state
+
+    def on_complete(self, callback: Callable[[Completion], None]) -> None:
+        self._callbacks.append(callback)
+
+    # the test's side
+    def set_state(self, x: float, y: float, mode: str = "idle", t: float = 0.0) -> None:
+        self._state = DriverState(x, y, mode, t)  # type: ignore[arg-type]
+
+    @property
+    def last(self) -> Command:
+        if not self.commands:
+            raise AssertionError("the driver was given no command")
+        return self.commands[-1]
+
+    def sent(self, cmd_id: str) -> list[Command]:
+        return [c for c in self.commands if c.cmd_id == cmd_id]
+
+    def complete(self, cmd_id: str | None = None, kind: str | None = None, t: float = 0.0,
+                 detail: str = "") -> Completion:
+        """Report ``cmd_id`` (default: the last command) finished; returns the completion."""
+        cmd_id = self.last.cmd_id if cmd_id is None else cmd_id
+        sent = self.sent(cmd_id)
+        if not sent:
+            raise AssertionError(f"no command {cmd_id!r} was sent")
+        if kind is None:
+            kind = "arrived" if sent[0].action == "goto" else "done"
+        done = Completion(cmd_id, kind, t, detail)  # type: ignore[arg-type]
+        self.completed.append(done)
+        for cb in self._callbacks:
+            cb(done)
+        return done
+
+    def reject(self, cmd_id: str | None = None, detail: str = "rejected by the fake") -> Completion:
+        return self.complete(cmd_id, "rejected", detail=detail)
+
+
+# --- the bus and the network ------------------------------------------------------------
+
+
+@dataclass
+class _Sub:
+    key: str
+    callback: Callable[[str, bytes], None] | None
+
+
+@dataclass
+class FakeBus:
+    """One peer's session on a :class:`FakeNetwork` (make it with ``network.bus(name)``)."""
+
+    network: FakeNetwork
+    name: str
+    drop: float = 0.0  # outgoing loss, like Bus(drop=...)
+    seed: int = 0
+    events: queue.Queue[BusEvent] = field(default_factory=queue.Queue)
+    sent: int = 0
+    dropped: int = 0  # outgoing, by this bus's own fault injector
+    lost: int = 0  # incoming, lost on the network (FakeNetwork.drop)
+    closed: bool = False
+    subs: list[_Sub] = field(default_factory=list)
+    served: dict[str, Callable[[], bytes]] = field(default_factory=dict)
+    tokens: list[str] = field(default_factory=list)
+    watching: list[str] = field(default_factory=list)
+    puts: list[tuple[str, bytes]] = field(default_factory=list)  # what this bus sent (not dropped)
+
+    def __post_init__(self) -> None:
+        self._rng = np.random.default_rng(self.seed)
+
+    def _open(self) -> None:
+        if self.closed:
+            raise BusError("the bus is not open")
+
+    # declarations
+    def subscribe(self, key: str, callback: Callable[[str, bytes], None] | None = None) -> None:
+        self._open()
+        self.subs.append(_Sub(key, callback))
+
+    def serve(self, key: str, answer: Callable[[], bytes]) -> None:
+        self._open()
+        self.served[key] = answer
+
+    def declare_token(self, key: str) -> None:
+        self._open()
+        self.tokens.append(key)
+        self.network._liveliness(key, "alive")
+
+    def watch_liveliness(self, pattern: str) -> None:
+        """``alive`` / ``gone`` for tokens under ``pattern``, the present ones first (history)."""
+        self._open()
+        self.watching.append(pattern)
+        for key in self.network.live_tokens(pattern):
+            self.events.put_nowait(BusEvent("alive", key))
+
+    # traffic
+    def put(self, key: str, payload: bytes) -> bool:
+        self._open()
+        self.sent += 1
+        if self.drop and self._rng.random() < self.drop:
+            self.dropped += 1
+            return False
+        self.puts.append((key, payload))
+        self.network._deliver(key, payload)
+        return True
+
+    def query(self, selector: str, timeout_s: float = 1.0) -> list[bytes]:
+        self._open()
+        return [payload for _key, payload in self.network._answers(selector)]
+
+    def query_async(self, selector: str, tag: str, timeout_s: float = 1.0) -> None:
+        self._open()
+        for key, payload in self.network._answers(selector):
+            self.events.put_nowait(BusEvent("reply", key, payload, tag))
+        self.events.put_nowait(BusEvent("reply_done", selector, b"", tag))
+
+    def live_tokens(self, pattern: str, timeout_s: float = 1.0) -> list[str]:
+        self._open()
+        return self.network.live_tokens(pattern)
+
+    def wake(self) -> None:
+        self.events.put_nowait(BusEvent("wake", ""))
+
+    # lifetime
+    def close(self) -> None:
+        """Leave the network: every token this bus declared goes, with a ``gone`` to the watchers."""
+        if self.closed:
+            return
+        self.closed = True
+        tokens, self.tokens = self.tokens, []
+        self.subs.clear()
+        self.served.clear()
+        self.watching.clear()
+        for key in tokens:
+            self.network._liveliness(key, "gone")
+
+    def kill(self) -> None:
+        """The process died: to the others exactly like a close (its lease ran out)."""
+        self.close()
+
+    def __enter__(self) -> FakeBus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class FakeNetwork:
+    """Connects FakeBuses in one process; ``drop`` loses each delivery with that probability (seeded).
+
+    Deliveries are synchronous: a put lands in every receiving queue before ``put`` returns
+    (a callback subscriber is called then), so a test runs in a single thread.  Queries and
+    liveliness are never lost, like Zenoh's reliable declarations; only messages are.
+    """
+
+    def __init__(self, drop: float = 0.0, seed: int = 0) -> None:
+        self.drop = drop
+        self._rng = np.random.default_rng(seed)
+        self.buses: list[FakeBus] = []
+        self.delivered = 0
+        self.lost = 0
+
+    def bus(self, name: str = "", drop: float = 0.0, seed: int = 0) -> FakeBus:
+        b = FakeBus(self, name or f"bus{len(self.buses)}", drop=drop, seed=seed)
+        self.buses.append(b)
+        return b
+
+    def _open_buses(self) -> list[FakeBus]:
+        return [b for b in self.buses if not b.closed]
+
+    def _deliver(self, key: str, payload: bytes) -> None:
+        for b in self._open_buses():
+            for sub in list(b.subs):
+                if not intersects(sub.key, key):
+                    continue
+                if self.drop and self._rng.random() < self.drop:
+                    self.lost += 1
+                    b.lost += 1
+                    continue
+                self.delivered += 1
+                if sub.callback is None:
+                    b.events.put_nowait(BusEvent("msg", key, payload))
+                else:
+                    sub.callback(key, payload)
+
+    def _answers(self, selector: str) -> list[tuple[str, bytes]]:
+        return [(key, answer()) for b in self._open_buses() for key, answer in list(b.served.items())
+                if intersects(selector, key)]
+
+    def _liveliness(self, key: str, kind: str) -> None:
+        for b in self._open_buses():
+            if any(intersects(p, key) for p in b.watching):
+                b.events.put_nowait(BusEvent(kind, key))  # type: ignore[arg-type]
+
+    def live_tokens(self, pattern: str) -> list[str]:
+        return [key for b in self._open_buses() for key in b.tokens if intersects(pattern, key)]

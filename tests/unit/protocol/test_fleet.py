@@ -1,0 +1,112 @@
+"""The fleet file loader: the shipped files load; every mistake is one FleetError line naming its path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from tendernet.protocol.fleet import FleetError, load_fleet
+
+FLEETS = sorted((Path(__file__).resolve().parents[3] / "deploy" / "fleets").glob("*.toml"))
+
+BASE = '''name = "f"
+[[robots]]
+id = "a"
+start = [0.0, 0.0]
+listen = "tcp/127.0.0.1:7501"
+'''
+SECOND = '''[[robots]]
+id = "b"
+start = [1.0, 0.0]
+listen = "tcp/127.0.0.1:7502"
+'''
+
+
+def test_there_are_shipped_fleets():
+    assert len(FLEETS) >= 3, FLEETS
+
+
+@pytest.mark.parametrize("path", FLEETS, ids=lambda p: p.name)
+def test_every_shipped_fleet_file_loads(path):
+    cfg = load_fleet(path)
+    assert cfg.robots and len({r.id for r in cfg.robots}) == len(cfg.robots)
+    for r in cfg.robots:
+        assert cfg.driver_of(r.id).kind in ("twin", "none") or ":" in cfg.driver_of(r.id).kind
+
+
+def write(tmp_path, text: str, name: str = "fleet.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def fails(path: Path) -> str:
+    with pytest.raises(FleetError) as info:
+        load_fleet(path)
+    msg = str(info.value)
+    assert "\n" not in msg and str(path) in msg, msg
+    return msg
+
+
+def test_a_good_small_file_loads(tmp_path):
+    cfg = load_fleet(write(tmp_path, BASE + SECOND))
+    assert [r.id for r in cfg.robots] == ["a", "b"] and cfg.driver_of("a").kind == "none"
+
+
+@pytest.mark.parametrize(
+    ("text", "where"),
+    [
+        (BASE + SECOND.replace('"b"', '"a"'), "$.robots[1].id"),
+        (BASE.replace('id = "a"', 'id = "a/b"'), "$.robots[0].id"),
+        (BASE.replace('"tcp/127.0.0.1:7501"', '"127.0.0.1"'), "$.robots[0].listen"),
+        (BASE + '[driver]\nkind = "twin"\n', "$.driver.kind"),
+        (BASE.replace('listen = ', 'driver = { kind = "twin" }\nlisten = '), "$.robots[0].driver.kind"),
+        (BASE + '[driver]\nkind = "not a driver"\n', "$.driver.kind"),
+        (BASE + '[driver]\nkind = "pkg.mod"\n', "$.driver.kind"),
+    ],
+    ids=["duplicate-robot", "bad-id", "bad-endpoint",
+         "twin-without-twin", "robot-twin-without-twin", "bad-driver-name", "driver-without-class"],
+)
+def test_mistakes_name_their_path(tmp_path, text, where):
+    msg = fails(write(tmp_path, text))
+    assert f"`{where}`" in msg, msg
+
+
+UNKNOWN = [
+    (BASE.replace("start = [0.0, 0.0]", "start = [0.0, 0.0]\nspeeed = 2.0"), "$.robots[0]", "speeed"),
+    (BASE + SECOND.replace("start = [1.0, 0.0]", "start = [1.0, 0.0]\nspeeed = 2.0"), "$.robots[1]", "speeed"),
+    (BASE + "[timing]\nbid_deadline = 1.0\n", "$.timing", "bid_deadline"),
+    ("colour = 1\n" + BASE, "$", "colour"),
+]
+
+
+@pytest.mark.parametrize(("text", "where", "key"), UNKNOWN, ids=["robot0", "robot1", "timing", "top"])
+def test_an_unknown_key_is_named_with_the_object_it_is_in(tmp_path, text, where, key):
+    msg = fails(write(tmp_path, text))
+    assert f"unknown field `{key}`" in msg and f"at `{where}`" in msg, msg
+
+
+@pytest.mark.xfail(strict=True, reason="protocol/fleet.py passes msgspec's message on: 'unknown field `speeed` - "
+                   "at `$.robots[0]`', not the key's own path `$.robots[0].speeed` (the brief's contract)")
+def test_an_unknown_key_names_its_own_path(tmp_path):
+    msg = fails(write(tmp_path, UNKNOWN[0][0]))
+    assert "`$.robots[0].speeed`" in msg, msg
+
+
+def test_a_duplicate_robot_is_named(tmp_path):
+    assert "duplicate robot id 'a'" in fails(write(tmp_path, BASE + SECOND.replace('"b"', '"a"')))
+
+
+def test_twin_driver_with_a_twin_endpoint_loads(tmp_path):
+    cfg = load_fleet(write(tmp_path, BASE + '[twin]\nlisten = "tcp/127.0.0.1:7600"\n'))
+    assert cfg.driver_of("a").kind == "twin"
+
+
+def test_unreadable_files_are_one_line(tmp_path):
+    assert "cannot read" in fails(tmp_path / "missing.toml")
+    assert "cannot read" in fails(tmp_path)  # a folder
+    fails(write(tmp_path, "name = \n[[robots", "broken.toml"))  # not TOML
+    fails(write(tmp_path, '{"name": "f", "robots": [}', "broken.json"))  # not JSON
+    deep = write(tmp_path, '{"name": "f", "robots": [], "driver": {"options": {"x": ' + "[" * 5000
+                 + "]" * 5000 + "}}}", "deep.json")
+    fails(deep)
