@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import typing
 
 import msgspec
 import pytest
@@ -17,16 +18,22 @@ from tendernet.protocol.messages import (
     CallForBids,
     Cancel,
     Capabilities,
+    Clock,
     Confirm,
     Contracts,
     CreditUpdate,
     Decline,
+    DriveCommand,
+    DriveEvent,
+    DriveState,
     HeldContract,
     JobSpec,
     NoBid,
     Order,
+    OrderState,
     Progress,
     Result,
+    Wire,
     WireError,
     decode,
     encode,
@@ -40,26 +47,49 @@ counts = st.integers(0, 10_000)
 jobs = st.builds(JobSpec, job_id=ids, kind=ids, at=st.tuples(reals, reals),
                  requires=st.dictionaries(ids, nonneg, max_size=3), service_s=nonneg)
 head = {"sender": ids, "msg_id": ids}
-messages = st.one_of(
-    st.builds(Capabilities, **head, robot=ids, capabilities=st.dictionaries(ids, nonneg, max_size=4),
-              speed=st.floats(0.01, 10), position=st.tuples(reals, reals)),
-    st.builds(Order, **head, order_id=ids, jobs=st.lists(jobs, max_size=4)),
-    st.builds(CallForBids, **head, order_id=ids, round=counts, tenderer=ids, pool=st.lists(jobs, max_size=3)),
-    st.builds(Bid, **head, order_id=ids, round=counts, robot=ids, job_id=ids, bid=reals, new_cost=nonneg,
-              completion_s=nonneg, current_s=nonneg),
-    st.builds(NoBid, **head, order_id=ids, round=counts, robot=ids, current_s=nonneg, reason=st.text(max_size=20)),
-    st.builds(Award, **head, order_id=ids, round=counts, robot=ids, job=jobs),
-    st.builds(Confirm, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
-    st.builds(Decline, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
-    st.builds(Awarded, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
-    st.builds(Cancel, **head, order_id=ids, robot=ids, job_id=ids),
-    st.builds(Progress, **head, robot=ids, order_id=ids, job_id=ids,
-              state=st.sampled_from(["started", "arrived", "working"])),
-    st.builds(Result, **head, robot=ids, order_id=ids, job_id=ids, completed=st.booleans()),
-    st.builds(CreditUpdate, **head, robot=ids, kind=ids, credit=nonneg),
-    st.builds(Contracts, **head, robot=ids, contracts=st.lists(
-        st.builds(HeldContract, order_id=ids, job=jobs, tenderer=ids, done=st.booleans()), max_size=3)),
-)
+STRATEGIES = {
+    Capabilities: st.builds(Capabilities, **head, robot=ids, capabilities=st.dictionaries(ids, nonneg, max_size=4),
+                            speed=st.floats(0.01, 10), position=st.tuples(reals, reals)),
+    Order: st.builds(Order, **head, order_id=ids, jobs=st.lists(jobs, max_size=4)),
+    CallForBids: st.builds(CallForBids, **head, order_id=ids, round=counts, tenderer=ids,
+                           pool=st.lists(jobs, max_size=3)),
+    Bid: st.builds(Bid, **head, order_id=ids, round=counts, robot=ids, job_id=ids, bid=reals, new_cost=nonneg,
+                   completion_s=nonneg, current_s=nonneg),
+    NoBid: st.builds(NoBid, **head, order_id=ids, round=counts, robot=ids, current_s=nonneg,
+                     reason=st.text(max_size=20)),
+    Award: st.builds(Award, **head, order_id=ids, round=counts, robot=ids, job=jobs),
+    Confirm: st.builds(Confirm, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
+    Decline: st.builds(Decline, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
+    Awarded: st.builds(Awarded, **head, order_id=ids, round=counts, robot=ids, job_id=ids),
+    OrderState: st.builds(OrderState, **head, order_id=ids, tenderer=ids,
+                          assigned=st.dictionaries(ids, ids, max_size=4), pool=st.lists(ids, max_size=4), unassignable=st.lists(ids, max_size=2),
+                          settled=st.booleans(), pending=st.dictionaries(ids, ids, max_size=2)),
+    Cancel: st.builds(Cancel, **head, order_id=ids, robot=ids, job_id=ids),
+    Progress: st.builds(Progress, **head, robot=ids, order_id=ids, job_id=ids,
+                        state=st.sampled_from(["started", "arrived", "working"])),
+    Result: st.builds(Result, **head, robot=ids, order_id=ids, job_id=ids, completed=st.booleans()),
+    CreditUpdate: st.builds(CreditUpdate, **head, robot=ids, kind=ids, credit=nonneg),
+    Contracts: st.builds(Contracts, **head, robot=ids, contracts=st.lists(
+        st.builds(HeldContract, order_id=ids, job=jobs, tenderer=ids, done=st.booleans()), max_size=3),
+        credit=st.dictionaries(ids, nonneg, max_size=2), tendering=st.lists(ids, max_size=2),
+        executing=st.integers(0, 1)),
+    DriveCommand: st.builds(DriveCommand, **head, robot=ids, cmd_id=ids,
+                            action=st.sampled_from(["goto", "pick", "place", "cancel"]), x=reals, y=reals,
+                            pieces=counts, job_id=st.one_of(st.just(""), ids)),
+    DriveState: st.builds(DriveState, **head, robot=ids, t=nonneg, x=reals, y=reals, vx=reals, vy=reals,
+                          mode=st.sampled_from(["idle", "moving", "dwell"]), cmd_id=st.text(max_size=20),
+                          load=counts),
+    DriveEvent: st.builds(DriveEvent, **head, robot=ids, cmd_id=ids,
+                          kind=st.sampled_from(["arrived", "done", "cancelled", "rejected"]), t=nonneg,
+                          detail=st.text(max_size=20)),
+    Clock: st.builds(Clock, **head, t=nonneg, speedup=st.floats(0.01, 1e6)),
+}
+messages = st.one_of(*STRATEGIES.values())
+
+
+def test_the_strategy_covers_every_message_on_the_wire():
+    """A message added to ``Wire`` without a strategy here fails this test."""
+    assert set(STRATEGIES) == set(typing.get_args(Wire))
 
 
 @given(messages)
