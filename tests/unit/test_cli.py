@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 from tendernet.agent.cli import main
@@ -101,12 +104,55 @@ def test_bench_small(capsys, tmp_path):
 
 
 def test_console_script_is_installed(tmp_path):
-    """The README's entry point, as a user runs it."""
-    res = subprocess.run([sys.executable, "-m", "tendernet.agent", "plan", "paper-fig10", "--json"],
-                         capture_output=True, text=True, timeout=120)
+    """The README's entry point, as a user runs it: the ``tendernet`` script ``[project.scripts]`` installs."""
+    script = Path(sys.executable).parent / "tendernet"
+    if not script.exists():
+        found = shutil.which("tendernet")
+        if found is None:
+            pytest.skip("no installed tendernet console script (not an editable/regular install)")
+        script = Path(found)
+    res = subprocess.run([str(script), "plan", "paper-fig10", "--json"], capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     fig10 = decode_instance(open_shipped("paper-fig10"))
     assert decode_plan(res.stdout.encode(), fig10).total_distance <= 46.4
+    bad = subprocess.run([str(script), "plan", "no-such-thing"], capture_output=True, text=True, timeout=120,
+                         cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.startswith("tendernet: error:")  # main()'s code, through _entry
+
+
+BAD_IDS = ["job 1", "a/b"]
+
+
+def instance_with_task_id(tmp_path, task_id: str) -> Path:
+    path = tmp_path / "ids.json"
+    path.write_text(json.dumps({"name": "ids", "robots": [{"id": "R1", "start": [0, 0]}, {"id": "R2", "start": [1, 1]}],
+                                "tasks": [{"id": "ok", "at": [1, 0]}, {"id": task_id, "at": [2, 0]}]}))
+    return path
+
+
+@pytest.mark.parametrize("task_id", BAD_IDS)
+def test_plan_refuses_a_task_id_the_wire_cannot_carry(capsys, tmp_path, task_id):
+    code, out, err = run(capsys, "plan", str(instance_with_task_id(tmp_path, task_id)))
+    assert code == 2 and out == ""
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "`$.tasks[1].id`" in lines[0] and "ids.json" in lines[0], err
+
+
+@pytest.mark.parametrize("task_id", BAD_IDS)
+def test_negotiate_refuses_it_at_load_before_any_agent_starts(capsys, tmp_path, monkeypatch, task_id):
+    import tendernet.agent.runtime.negotiate as negotiation
+
+    def must_not_run(*_a, **_k):
+        raise AssertionError("negotiate started a fleet for an instance it should have refused")
+
+    monkeypatch.setattr(negotiation, "negotiate", must_not_run)
+    monkeypatch.setattr(subprocess, "Popen", must_not_run)
+    t0 = time.monotonic()
+    code, _, err = run(capsys, "negotiate", str(instance_with_task_id(tmp_path, task_id)), "--timeout-s", "5")
+    assert code == 2 and time.monotonic() - t0 < 5.0
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "`$.tasks[1].id`" in lines[0], err
 
 
 def open_shipped(name: str) -> bytes:

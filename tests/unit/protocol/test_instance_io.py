@@ -84,3 +84,23 @@ def test_load_instance_errors_name_the_file(tmp_path):
         load_instance(str(bad))
     with pytest.raises(InstanceError, match="no such file or shipped example"):
         load_instance(str(tmp_path / "nope.json"))
+
+
+@pytest.mark.parametrize("bad", ["job 1", "a/b", "*", "", "x" * 129])
+@pytest.mark.parametrize("k", [0, 1])
+def test_a_task_id_the_wire_cannot_carry_fails_at_load_naming_its_path(bad, k):
+    doc = _mutate(lambda d: d["tasks"].append({"id": "b", "at": [2, 2]}))
+    doc["tasks"][k]["id"] = bad
+    with pytest.raises(InstanceError) as info:
+        decode_instance(_bytes(doc))
+    assert f"at `$.tasks[{k}].id`" in str(info.value)
+
+
+def test_robot_ids_kinds_and_capability_names_are_wire_ids_too():
+    for change, where in [(lambda d: d["robots"][0].update(id="R 1"), "$.robots[0].id"),
+                          (lambda d: d["tasks"][0].update(kind="pick/up"), "$.tasks[0].kind"),
+                          (lambda d: d["tasks"][0].update(requires={"a b": 1}), "$.tasks[0].requires"),
+                          (lambda d: d.update(name="my instance"), "$.name")]:
+        with pytest.raises(InstanceError) as info:
+            decode_instance(_bytes(_mutate(change)))
+        assert f"`{where}`" in str(info.value), where  # a bad dict key: "at `key` in `<path>`"
