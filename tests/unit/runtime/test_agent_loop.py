@@ -1,0 +1,457 @@
+"""The agent loop on a FakeNetwork: dispatch, the rightful-tenderer guard, bad input, whole negotiations.
+
+Every agent runs in this thread through ``Agent.step(0)``; time is a FakeClock moved by
+hand, so a negotiation that takes seconds of protocol time takes milliseconds here.
+"""
+
+from __future__ import annotations
+
+import inspect
+import itertools
+from collections import Counter
+
+import msgspec
+import pytest
+from tendernet.agent.roles.election import ranking, tenderer_of
+from tendernet.agent.runtime.agent import Agent
+from tendernet.protocol import keys
+from tendernet.protocol.fleet import FleetConfig, RobotEntry, TimingSettings
+from tendernet.protocol.messages import (
+    Award,
+    Awarded,
+    Bid,
+    CallForBids,
+    Cancel,
+    Capabilities,
+    Clock,
+    Confirm,
+    Contracts,
+    CreditUpdate,
+    Decline,
+    DriveEvent,
+    JobSpec,
+    NoBid,
+    Order,
+    OrderState,
+    Progress,
+    Result,
+    decode,
+    encode,
+)
+
+from tests.fakes import FakeBus, FakeClock, FakeDriver, FakeNetwork
+
+_has_seam = "clock" in inspect.signature(Agent).parameters and "bus" in inspect.signature(Agent.open).parameters
+pytestmark = pytest.mark.xfail(not _has_seam, reason="needs the Agent seam from branch h2", strict=False)
+
+FLEET = "f"
+ROBOTS = {"r1": (0.0, 0.0), "r2": (10.0, 0.0), "r3": (5.0, 8.0)}
+
+
+def fleet_config(robots: dict[str, tuple[float, float]] = ROBOTS) -> FleetConfig:
+    entries = [RobotEntry(id=r, start=p, speed=1.0, capabilities={"move": 1}, listen=f"tcp/127.0.0.1:{7500 + k}")
+               for k, (r, p) in enumerate(robots.items())]
+    return FleetConfig(name=FLEET, robots=entries, timing=TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5))
+
+
+def six_jobs(order_id: str = "o1") -> Order:
+    at = [(1.0, 1.0), (9.0, 1.0), (5.0, 7.0), (2.0, 0.5), (11.0, 2.0), (4.0, 9.0)]
+    return Order(sender="feeder", msg_id=f"{order_id}.m", order_id=order_id,
+                 jobs=[JobSpec(job_id=f"j{k}", at=p) for k, p in enumerate(at)])
+
+
+class Rig:
+    """Agents of one fleet on one FakeNetwork, a feeder bus, and the clock they share."""
+
+    def __init__(self, robots=ROBOTS, drop: float = 0.0, seed: int = 0, drivers: bool = False) -> None:
+        self.clock = FakeClock(100.0)
+        self.net = FakeNetwork(drop=drop, seed=seed)
+        self.cfg = fleet_config(robots)
+        self.agents: dict[str, Agent] = {}
+        self.drivers: dict[str, FakeDriver] = {}
+        for k, r in enumerate(robots):
+            agent = Agent(self.cfg, r, seed=seed + k, clock=self.clock)
+            driver = FakeDriver() if drivers else None
+            agent.open(bus=self.net.bus(r), driver=driver)
+            self.agents[r] = agent
+            if driver is not None:
+                self.drivers[r] = driver
+        self.feeder = self.net.bus("feeder")
+        self.dead: set[str] = set()
+        self.orders: list[Order] = []
+        self.steps = 0
+
+    @property
+    def live(self) -> dict[str, Agent]:
+        return {r: a for r, a in self.agents.items() if r not in self.dead}
+
+    def submit(self, order: Order) -> None:
+        self.orders.append(order)
+        self.feeder.put(keys.order(FLEET, order.order_id), encode(order))
+
+    def sweep(self, dt: float = 0.05) -> None:
+        for agent in self.live.values():
+            agent.step(0)
+        self.clock.advance(dt)
+        self.steps += 1
+        if self.steps % 20 == 0:  # the feeder repeats an order until every agent has it
+            for order in self.orders:
+                if any(order.order_id not in a.orders for a in self.live.values()):
+                    self.feeder.put(keys.order(FLEET, order.order_id), encode(order))
+
+    def run_until(self, done, max_s: float = 120.0, dt: float = 0.05) -> float:
+        """Sweep until ``done()``; fails (never hangs) after ``max_s`` of fake time."""
+        t0 = self.clock()
+        while not done():
+            if self.clock() - t0 > max_s:
+                pytest.fail(f"not done after {max_s} s of fake time: {self.describe()}")
+            self.sweep(dt)
+        return self.clock() - t0
+
+    def kill(self, robot: str) -> None:
+        self.agents[robot].bus.kill()
+        self.dead.add(robot)
+
+    def holders(self, order_id: str) -> dict[str, list[str]]:
+        out: dict[str, list[str]] = {j.job_id: [] for o in self.orders if o.order_id == order_id for j in o.jobs}
+        for r, a in sorted(self.live.items()):
+            for h in a.bidder.held:
+                if h.order_id == order_id:
+                    out.setdefault(h.job.job_id, []).append(r)
+        return out
+
+    def tender(self, order_id: str):
+        t = tenderer_of(order_id, self.live)
+        return self.agents[t].tenders.get(order_id)
+
+    def allocated_once(self, order_id: str) -> bool:
+        tender = self.tender(order_id)
+        holders = self.holders(order_id)
+        return (tender is not None and tender.settled() and all(len(h) == 1 for h in holders.values())
+                and {j: h[0] for j, h in holders.items()} == tender.assigned)
+
+    def describe(self) -> str:
+        t = {o.order_id: self.tender(o.order_id) for o in self.orders}
+        return (f"holders={ {o: self.holders(o) for o in t} } "
+                f"tenders={ {o: (x.phase, x.assigned, sorted(x.pool)) if x else None for o, x in t.items()} }")
+
+
+def drain(bus: FakeBus) -> list:
+    out = []
+    while not bus.events.empty():
+        ev = bus.events.get_nowait()
+        if ev.kind == "msg":
+            out.append(decode(ev.payload))
+    return out
+
+
+# --- one agent, driven message by message -------------------------------------------------
+
+
+@pytest.fixture
+def lone():
+    """Agent r1 on a network with two bare peers r2, r3 (tokens only) listening to replies."""
+    clock = FakeClock(100.0)
+    net = FakeNetwork()
+    agent = Agent(fleet_config(), "r1", clock=clock)
+    agent.open(bus=net.bus("r1"))
+    peers = {}
+    for r in ("r2", "r3"):
+        peers[r] = net.bus(r)
+        peers[r].declare_token(keys.alive(FLEET, r))
+        peers[r].subscribe(keys.reply_all(FLEET))
+        peers[r].subscribe(keys.inbox(FLEET, r))
+    agent.step(0)
+    assert agent.live == {"r1", "r2", "r3"}
+    return agent, peers, clock
+
+
+def foreign_order(agent: Agent) -> str:
+    """An order id whose elected tenderer (over r1, r2, r3) is not r1."""
+    return next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) != "r1")
+
+
+def send(peer: FakeBus, agent: Agent, msg, key: str | None = None) -> None:
+    peer.put(key or keys.inbox(FLEET, agent.me.id), encode(msg))
+    agent.step(0)
+
+
+class StubTender:
+    """Stands in for an OrderTender: records which handler got which message."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, object]] = []
+        self.latencies, self.awards, self.round, self.messages_out = [], 0, 0, 0
+
+    def on_answer(self, m):
+        self.calls.append(("on_answer", m))
+
+    def on_confirm(self, m, now):
+        self.calls.append(("on_confirm", m))
+        return []
+
+    def on_decline(self, m, now):
+        self.calls.append(("on_decline", m))
+
+    def on_result(self, m, now):
+        self.calls.append(("on_result", m))
+        return []
+
+    def on_progress(self, m):
+        self.calls.append(("on_progress", m))
+
+    def on_robot_lost(self, robot, now):
+        self.calls.append(("on_robot_lost", robot))
+
+    def tick(self, now, live, known=None):
+        return []
+
+    def wants_improvement(self):
+        return False
+
+    def state_worth_repeating(self, now):
+        return False
+
+
+H = {"sender": "r2", "msg_id": "x1"}
+JOB = JobSpec(job_id="j", at=(1.0, 0.0))
+TO_TENDER = [
+    (Bid(**H, order_id="o", round=1, robot="r2", job_id="j", bid=1.0, new_cost=1.0, completion_s=1.0,
+         current_s=0.0), "on_answer"),
+    (NoBid(**H, order_id="o", round=1, robot="r2"), "on_answer"),
+    (Confirm(**H, order_id="o", round=1, robot="r2", job_id="j"), "on_confirm"),
+    (Decline(**H, order_id="o", round=1, robot="r2", job_id="j"), "on_decline"),
+    (Result(**H, robot="r2", order_id="o", job_id="j", completed=True), "on_result"),
+    (Progress(**H, robot="r2", order_id="o", job_id="j", state="started"), "on_progress"),
+]
+TO_BIDDER = [
+    (CallForBids(**H, order_id="o", round=1, tenderer="r2", pool=[JOB]), "on_cfp"),
+    (Award(**H, order_id="o", round=1, robot="r1", job=JOB), "on_award"),
+    (Cancel(**H, order_id="o", job_id="j", robot="r1"), "on_cancel"),
+    (OrderState(**H, order_id="o", tenderer="r2", assigned={}, pool=["j"]), "on_state"),
+    (Awarded(**H, order_id="o", round=1, job_id="j", robot="r2"), "on_awarded"),
+]
+IGNORED = [
+    Cancel(**H, order_id="o", job_id="j", robot="r3"),  # another robot's contract
+    Contracts(**H, robot="r2", contracts=[]),
+    DriveEvent(**H, robot="r1", cmd_id="c", kind="done", t=0.0),
+    Clock(**H, t=1.0, speedup=10.0),
+]
+BIDDER_HANDLERS = ("on_cfp", "on_award", "on_cancel", "on_state", "on_awarded")
+
+
+def spy_bidder(agent: Agent, monkeypatch) -> list[tuple[str, object]]:
+    calls: list[tuple[str, object]] = []
+    for name in BIDDER_HANDLERS:
+        real = getattr(agent.bidder, name)
+
+        def spy(msg, *a, _name=name, _real=real, **k):
+            calls.append((_name, msg))
+            return _real(msg, *a, **k)
+
+        monkeypatch.setattr(agent.bidder, name, spy)
+    return calls
+
+
+@pytest.mark.parametrize(("msg", "handler"), TO_TENDER, ids=lambda v: v if isinstance(v, str) else type(v).__name__)
+def test_dispatch_routes_answers_and_feedback_to_the_order_s_tender(lone, monkeypatch, msg, handler):
+    agent, peers, _ = lone
+    stub, other = StubTender(), StubTender()
+    agent.tenders["o"] = stub
+    agent.tenders["zz"] = other
+    bidder_calls = spy_bidder(agent, monkeypatch)
+    send(peers["r2"], agent, msg)
+    assert stub.calls == [(handler, msg)] and other.calls == [] and bidder_calls == []
+    send(peers["r2"], agent, msgspec.structs.replace(msg, order_id="unknown"))  # no tender: dropped quietly
+    assert len(stub.calls) == 1 and not agent.bad
+
+
+@pytest.mark.parametrize(("msg", "handler"), TO_BIDDER, ids=lambda v: v if isinstance(v, str) else type(v).__name__)
+def test_dispatch_routes_calls_awards_and_news_to_the_bidder(lone, monkeypatch, msg, handler):
+    agent, peers, _ = lone
+    stub = StubTender()
+    agent.tenders["zz"] = stub  # another order's tender (its own replies to "o" go to nobody here)
+    calls = spy_bidder(agent, monkeypatch)
+    send(peers["r2"], agent, msg)
+    assert calls == [(handler, msg)] and stub.calls == [] and not agent.bad
+
+
+def test_dispatch_keeps_capabilities_orders_and_its_own_credit(lone, monkeypatch):
+    agent, peers, _ = lone
+    calls = spy_bidder(agent, monkeypatch)
+    caps = Capabilities(**H, robot="r2", capabilities={"move": 1.0}, speed=2.0, position=(3.0, 4.0))
+    send(peers["r2"], agent, caps, keys.caps(FLEET, "r2"))
+    assert agent.caps["r2"] == caps
+    order = six_jobs(foreign_order(agent))
+    send(peers["r2"], agent, order, keys.order(FLEET, order.order_id))
+    assert agent.orders[order.order_id] == order and agent.claimed_by[order.order_id] != "r1"
+    assert order.order_id not in agent.tenders
+    send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
+    send(peers["r2"], agent, CreditUpdate(**H, robot="r3", kind="move", credit=1.0))  # someone else's
+    assert agent.bidder.credit == {"move": 7.0}
+    for msg in IGNORED:
+        send(peers["r2"], agent, msg)
+    assert calls == [] and not agent.bad
+
+
+def test_an_order_this_agent_is_elected_for_is_tendered_by_it(lone):
+    agent, peers, _ = lone
+    mine = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) == "r1")
+    send(peers["r2"], agent, six_jobs(mine), keys.order(FLEET, mine))
+    assert mine in agent.tenders and agent.claimed_by[mine] == "r1"
+    agent.step(0)  # the first round opens: a call to every live robot whose capabilities it knows (itself)
+    calls = [(k, decode(p)) for k, p in agent.bus.puts if isinstance(decode(p), CallForBids)]
+    assert [(k, m.tenderer, m.order_id, len(m.pool)) for k, m in calls] == [(keys.inbox(FLEET, "r1"), "r1", mine, 6)]
+
+
+def test_an_award_from_a_peer_that_is_not_the_elected_tenderer_is_declined(lone):
+    agent, peers, _ = lone
+    order_id = foreign_order(agent)
+    rightful = tenderer_of(order_id, agent.live)
+    impostor = next(r for r in ("r2", "r3") if r != rightful)
+    send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, order_id))
+    drain(peers[rightful])
+    job = six_jobs(order_id).jobs[0]
+    send(peers[impostor], agent, Award(sender=impostor, msg_id="a1", order_id=order_id, round=1, robot="r1",
+                                       job=job))
+    (reply,) = drain(peers[rightful])
+    assert isinstance(reply, Decline) and "not the tenderer" in reply.reason and agent.bidder.held == []
+    send(peers[rightful], agent, Award(sender=rightful, msg_id="a2", order_id=order_id, round=1, robot="r1",
+                                       job=job))
+    (reply,) = drain(peers[rightful])
+    assert isinstance(reply, Confirm) and agent.bidder.holds(order_id, job.job_id)
+
+
+def test_a_call_for_bids_from_a_peer_that_is_not_the_elected_tenderer_is_ignored(lone):
+    agent, peers, _ = lone
+    order_id = foreign_order(agent)
+    rightful = tenderer_of(order_id, agent.live)
+    impostor = next(r for r in ("r2", "r3") if r != rightful)
+    send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, order_id))
+    drain(peers[rightful])
+    pool = list(six_jobs(order_id).jobs)
+    send(peers[impostor], agent, CallForBids(sender=impostor, msg_id="c1", order_id=order_id, round=1,
+                                             tenderer=impostor, pool=pool))
+    assert drain(peers[rightful]) == []  # no answer at all
+    send(peers[rightful], agent, CallForBids(sender=rightful, msg_id="c2", order_id=order_id, round=1,
+                                             tenderer=rightful, pool=pool))
+    (reply,) = drain(peers[rightful])
+    assert isinstance(reply, Bid) and reply.order_id == order_id and reply.robot == "r1"
+
+
+def test_garbled_and_failing_input_is_counted_never_raised(lone, monkeypatch):
+    agent, peers, _ = lone
+    inbox = keys.inbox(FLEET, "r1")
+    peers["r2"].put(inbox, b"\xc1\x00 not msgpack")
+    peers["r2"].put(inbox, msgspec.msgpack.encode({"type": "confirm", "v": 1, "sender": "r/../x", "msg_id": "m",
+                                                    "order_id": "o", "round": 0, "robot": "r", "job_id": "j"}))
+    peers["r2"].put(inbox, msgspec.msgpack.encode({"type": "confirm", "v": 9, "sender": "r2", "msg_id": "m"}))
+
+    def broken(msg):
+        raise RuntimeError("a role bug")
+
+    monkeypatch.setattr(agent.bidder, "on_cancel", broken)
+    peers["r2"].put(inbox, encode(Cancel(**H, order_id="o", job_id="j", robot="r1")))
+    agent.step(0)  # must not raise
+    assert agent.bad == Counter({("?", "?"): 1, ("r/../x", "confirm"): 1, ("r2", "confirm"): 1, ("r2", "Cancel"): 1})
+    caps = Capabilities(**H, robot="r2", capabilities={}, speed=1.0, position=(0.0, 0.0))
+    send(peers["r2"], agent, caps, keys.caps(FLEET, "r2"))
+    assert agent.caps["r2"] == caps  # and the loop goes on
+
+
+def test_step_reads_time_only_through_the_clock(lone, monkeypatch):
+    agent, peers, clock = lone
+    import tendernet.agent.runtime.agent as agent_mod
+
+    def no_wall_clock():
+        raise AssertionError("the loop read the wall clock")
+
+    monkeypatch.setattr(agent_mod.time, "monotonic", no_wall_clock)
+    order_id = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) == "r1")
+    send(peers["r2"], agent, six_jobs(order_id), keys.order(FLEET, order_id))
+    announced = []
+    peers["r3"].subscribe(keys.caps_all(FLEET), callback=lambda k, p: announced.append(clock()))
+    for _ in range(100):
+        agent.step(0)
+        clock.advance(0.1)
+    # every announce_s = 2 s of fake time (rounded up to the next step), from the clock alone
+    assert len(announced) == 4 and all(2.0 <= b - a < 2.15 for a, b in itertools.pairwise(announced))
+
+
+# --- whole fleets ---------------------------------------------------------------------------
+
+
+def test_three_agents_allocate_a_six_job_order_each_job_held_once():
+    rig = Rig()
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    took = rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    assert took < 30
+    for _ in range(100):  # and it stays that way
+        rig.sweep()
+    assert rig.allocated_once("o1")
+    held = sorted(j for hs in rig.holders("o1").values() for j in hs)
+    assert len(held) == 6 and len(set(held)) >= 2  # spread over the fleet, not one robot doing it all
+    tenderer = tenderer_of("o1", rig.agents)
+    assert all(a.claimed_by["o1"] == tenderer for a in rig.agents.values())
+    assert not any(a.bad for a in rig.agents.values())
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_with_20_percent_of_messages_lost_every_job_is_still_held_exactly_once(seed):
+    rig = Rig(drop=0.2, seed=seed)
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=300)
+    assert rig.net.lost > 0  # the loss really happened
+    for _ in range(200):
+        rig.sweep()
+    assert rig.allocated_once("o1"), rig.describe()
+
+
+def test_a_tenderer_s_death_hands_the_order_to_the_next_in_the_ranking():
+    rig = Rig()
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    first, second = ranking("o1", rig.agents)[:2]
+    lost_jobs = {h.job.job_id for h in rig.agents[first].bidder.held}
+    rig.kill(first)
+    rig.sweep()
+    assert "o1" in rig.agents[second].tenders  # took over at once, on the gone event
+    assert all(a.claimed_by["o1"] == second for a in rig.live.values())
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    holders = rig.holders("o1")
+    assert sorted(holders) == [f"j{k}" for k in range(6)] and first not in {h[0] for h in holders.values()}
+    assert lost_jobs <= set(rig.agents[second].tenders["o1"].assigned)
+
+
+def test_agents_with_drivers_execute_what_they_hold_and_each_result_counts_once():
+    rig = Rig(drivers=True)
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    everything = {f"j{k}" for k in range(6)}
+
+    def finish_what_runs() -> bool:
+        for driver in rig.drivers.values():  # each robot arrives where its last command sent it
+            if driver.commands and driver.last.cmd_id not in {c.cmd_id for c in driver.completed}:
+                driver.complete(driver.last.cmd_id)
+        tender = rig.tender("o1")
+        return tender is not None and tender.completed == everything
+
+    rig.run_until(finish_what_runs, max_s=120)
+    for _ in range(50):
+        rig.sweep()
+    done = [h.job.job_id for a in rig.agents.values() for h in a.bidder.completed]
+    assert sorted(done) == sorted(everything) and not any(a.bidder.held for a in rig.agents.values())
+    assert all(c.job_id in everything for d in rig.drivers.values() for c in d.commands)  # named its contract
+    tender = rig.tender("o1")
+    for agent in rig.agents.values():  # one (7) step per completed job: 5 + 2 n, at most beta
+        n = len(agent.bidder.completed)
+        if n:
+            assert tender.credit[(agent.me.id, "move")] == min(5.0 + 2.0 * n, 10.0)
+            assert agent.bidder.credit["move"] == tender.credit[(agent.me.id, "move")]  # the news reached it
