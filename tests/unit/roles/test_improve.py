@@ -70,7 +70,7 @@ def test_another_order_s_jobs_never_move():
 
 def test_completed_contracts_are_history_and_ignored():
     held = {"a": [*NEAR_B, *NEAR_A], "b": []}
-    done = {"b": [JobSpec(job_id="old", at=(50.0, 50.0))]}
+    done = {"b": [JobSpec(job_id="old", at=(0.0, 0.5))]}  # were it open, it would obviously go to a
     transfers = plan_transfers("o", caps(), lists(held, done=done), "euclidean", np.random.default_rng(0))
     assert sorted(transfers) == [("b0", "a", "b"), ("b1", "a", "b")]
 

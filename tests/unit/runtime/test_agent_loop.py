@@ -419,10 +419,14 @@ def test_a_tenderer_s_death_hands_the_order_to_the_next_in_the_ranking():
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
     first, second = ranking("o1", rig.agents)[:2]
     lost_jobs = {h.job.job_id for h in rig.agents[first].bidder.held}
+    kept = {h.job.job_id: r for r, a in rig.agents.items() if r != first for h in a.bidder.held}
+    assert lost_jobs and kept  # the tenderer held some itself; the others too
     rig.kill(first)
     rig.sweep()
     assert "o1" in rig.agents[second].tenders  # took over at once, on the gone event
     assert all(a.claimed_by["o1"] == second for a in rig.live.values())
+    resumed = rig.agents[second].tenders["o1"]
+    assert resumed.assigned == kept and set(resumed.pool) == lost_jobs  # from the survivors' lists
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
     holders = rig.holders("o1")
     assert sorted(holders) == [f"j{k}" for k in range(6)] and first not in {h[0] for h in holders.values()}
