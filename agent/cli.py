@@ -383,7 +383,7 @@ def bench_twin_cmd(
     sim_s: Annotated[float, typer.Option("--sim-s", help="Simulated seconds per run.")] = 120.0,
 ) -> None:
     """Simulated seconds per wall second of the pymunk world for several fleet sizes (one core)."""
-    from tendernet.agent.bench.twin import bench_twin
+    from tendernet.sim2d.bench import bench_twin
 
     try:
         sizes = [int(v) for v in robots.split(",")]
