@@ -29,6 +29,17 @@ FIG7_INSTANCE_SEED = 7
 PAPER = PlanOptions(paper_only=True)
 
 
+def parse_populations(text: str) -> list[int]:
+    """fig7's ``--populations "5,10,20"``; ValueError names what is wrong."""
+    try:
+        pops = [int(p) for p in text.split(",") if p.strip()]
+    except ValueError:
+        raise ValueError(f"not a list of integers: {text!r}") from None
+    if not pops or min(pops) < 2:
+        raise ValueError("population sizes must be >= 2")
+    return pops
+
+
 @contextmanager
 def progress_bar(description: str, total: int, quiet: bool = False) -> Iterator[Callable[[], None]]:
     """A rich progress bar (on stderr); yields the function that advances it by one step."""

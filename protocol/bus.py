@@ -23,6 +23,7 @@ import contextlib
 import json
 import logging
 import queue
+import re
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -57,7 +58,8 @@ class BusEvent:
 
 
 def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
+    """Zenoh's message without its Rust source locations, on one line."""
+    text = re.sub(r"\s+at \S+\.rs:\d+\.?", "", " ".join(str(exc).split()))
     return text[:300] or type(exc).__name__
 
 

@@ -80,3 +80,26 @@ def run_bench(sizes=None, metrics=None, seed: int = 1, ortools_s: float = 10.0, 
 
 def rows_as_dicts(rows: list[Row]) -> list[dict]:
     return [asdict(r) for r in rows]
+
+
+def parse_sizes(text: str) -> list[tuple[int, int]]:
+    """``"3x24,10x200"`` -> [(3, 24), (10, 200)]; ValueError names what is wrong."""
+    try:
+        sizes = [tuple(int(v) for v in s.lower().split("x")) for s in text.split(",")]
+    except ValueError:
+        sizes = []
+    if not sizes or any(len(s) != 2 or min(s) < 1 for s in sizes):
+        raise ValueError(f"expected RxT,RxT... e.g. 3x24,10x200; got {text!r}")
+    return sizes  # type: ignore[return-value]
+
+
+def summary(rows: list[Row], memory: dict[str, float]) -> list[str]:
+    """The lines under the table: mean gaps to OR-Tools and peak memory."""
+    lines = []
+    for label, method in (("aga-cnp mean gap to OR-Tools", "aga-cnp"),
+                          ("aga-cnp --paper-only mean gap", "aga-cnp+paper-only")):
+        gaps = [r.gap_to_ortools for r in rows if r.method == method and r.gap_to_ortools is not None]
+        if gaps:
+            lines.append(f"{label}: {sum(gaps) / len(gaps):+.2%} over {len(gaps)} instances")
+    lines += [f"peak traced memory, aga-cnp on {name}: {mib:.1f} MiB" for name, mib in memory.items()]
+    return lines

@@ -129,11 +129,11 @@ def test_the_agent_uses_the_twin_only_through_the_cost_seam_and_the_cli():
     geometry = ("tendernet.sim2d.layout", "tendernet.sim2d.roadmap")
     wrong = [str(e) for e in EDGES if _in(e.module, "tendernet.agent") and _in(e.target, "tendernet.sim2d")
              and not (_in(e.target, *geometry) and e.module in GEOMETRY_USERS)
-             and e.module != "tendernet.agent.cli"]
+             and not _in(e.module, "tendernet.agent.cli")]
     assert wrong == []
 
 
-GEOMETRY_USERS = {"tendernet.agent.costs", "tendernet.agent.catalog", "tendernet.agent.cli"}
+GEOMETRY_USERS = {"tendernet.agent.costs", "tendernet.agent.catalog"}
 
 
 @pytest.mark.parametrize("line, expect", [

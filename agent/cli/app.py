@@ -1,0 +1,81 @@
+"""The one Typer app every command module registers on, the consoles, and shared options.
+
+Flags mean one thing everywhere: ``--fleet NAME`` is a fleet's name (environment
+``TENDERNET_FLEET``), ``--config FILE`` a fleet file (``TENDERNET_CONFIG``); a value
+given as a flag beats the environment, which beats the fleet file ``tendernet up``
+left in ``.tendernet/<fleet>/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import typer
+from rich.console import Console
+
+app = typer.Typer(
+    name="tendernet",
+    help="Peer-to-peer task allocation for composite warehouse robots (Dong & Yang 2025).",
+    add_completion=False,
+    no_args_is_help=False,  # the root callback prints the help: see tendernet.agent.cli.main
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+out = Console()
+err = Console(stderr=True)
+
+
+@app.callback(invoke_without_command=True)
+def _root(ctx: typer.Context) -> None:
+    """Peer-to-peer task allocation for composite warehouse robots (Dong & Yang 2025)."""
+    if ctx.invoked_subcommand is None:
+        out.print(ctx.get_help(), highlight=False, markup=False)
+        raise typer.Exit(0)
+
+
+def fail(message: str, code: int = 1) -> NoReturn:
+    """End a command with one line on stderr (``code`` 1: the run failed; 2: a user mistake)."""
+    err.print(f"tendernet: {'error' if code == 2 else 'failed'}: {message}", highlight=False, markup=False,
+              soft_wrap=True)
+    raise typer.Exit(code)
+
+
+def positive(value: int | None) -> int | None:
+    if value is not None and value < 1:
+        raise typer.BadParameter(f"must be >= 1, got {value}")
+    return value
+
+
+def probability(value: float) -> float:
+    if not 0.0 <= value < 1.0:
+        raise typer.BadParameter(f"must be in [0, 1), got {value}")
+    return value
+
+
+def speedup_range(value: float | None) -> float | None:
+    if value is not None and not 0 < value <= 10_000:
+        raise typer.BadParameter(f"must be in (0, 10000], got {value:g}")
+    return value
+
+
+FleetName = Annotated[str | None, typer.Option(
+    "--fleet", envvar="TENDERNET_FLEET", help="Fleet name (one started with `tendernet up` in this folder).")]
+FleetFile = Annotated[Path | None, typer.Option(
+    "--config", envvar="TENDERNET_CONFIG", help="Fleet file (TOML or JSON).")]
+Drop = Annotated[float, typer.Option(help="Fault injection: every agent drops each outgoing message with this "
+                                          "probability.", callback=probability)]
+Seed = Annotated[int, typer.Option(help="Seed of the GAs and fault injectors.")]
+
+
+def fleet_config(fleet: str | None, config: Path | None):
+    """The fleet file given, or the one ``tendernet up`` left for fleet ``fleet``."""
+    from tendernet.agent.runtime.fleetctl import resolve_fleet
+    from tendernet.protocol.fleet import FleetError
+
+    try:
+        return resolve_fleet(fleet, config)
+    except FleetError:
+        raise  # names the file and the path of the fault: printed as it is
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--fleet / --config") from None

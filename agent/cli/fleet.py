@@ -1,0 +1,178 @@
+"""Fleet commands: ``agent``, ``negotiate``, ``up``, ``order``, ``status``, ``logs``, ``bench-fleet``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+from tendernet.agent.cli.app import Drop, FleetFile, FleetName, Seed, app, err, fail, fleet_config, out, positive
+from tendernet.agent.cli.planning import print_plan_json
+
+
+@app.command()
+def agent(
+    robot: Annotated[str, typer.Option(help="This robot's id in the fleet file.")],
+    fleet: FleetName = None,
+    config: FleetFile = None,
+    journal: Annotated[Path | None, typer.Option(help="Where to journal accepted contracts.")] = None,
+    drop: Drop = 0.0,
+    seed: Seed = 0,
+    max_s: Annotated[float | None, typer.Option("--max-s", help="Stop after this many seconds.")] = None,
+) -> None:
+    """Run one robot's agent: a Zenoh peer that bids, and tenders the orders it is elected for."""
+    import logging
+    import signal
+    import threading
+
+    from tendernet.agent.runtime.agent import Agent
+
+    cfg = fleet_config(fleet, config)
+    cfg.robot(robot)  # a clear error for an unknown robot
+    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {robot} %(name)s %(levelname)s %(message)s")
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    path = journal if journal is not None else Path(f".tendernet/{cfg.name}/{robot}.journal.json")
+    Agent(cfg, robot, journal_path=path, drop=drop, seed=seed).run(stop, max_s)
+
+
+@app.command()
+def negotiate(
+    instance: Annotated[str, typer.Argument(help="Instance JSON file or shipped example name.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan in the plan JSON format.")] = False,
+    drop: Drop = 0.0,
+    seed: Seed = 0,
+    timeout_s: Annotated[float, typer.Option("--timeout-s", help="Give up on a wave after this long.")] = 120.0,
+) -> None:
+    """Start one agent process per robot on loopback, negotiate the instance over Zenoh, print the plan."""
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.negotiate import NegotiationError
+    from tendernet.agent.runtime.negotiate import negotiate as run_negotiation
+
+    inst = load_instance(instance)  # every id checked against the wire's before a process starts
+    try:
+        plan = run_negotiation(inst, drop=drop, seed=seed, timeout_s=timeout_s,
+                               progress=lambda w, n: err.print(f"wave {w}: {n} jobs allocated"))
+    except NegotiationError as exc:
+        fail(f"negotiation: {exc}")
+    if as_json:
+        print_plan_json(plan)
+        return
+    for rid, route in plan.routes.items():
+        out.print(f"{rid:10s} {plan.per_robot_distance[rid]:8.3f}  {' '.join(route)}")
+    out.print(f"total distance {plan.total_distance:.3f}   makespan {plan.makespan:.3f}   wall {plan.wall_s:.1f} s")
+
+
+@app.command("bench-fleet")
+def bench_fleet_cmd(
+    robots: Annotated[int, typer.Option(help="Agent processes.", callback=positive)] = 10,
+    tasks: Annotated[int, typer.Option(help="Tasks in the one order.", callback=positive)] = 200,
+    seed: Annotated[int, typer.Option(help="Seed of the instance and the agents.")] = 1,
+    drop: Drop = 0.0,
+) -> None:
+    """Measure the runtime: N agent processes allocating T tasks over Zenoh on loopback."""
+    from dataclasses import asdict
+
+    from tendernet.agent.bench.fleet import bench_fleet
+
+    with err.status(f"{robots} agents negotiating {tasks} tasks ..."):
+        res = bench_fleet(robots, tasks, seed, drop)
+    table = Table(title=f"tendernet bench-fleet: {robots} agents x {tasks} tasks (seed {seed}, drop {drop:g})")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for key, value in asdict(res).items():
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    out.print(table)
+
+
+@app.command()
+def up(
+    fleet_file: Annotated[Path, typer.Argument(help="Fleet file (TOML or JSON), e.g. deploy/fleets/paper-fig10.toml.")],
+    orders: Annotated[str | None, typer.Option(help="Also act as order source: submit this instance's tasks.")] = None,
+    logs: Annotated[Path | None, typer.Option(help="Log directory (default .tendernet/<fleet>/logs).")] = None,
+    drop: Drop = 0.0,
+    seed: Seed = 0,
+    fresh: Annotated[bool, typer.Option(help="Forget the contracts journaled by an earlier run.")] = False,
+) -> None:
+    """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.fleetctl import run_up, state_dir
+    from tendernet.protocol.fleet import load_fleet
+
+    cfg = load_fleet(fleet_file)
+    inst = load_instance(orders) if orders else None
+    logdir = logs or state_dir(cfg.name) / "logs"
+    code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed,
+                  fresh=fresh)
+    raise typer.Exit(code)
+
+
+@app.command()
+def order(
+    instance: Annotated[str, typer.Argument(help="Instance file or shipped name whose tasks to submit.")],
+    fleet: FleetName = None,
+    config: FleetFile = None,
+    order_id: Annotated[str, typer.Option("--id", help="Order id (one order per wave: ID, ID-w1, ...).")] = "order1",
+    wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
+) -> None:
+    """Submit orders to a running fleet and wait until they are allocated."""
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.fleetctl import submit_orders
+    from tendernet.agent.runtime.negotiate import NegotiationError
+
+    cfg = fleet_config(fleet, config)
+    try:
+        held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m))
+    except (RuntimeError, NegotiationError) as exc:
+        fail(str(exc))
+    for job, robots in sorted(held.items()):
+        out.print(f"{job:>16s} -> {', '.join(robots)}", highlight=False)
+
+
+def status_table(cfg, contracts) -> Table:
+    table = Table(title=f"fleet {cfg.name}: {len(contracts)} of {len(cfg.robots)} robots live")
+    for col in ("robot", "tenders", "credit", "task list"):
+        table.add_column(col)
+    for r in cfg.robots:
+        c = contracts.get(r.id)
+        if c is None:
+            table.add_row(r.id, "-", "-", "(not live)")
+            continue
+        credit = " ".join(f"{k}={v:g}" for k, v in sorted(c.credit.items())) or "initial"
+        table.add_row(r.id, " ".join(c.tendering) or "-", credit,
+                      " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-")
+    return table
+
+
+@app.command()
+def status(fleet: FleetName = None, config: FleetFile = None) -> None:
+    """Live robots, their task lists and credit, and the open tenders."""
+    from tendernet.agent.runtime.fleetctl import fleet_status
+
+    cfg = fleet_config(fleet, config)
+    contracts, states = fleet_status(cfg)
+    out.print(status_table(cfg, contracts))
+    for st in states:
+        out.print(f"order {st.order_id}: tenderer {st.tenderer}, {len(st.assigned)} awarded, "
+                  f"{len(st.pool)} in the pool, {len(st.unassignable)} unassignable")
+
+
+@app.command()
+def logs(
+    fleet: Annotated[str, typer.Option("--fleet", envvar="TENDERNET_FLEET",
+                                       help="Fleet name (logs under .tendernet/<fleet>/logs).")],
+    logdir: Annotated[Path | None, typer.Option("--dir", help="Log directory, if not the default.")] = None,
+    follow: Annotated[bool, typer.Option("--follow", "-f", help="Keep printing new lines.")] = False,
+) -> None:
+    """Print (and follow) the fleet's log files, each line prefixed by its robot."""
+    from tendernet.agent.runtime.fleetctl import follow_logs, state_dir
+
+    try:
+        for line in follow_logs(logdir or state_dir(fleet) / "logs", follow):
+            out.print(line, highlight=False, markup=False, soft_wrap=True)
+    except FileNotFoundError as exc:
+        fail(str(exc), code=2)
+    except KeyboardInterrupt:
+        return

@@ -1,0 +1,145 @@
+"""Digital-twin commands: ``world``, ``run``, ``replay``, ``bench-twin``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+from tendernet.agent.cli.app import (
+    Drop,
+    FleetFile,
+    FleetName,
+    Seed,
+    app,
+    fail,
+    fleet_config,
+    out,
+    positive,
+    speedup_range,
+)
+
+
+def _layout(name: str) -> None:
+    """Check a layout name or file now, as a one-line error naming ``--layout``."""
+    from tendernet.sim2d.layout import LayoutError, load_layout
+
+    try:
+        load_layout(name)
+    except LayoutError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--layout") from None
+
+
+@app.command()
+def world(
+    fleet: FleetName = None,
+    config: FleetFile = None,
+    layout: Annotated[str | None, typer.Option(help="Layout name or file (default: the fleet file's).")] = None,
+    speedup: Annotated[float | None, typer.Option(help="Simulated seconds per wall second.",
+                                                  callback=speedup_range)] = None,
+    record: Annotated[Path | None, typer.Option(help="Write trails and events here on exit (for replay).")] = None,
+    events: Annotated[Path | None, typer.Option(help="Ground-truth event log (JSON lines).")] = None,
+    max_s: Annotated[float | None, typer.Option("--max-s", help="Stop after this many wall seconds.")] = None,
+) -> None:
+    """Run the pymunk digital twin as its own process: robots' bodies, shelves, arm dwell."""
+    import logging
+    import signal
+    import threading
+
+    from tendernet.sim2d.server import TwinServer, world_for
+
+    cfg = fleet_config(fleet, config)
+    if cfg.twin.listen is None:
+        raise typer.BadParameter("the fleet file has no [twin] listen endpoint", param_hint="--config")
+    if layout is not None:
+        _layout(layout)
+    sim = world_for(cfg, layout)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s twin %(levelname)s %(message)s")
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    TwinServer(cfg, sim, speedup or cfg.twin.speedup, record, events).run(stop, max_s)
+
+
+def run_lines(report, data: dict) -> list[str]:
+    sim = data["simulated"]
+    lines = [f"{rid:10s} planned {report.plan.per_robot_distance[rid]:7.2f} m, drove "
+             f"{sim['driven_m'].get(rid, 0.0):7.2f} m, done at {sim['completion_s'][rid]:7.1f} s"
+             f" (bound {sim['lower_bound_s'].get(rid, 0.0):7.1f} s)  {' '.join(route)}"
+             for rid, route in report.plan.routes.items()]
+    lines.append(f"total distance {report.plan.total_distance:.3f} ({report.plan.instance}'s metric), "
+                 f"driven {sum(sim['driven_m'].values()):.2f} m; all done at {report.overall_s:.1f} s simulated; "
+                 f"robot contacts {report.contacts}")
+    return lines
+
+
+@app.command()
+def run(
+    instance: Annotated[str, typer.Argument(help="Instance JSON file or shipped example name.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan and the simulated times as JSON.")] = False,
+    layout: Annotated[str, typer.Option(help="Layout the twin simulates (name or file).")] = "open",
+    speedup: Annotated[float, typer.Option(help="Simulated seconds per wall second.", callback=speedup_range)] = 20.0,
+    drop: Drop = 0.0,
+    seed: Seed = 0,
+    keep: Annotated[Path | None, typer.Option(help="Keep logs, the event log and the twin record here.")] = None,
+) -> None:
+    """Negotiate over Zenoh, execute in the twin (a separate process), print plan and simulated times."""
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime.negotiate import NegotiationError
+    from tendernet.agent.runtime.run import run_instance
+
+    inst = load_instance(instance)
+    _layout(layout)
+    if keep is not None:
+        keep.mkdir(parents=True, exist_ok=True)
+    try:
+        report = run_instance(inst, layout, speedup, drop, seed, workdir=keep,
+                              say=lambda m: out.print(m, highlight=False) if not as_json else None)
+    except NegotiationError as exc:
+        fail(f"run: {exc}")
+    data = report.as_dict()
+    if as_json:
+        sys.stdout.write(json.dumps(data, indent=1) + "\n")
+        return
+    for line in run_lines(report, data):
+        out.print(line, highlight=False)
+
+
+@app.command()
+def replay(
+    record: Annotated[Path, typer.Argument(help="A twin record (world --record, or run --keep DIR/record.json).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Where to write frames, run.gif and gantt.png.")] = Path("out"),
+    frames: Annotated[int, typer.Option(help="How many PNG frames.", callback=positive)] = 8,
+) -> None:
+    """Render a twin run: layout, robot trails and task points as PNG frames and a GIF, plus a Gantt chart."""
+    from tendernet.sim2d.replay import replay as render
+
+    paths = render(record, out_dir, frames)
+    out.print(f"wrote {len(paths)} files to {out_dir}/ ({paths[-2].name}, {paths[-1].name}, frames)")
+
+
+@app.command("bench-twin")
+def bench_twin_cmd(
+    robots: Annotated[str, typer.Option(help="Comma-separated fleet sizes.")] = "4,20,50",
+    sim_s: Annotated[float, typer.Option("--sim-s", help="Simulated seconds per run.")] = 120.0,
+) -> None:
+    """Simulated seconds per wall second of the pymunk world for several fleet sizes (one core)."""
+    from tendernet.sim2d.bench import bench_twin
+
+    try:
+        sizes = [int(v) for v in robots.split(",")]
+    except ValueError:
+        raise typer.BadParameter(f"not a list of integers: {robots!r}", param_hint="--robots") from None
+    if not sizes or min(sizes) < 1 or sim_s <= 0:
+        raise typer.BadParameter("fleet sizes must be >= 1 and --sim-s > 0", param_hint="--robots")
+    table = Table(title="tendernet bench-twin (paper warehouse, pick-and-drive loop)")
+    for col in ("robots", "simulated s", "wall s", "sim s / wall s", "peak MiB", "contacts"):
+        table.add_column(col, justify="right")
+    for n in sizes:
+        r = bench_twin(n, sim_s)
+        table.add_row(str(n), f"{r['sim_s']:.0f}", f"{r['wall_s']:.2f}", f"{r['sim_per_wall']:.0f}",
+                      f"{r['peak_mib']:.1f}", str(r["contacts"]))
+    out.print(table)

@@ -1,0 +1,69 @@
+"""Zenoh, fleet-file and flag mistakes end in one line, exit 2, never a traceback."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+from tendernet.agent.cli import main
+
+
+def _one_line_error(capsys, *args: str) -> str:
+    code = main(list(args))
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 2, err
+    assert len(lines) == 1 and lines[0].startswith("tendernet: error:"), err
+    assert "Traceback" not in err and ".rs:" not in err  # no Rust source locations either
+    return lines[0]
+
+
+def _fleet_file(tmp_path, port: int, extra: str = "") -> str:
+    path = tmp_path / "fleet.toml"
+    path.write_text(f'name = "x"\n{extra}\n[[robots]]\nid = "r"\nstart = [0, 0]\nlisten = "tcp/127.0.0.1:{port}"\n')
+    return str(path)
+
+
+def test_an_unreadable_zenoh_config_is_one_line(capsys, tmp_path):
+    fleet = _fleet_file(tmp_path, 1, f'[zenoh]\nconfig_file = "{tmp_path / "missing.json5"}"')
+    line = _one_line_error(capsys, "agent", "--robot", "r", "--config", fleet, "--max-s", "0.1")
+    assert "missing.json5" in line and "unreadable" in line
+
+
+def test_a_port_in_use_is_one_line(capsys, tmp_path):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        fleet = _fleet_file(tmp_path, s.getsockname()[1])
+        line = _one_line_error(capsys, "agent", "--robot", "r", "--config", fleet, "--max-s", "0.1")
+    assert "Address already in use" in line
+
+
+def test_a_bad_endpoint_in_the_fleet_file_names_its_path(capsys, tmp_path):
+    path = tmp_path / "fleet.toml"
+    path.write_text('name = "x"\n[[robots]]\nid = "r"\nstart = [0, 0]\nlisten = "127.0.0.1:7000"\n')
+    line = _one_line_error(capsys, "status", "--config", str(path))
+    assert "$.robots[0].listen" in line
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("world", "--fleet", "nowhere"), "no running fleet 'nowhere'"),
+    (("status", "--fleet", "nowhere"), "no running fleet 'nowhere'"),
+    (("agent", "--robot", "ghost", "--fleet", "nowhere"), "no running fleet 'nowhere'"),
+    (("frobnicate",), "No such command"),
+    (("run", "paper-fig10", "--speedup", "0"), "--speedup"),
+    (("run", "paper-fig10", "--layout", "nope"), "nope"),
+])
+def test_flags_mean_one_thing(capsys, args, needle):
+    assert needle in _one_line_error(capsys, *args)
+
+
+def test_the_fleet_name_can_come_from_the_environment(capsys, monkeypatch):
+    monkeypatch.setenv("TENDERNET_FLEET", "from-env")
+    assert "no running fleet 'from-env'" in _one_line_error(capsys, "status")
+    assert "no running fleet 'flag'" in _one_line_error(capsys, "status", "--fleet", "flag")  # flag > environment
+
+
+def test_no_arguments_prints_the_help(capsys):
+    assert main([]) == 0
+    assert "Usage: tendernet" in capsys.readouterr().out
