@@ -1,9 +1,10 @@
 """Every message on the wire: frozen msgspec Structs in one tagged union, ``Wire``.
 
 Evolution rules: a new field gets a default; fields are never re-typed or re-ordered;
-``PROTOCOL_VERSION`` goes up when a message changes meaning.  Messages carry ids
-(``msg_id``, ``order_id``, ``job_id``, ``round``) so that a duplicate or late message can
-be recognised and change nothing.
+``PROTOCOL_VERSION`` goes up when a message changes meaning.  Handling is idempotent by
+what a message is about (``order_id``, ``job_id``, ``round``): a duplicate or late
+message for a round already past changes nothing.  ``msg_id`` is unique per sender and
+serves tracing and logs.
 
 Only :func:`encode` and :func:`decode` name the codec.  ``decode`` validates types and
 ranges and checks the protocol version; anything undecodable raises :class:`WireError`,

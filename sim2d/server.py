@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import queue
 import time
+from collections import OrderedDict
 from pathlib import Path
 
 from tendernet.protocol import keys
@@ -25,10 +26,16 @@ from tendernet.sim2d.world import RobotSpec, World
 
 log = logging.getLogger("tendernet.twin")
 
+MAX_STEPS_PER_LOOP = 2000  # physics steps between two looks at the commands (a slow machine falls behind, not deaf)
+TRAIL_EVERY_S = 0.5  # simulated seconds between trail samples in the record
+IDLE_SLEEP_S = 0.002  # wall seconds the loop yields the core each turn
+REMEMBERED_COMMANDS = 10_000  # finished commands kept to answer repeats; the oldest are forgotten
+MIN_RADIUS_M = 0.05  # a robot footprint smaller than this is a typo, not a robot
+
 
 def world_for(config: FleetConfig, layout_name: str | None = None, seed: int | None = None) -> World:
     layout = load_layout(layout_name or config.twin.layout)
-    specs = [RobotSpec(id=r.id, start=tuple(r.start), radius=r.radius or max(layout.robot_radius, 0.05),
+    specs = [RobotSpec(id=r.id, start=tuple(r.start), radius=r.radius or max(layout.robot_radius, MIN_RADIUS_M),
                        speed_empty=r.speed, speed_loaded=r.speed_loaded or r.speed * 2.0 / 3.0)
              for r in config.robots]
     return World(layout, specs, seed=config.twin.seed if seed is None else seed)
@@ -41,8 +48,10 @@ class TwinServer:
                  events_path: Path | None = None) -> None:
         self.config, self.world, self.speedup = config, world, speedup
         self.record, self.events_path = record, events_path
-        self.done_cmds: dict[tuple[str, str], DriveEvent] = {}
-        self.applied: set[tuple[str, str]] = set()
+        # Bounded: a long-lived twin must not grow with every command it ever ran.
+        self.done_cmds: OrderedDict[tuple[str, str], DriveEvent] = OrderedDict()
+        self.applied: OrderedDict[tuple[str, str], None] = OrderedDict()
+        self._next_trail = 0.0
         self.trails: dict[str, list[list[float]]] = {rid: [] for rid in world.robots}
         self._n = 0
         self._written = 0
@@ -60,7 +69,9 @@ class TwinServer:
             return
         if key in self.applied:
             return
-        self.applied.add(key)
+        self.applied[key] = None
+        if len(self.applied) > REMEMBERED_COMMANDS:
+            self.applied.popitem(last=False)
         try:
             if cmd.action == "goto":
                 self.world.goto(cmd.robot, (cmd.x, cmd.y), cmd.cmd_id, cmd.job_id)
@@ -82,6 +93,8 @@ class TwinServer:
         msg = DriveEvent(sender="twin", msg_id=self._id(), robot=ev.robot, cmd_id=ev.cmd_id or "none", kind=kind,
                          t=ev.t, detail=ev.reason)
         self.done_cmds[(ev.robot, ev.cmd_id)] = msg
+        if len(self.done_cmds) > REMEMBERED_COMMANDS:
+            self.done_cmds.popitem(last=False)
         tr.put(keys.twin_event(self.config.name, ev.robot), encode(msg))
 
     def _publish_states(self, tr: Bus) -> None:
@@ -89,8 +102,8 @@ class TwinServer:
         for rid in self.world.robots:
             s = self.world.state(rid)
             tr.put(keys.twin_state(f, rid), encode(DriveState(
-                sender="twin", msg_id=self._id(), robot=rid, t=s["t"], x=s["x"], y=s["y"], vx=s["vx"], vy=s["vy"],
-                mode=s["mode"], cmd_id=s["cmd_id"], load=s["load"])))
+                sender="twin", msg_id=self._id(), robot=rid, t=s.t, x=s.x, y=s.y, vx=s.vx, vy=s.vy,
+                mode=s.mode, cmd_id=s.cmd_id, load=s.load)))
         tr.put(keys.twin_clock(f), encode(Clock(sender="twin", msg_id=self._id(), t=self.world.time,
                                                 speedup=self.speedup)))
 
@@ -101,6 +114,33 @@ class TwinServer:
         if new:
             write_events(self.events_path, new)
             self._written = len(self.world.events)
+
+    def _take_commands(self, tr: Bus) -> None:
+        while True:
+            try:
+                ev = tr.events.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                msg = decode(ev.payload)
+            except WireError as exc:
+                log.warning("bad command on %s: %s", ev.key, exc)
+                continue
+            if isinstance(msg, DriveCommand):
+                self._apply(msg, tr)
+
+    def _advance(self, target: float, tr: Bus) -> None:
+        """Step the physics up to simulated time ``target`` (bounded per call: the loop stays responsive)."""
+        steps = 0
+        while self.world.time < target and steps < MAX_STEPS_PER_LOOP:
+            for done in self.world.step():
+                self._finish(done, tr)
+            steps += 1
+            if self.world.time >= self._next_trail:
+                self._next_trail = self.world.time + TRAIL_EVERY_S
+                for rid, r in self.world.robots.items():
+                    x, y = r.body.position
+                    self.trails[rid].append([round(self.world.time, 3), round(x, 3), round(y, 3)])
 
     def run(self, stop, max_s: float | None = None) -> None:
         assert self.config.twin.listen is not None
@@ -113,40 +153,16 @@ class TwinServer:
             tr.declare_token(keys.twin_alive(self.config.name))
             log.info("twin up: layout %s, %d robots, speedup %g", self.world.layout.name, len(self.world.robots),
                      self.speedup)
-            wall0 = time.monotonic()
-            sim0 = self.world.time
-            next_state = 0.0
-            next_trail = 0.0
+            wall0, sim0, next_state = time.monotonic(), self.world.time, 0.0
             while not stop.is_set() and (max_s is None or time.monotonic() - wall0 < max_s):
-                while True:
-                    try:
-                        ev = tr.events.get_nowait()
-                    except queue.Empty:
-                        break
-                    try:
-                        msg = decode(ev.payload)
-                    except WireError as exc:
-                        log.warning("bad command on %s: %s", ev.key, exc)
-                        continue
-                    if isinstance(msg, DriveCommand):
-                        self._apply(msg, tr)
-                target = sim0 + (time.monotonic() - wall0) * self.speedup
-                steps = 0
-                while self.world.time < target and steps < 2000:
-                    for done in self.world.step():
-                        self._finish(done, tr)
-                    steps += 1
-                    if self.world.time >= next_trail:
-                        next_trail = self.world.time + 0.5
-                        for rid, r in self.world.robots.items():
-                            x, y = r.body.position
-                            self.trails[rid].append([round(self.world.time, 3), round(x, 3), round(y, 3)])
+                self._take_commands(tr)
+                self._advance(sim0 + (time.monotonic() - wall0) * self.speedup, tr)
                 now = time.monotonic()
                 if now >= next_state:
                     next_state = now + self.STATE_EVERY_S
                     self._publish_states(tr)
                     self._flush_events()
-                time.sleep(0.002)
+                time.sleep(IDLE_SLEEP_S)
             self._flush_events()
             log.info("twin stopping at simulated t=%.2f s; %d contacts", self.world.time, self.world.contacts)
         if self.record is not None:

@@ -17,6 +17,7 @@ when another robot with priority is right ahead of it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import pymunk
@@ -40,12 +41,30 @@ class RobotSpec:
     mass: float = 100.0
 
 
+Mode = Literal["idle", "moving", "dwell"]
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """One robot's body as the world has it now (what the twin publishes as ``DriveState``)."""
+
+    robot: str
+    t: float
+    x: float
+    y: float
+    vx: float
+    vy: float
+    mode: Mode
+    cmd_id: str
+    load: int
+
+
 @dataclass
 class _Robot:
     spec: RobotSpec
     body: pymunk.Body
     control: pymunk.Body
-    mode: str = "idle"  # idle | moving | dwell
+    mode: Mode = "idle"
     cmd_id: str = ""
     job_id: str = ""  # the contract the current command serves (for the log)
     waypoints: list[np.ndarray] = field(default_factory=list)
@@ -219,9 +238,9 @@ class World:
         while self.time < end and any(r.mode != "idle" for r in self.robots.values()):
             self.step()
 
-    def state(self, robot: str) -> dict:
+    def state(self, robot: str) -> BodyState:
         r = self.robots[robot]
         x, y = r.body.position
         vx, vy = r.body.velocity
-        return {"robot": robot, "t": self.time, "x": x, "y": y, "vx": vx, "vy": vy, "mode": r.mode,
-                "cmd_id": r.cmd_id, "load": r.load}
+        return BodyState(robot=robot, t=self.time, x=float(x), y=float(y), vx=float(vx), vy=float(vy),
+                         mode=r.mode, cmd_id=r.cmd_id, load=r.load)
