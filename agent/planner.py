@@ -14,10 +14,11 @@ The methods:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
+from tendernet.agent.costs import travel_costs
 from tendernet.agent.planning.allocate import (
     Allocation,
     allocate_contract_net,
@@ -25,23 +26,79 @@ from tendernet.agent.planning.allocate import (
     allocate_traditional_auction,
 )
 from tendernet.agent.planning.auction import AuctionParams
+from tendernet.agent.planning.capability import capability_matrix, capable
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
-from tendernet.agent.planning.problem import Problem, problem_from_instance
-from tendernet.agent.planning.route import route_cost
+from tendernet.agent.planning.problem import Problem, problem_from_arrays
+from tendernet.agent.planning.route import completion_time, route_cost
 from tendernet.protocol.instance import Instance, Plan
 
 Method = Literal["aga-cnp", "sga-cnp", "auction", "cnp"]
 METHODS: tuple[str, ...] = ("aga-cnp", "sga-cnp", "auction", "cnp")
 
 
+TopK = int | None | Literal["auto"]
+
+
 @dataclass(frozen=True)
 class PlanOptions:
+    """How :func:`plan_instance` runs a method; every field is checked here, once.
+
+    ``price_top_k``: how many of a bidder's cheapest insertions the GA re-prices (the
+    others keep their insertion price, an upper bound); None = all of them; ``"auto"`` =
+    the method's default: 8 with the improvement step (which repairs what pricing misses,
+    at a fraction of the cost), all of them for the paper's procedure alone.
+    """
+
     paper_only: bool = False
     population: int | None = None  # None = Table 6's 100
     generations: int | None = None  # None = Table 6's 50
-    price_top_k: int | None = -1  # -1 = method default (8 with the polish, all without)
+    price_top_k: TopK = "auto"
     auction: AuctionParams = field(default_factory=AuctionParams)
+
+    def __post_init__(self) -> None:
+        if self.population is not None and self.population < 2:
+            raise ValueError(f"population < 2 not understood ({self.population}).")
+        if self.generations is not None and self.generations < 0:
+            raise ValueError(f"generations < 0 not understood ({self.generations}).")
+        k = self.price_top_k
+        if not (k is None or k == "auto" or (isinstance(k, int | np.integer) and not isinstance(k, bool) and k >= 1)):
+            raise ValueError(f"price_top_k not an int >= 1, None or 'auto' not understood ({k!r}).")
+        if not isinstance(self.auction, AuctionParams):
+            raise ValueError(f"auction not an AuctionParams not understood ({self.auction!r}).")
+
+    def top_k(self, polish: bool) -> int | None:
+        """``price_top_k`` with ``"auto"`` resolved for a run with or without the polish."""
+        if self.price_top_k == "auto":
+            return 8 if polish else None
+        return self.price_top_k
+
+
+def problem_from_instance(inst: Instance) -> Problem:
+    """The adapter from the instance format to planning's arrays (formula (4) evaluated here).
+
+    With a ``layout`` the travel costs are the shortest paths around its obstacles
+    (:func:`tendernet.agent.costs.travel_costs`, the same the bidders price with); else
+    the instance's metric.
+    """
+    b, q, _ = capability_matrix([r.capabilities for r in inst.robots], [t.requires for t in inst.tasks])
+    starts = np.array([r.start for r in inst.robots], dtype=np.float64).reshape(-1, 2)
+    points = np.array([t.at for t in inst.tasks], dtype=np.float64).reshape(-1, 2)
+    dist = travel_costs(inst.metric, inst.layout or None)(np.vstack([starts, points]))
+    return problem_from_arrays(
+        starts,
+        points,
+        metric=inst.metric,
+        dist=dist,
+        speed=np.array([r.speed for r in inst.robots]),
+        capable_mask=capable(b, q),
+        wave=np.array([t.wave for t in inst.tasks], dtype=np.intp),
+        service=np.array([t.service_s for t in inst.tasks]),
+        task_kind=[t.kind for t in inst.tasks],
+        waves_after=inst.waves_after,
+        robot_ids=[r.id for r in inst.robots],
+        task_ids=[t.id for t in inst.tasks],
+    )
 
 
 def ga_params(method: str, options: PlanOptions) -> GAParams:
@@ -54,7 +111,7 @@ def ga_params(method: str, options: PlanOptions) -> GAParams:
     if options.population is not None:
         ga = ga.with_population(options.population)
     if options.generations is not None:
-        ga = GAParams(**{**ga.__dict__, "generations": options.generations})
+        ga = replace(ga, generations=options.generations)
     return ga
 
 
@@ -74,10 +131,7 @@ def allocate(problem: Problem, inst: Instance, method: str, seed: int,
         raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
     # The SGA baseline is the paper's procedure; only aga-cnp adds the improvement step.
     polish = method == "aga-cnp" and not options.paper_only
-    top_k = options.price_top_k
-    if top_k == -1:
-        top_k = 8 if polish else None
-    params = AuctionParams(**{**options.auction.__dict__, "price_top_k": top_k})
+    params = replace(options.auction, price_top_k=options.top_k(polish))
     return allocate_improved(problem, np.random.default_rng(seed), ga_params(method, options),
                              params, credit_params(inst), polish=polish)
 
@@ -87,10 +141,10 @@ def route_lengths(problem: Problem, routes: list[list[int]]) -> np.ndarray:
 
 
 def route_times(problem: Problem, routes: list[list[int]]) -> np.ndarray:
-    """Completion time per robot: distance / speed plus the dwell of each task."""
+    """Completion time per robot: distance / speed plus the dwell of each task (as in (16))."""
     lengths = route_lengths(problem, routes)
     dwell = np.array([problem.service[[problem.task_of(n) for n in r]].sum() for r in routes])
-    return lengths / problem.speed + dwell
+    return completion_time(lengths, problem.speed, dwell)
 
 
 def to_plan(problem: Problem, inst: Instance, routes: list[list[int]], unassigned: list[int],

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import settings
 from tendernet.agent.catalog import load_instance
-from tendernet.agent.planning.problem import problem_from_instance
+from tendernet.agent.planner import problem_from_instance
 
 settings.register_profile("ci", deadline=None, max_examples=40, derandomize=True)
 settings.register_profile("dev", deadline=None, max_examples=25)

@@ -15,8 +15,7 @@ from dataclasses import asdict, dataclass
 
 from tendernet.agent.bench import ortools_ref
 from tendernet.agent.catalog import random_instance
-from tendernet.agent.planner import PlanOptions, plan_instance, route_lengths
-from tendernet.agent.planning.problem import problem_from_instance
+from tendernet.agent.planner import PlanOptions, plan_instance, problem_from_instance, route_lengths
 
 SIZES = [(3, 24), (4, 40), (10, 200), (20, 400)]
 METRICS = ["euclidean", "manhattan"]

@@ -9,11 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from tendernet.agent.planning.auction import AuctionParams, price_pool, score_bids
+from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool, score_bids
+from tendernet.agent.planning.capability import eligible_bidders
 from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import Problem, TaskList
+from tendernet.agent.planning.route import completion_time
 
 
 @dataclass
@@ -50,7 +52,7 @@ def _release_wave(problem: Problem, lists: list[TaskList], credit: CreditTable, 
             tl.start_executing()
 
 
-def completion_time(problem: Problem, tl: TaskList, cost: float) -> float:
+def list_time(problem: Problem, tl: TaskList, cost: float) -> float:
     """Time to finish the open list, in distance-equivalent units at the fleet's mean speed.
 
     (16) compares completion times; with equal speeds and no dwell this is the distance,
@@ -58,7 +60,7 @@ def completion_time(problem: Problem, tl: TaskList, cost: float) -> float:
     """
     ref = float(problem.speed.mean())
     dwell = float(problem.service[[problem.task_of(n) for n in tl.open_tasks()]].sum())
-    return (cost / problem.speed[tl.robot] + dwell) * ref
+    return completion_time(cost, problem.speed[tl.robot], dwell) * ref
 
 
 def improved_auction_wave(
@@ -73,7 +75,7 @@ def improved_auction_wave(
     """Allocate one wave's task pool by repeated rounds of (14)-(17); returns the rounds."""
     dist = problem.dist
     pool = [problem.node(int(t)) for t in task_pool]
-    bid_pools: dict[int, object] = {}
+    bid_pools: dict[int, BidPool] = {}
     ref = float(problem.speed.mean())
     rounds = 0
     while pool:
@@ -83,10 +85,8 @@ def improved_auction_wave(
                 continue
             mine = pool_arr[problem.capable[tl.robot, pool_arr - problem.n_robots]]
             kinds = [problem.task_kind[problem.task_of(n)] for n in mine]
-            bid_pools[tl.robot] = price_pool(
-                dist, tl.anchor, tl.committed(dist), tl.pending, len(tl.open_tasks()), mine,
-                credit.normalised(kinds)[tl.robot], rng, ga, params)
-        fleet_makespan = max(completion_time(problem, tl, tl.cost(dist)) for tl in lists)
+            bid_pools[tl.robot] = price_pool(dist, tl, mine, credit.normalised(kinds)[tl.robot], rng, ga, params)
+        fleet_makespan = max(list_time(problem, tl, tl.cost(dist)) for tl in lists)
         bidders, bids, times, picks = [], [], [], []
         for tl in lists:
             bp = bid_pools[tl.robot]
@@ -96,7 +96,7 @@ def improved_auction_wave(
             dwell_new = problem.service[problem.task_of(int(bp.tasks[k]))] * ref
             bidders.append(tl.robot)
             bids.append(bp.bids[k])
-            times.append(completion_time(problem, tl, bp.new_costs[k]) + dwell_new)
+            times.append(list_time(problem, tl, bp.new_costs[k]) + dwell_new)
             picks.append(k)
         if not bidders:  # nobody can take what is left (cannot happen after the capability drop)
             break
@@ -158,7 +158,7 @@ def allocate_traditional_auction(problem: Problem) -> Allocation:
     for tasks in _waves(problem):
         for t in tasks:
             node = problem.node(int(t))
-            eligible = np.flatnonzero(problem.capable[:, t])
+            eligible = eligible_bidders(problem.capable, int(t))
             if eligible.size == 0:
                 unassigned.append(int(t))
                 continue
@@ -213,7 +213,7 @@ def allocate_contract_net(
                                   np.array([credit.of(int(r), kind) for r in eligible]),
                                   credit_params.alpha, credit_params.beta)
                 r = int(eligible[np.argmin(bids)])
-                travel = dist[position[r], node] / problem.speed[r] + problem.service[t]
+                travel = completion_time(dist[position[r], node], problem.speed[r], problem.service[t])
                 free_at[r] = now + travel
                 running.append((free_at[r], r, node))
                 routes[r].append(node)

@@ -12,7 +12,9 @@ from typing import Literal
 
 import numpy as np
 from tendernet.agent.planning.ga import GAParams, order_tasks
-from tendernet.agent.planning.route import insert_at, insertion_deltas, route_cost
+from tendernet.agent.planning.problem import TaskList
+from tendernet.agent.planning.route import cheapest_insertion, insert_at
+from tendernet.agent.planning.stop import StopCriterion
 
 
 @dataclass(frozen=True)
@@ -29,9 +31,11 @@ class AuctionParams:
     def __post_init__(self) -> None:
         for name in ("pressure_weight", "extra_weight", "credit_weight", "score_weight"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be within [0, 1].")
+                raise ValueError(f"{name} outside [0, 1] not understood ({getattr(self, name)}).")
+        if self.credit_applies_to not in ("bracket", "extra"):
+            raise ValueError(f"credit_applies_to not 'bracket' or 'extra' not understood ({self.credit_applies_to!r}).")
         if self.price_top_k is not None and self.price_top_k < 1:
-            raise ValueError("price_top_k must be >= 1 or None.")
+            raise ValueError(f"price_top_k < 1 not understood ({self.price_top_k}).")
 
 
 def bid_value(new_cost, old_cost, n_after, credit_norm, params: AuctionParams):
@@ -76,44 +80,53 @@ class BidPool:
 
 def price_pool(
     dist: np.ndarray,
-    anchor: int,
-    committed: float,
-    pending: np.ndarray,
-    n_open: int,
+    tl: TaskList,
     tasks: np.ndarray,
     credit_norm: np.ndarray,
     rng: np.random.Generator,
     ga: GAParams,
     params: AuctionParams,
+    stop: StopCriterion | None = None,
 ) -> BidPool:
     """A bidder prices every task of the pool (section 3.2.3, step 2, first bullet).
 
     For each task t_j: cheapest insertion into the pending list, then the GA re-orders
-    the whole pending list with t_j (the executing task, the anchor, stays first).  With
-    ``price_top_k`` only that many of the cheapest insertions go through the GA; the rest
-    keep their insertion price, an upper bound of what the GA would give.
+    the whole pending list with t_j (the executing task, the anchor, stays first); the
+    bid is (14).  With ``price_top_k`` only that many of the cheapest insertions go
+    through the GA; the rest keep their insertion price, an upper bound of what the GA
+    would give.
 
-    ``committed`` is the cost already fixed before the anchor; ``n_open`` the number of
-    open tasks (executing + pending) before adding t_j; ``credit_norm`` CrV* per task.
+    ``tl`` is the robot's list S_i (its anchor, the cost committed before it and the
+    pending tasks); ``credit_norm`` is CrV* per task.  ``stop`` (e.g. a bidder's
+    deadline) replaces the GA's own stop (``ga.stop()``): if it already holds before the
+    GA starts, no task is GA-priced and every task keeps its insertion price; if it hits
+    during the run, a GA-priced task keeps the better of the GA's best order so far and
+    its insertion, so the insertion price stays the upper bound.
     """
-    pending = np.asarray(pending, dtype=np.intp)
+    anchor, committed = tl.anchor, tl.committed(dist)
+    pending = np.asarray(tl.pending, dtype=np.intp)
+    n_open = len(tl.open_tasks())
     tasks = np.asarray(tasks, dtype=np.intp)
     length = pending.size + 1
-    old_cost = committed + route_cost(dist, anchor, pending)
+    old_cost = tl.cost(dist)
     if tasks.size == 0:
         return BidPool(tasks, np.zeros(0), np.zeros(0), np.zeros((0, length), dtype=np.intp))
-    deltas = insertion_deltas(dist, anchor, pending, tasks)
-    pos = np.argmin(deltas, axis=1)
-    new_costs = old_cost + deltas[np.arange(tasks.size), pos]
+    pos, extra = cheapest_insertion(dist, anchor, pending, tasks)
+    new_costs = old_cost + extra
     orders = np.stack([insert_at(pending, int(p), int(t)) for p, t in zip(pos, tasks, strict=True)])
     bids = bid_value(new_costs, old_cost, n_open + 1, credit_norm, params)
-    if length >= 3 and ga.generations > 0:
+    if length >= 3 and ga.generations > 0 and (stop is None or not stop(0, np.zeros(tasks.size, dtype=np.intp))):
         k = tasks.size if params.price_top_k is None else min(params.price_top_k, tasks.size)
         pick = np.argsort(bids, kind="stable")[:k]
         res = order_tasks(dist, np.full(k, anchor), orders[pick], rng, ga,
-                          base_costs=np.full(k, old_cost - committed))
-        orders[pick] = res.orders
-        new_costs[pick] = res.costs + committed
+                          base_costs=np.full(k, old_cost - committed), stop=stop)
+        ga_costs = res.costs + committed
+        # Without a stop the GA ran its full course: its order is the price (bit-identical
+        # to the paper's procedure).  Cut short, it may not have caught up with the
+        # insertion it was seeded with (the paper's seeding omits it): keep the better.
+        better = np.ones(k, dtype=bool) if stop is None else ga_costs < new_costs[pick]
+        orders[pick[better]] = res.orders[better]
+        new_costs[pick[better]] = ga_costs[better]
         bids = bid_value(new_costs, old_cost, n_open + 1, credit_norm, params)
     return BidPool(tasks, bids, new_costs, orders)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 
@@ -16,6 +18,15 @@ def capability_matrix(
     b = np.array([[c.get(k, 0.0) for k in names] for c in robot_caps], dtype=np.float64)
     q = np.array([[r.get(k, 0.0) for k in names] for r in task_reqs], dtype=np.float64)
     return b.reshape(len(robot_caps), len(names)), q.reshape(len(task_reqs), len(names)), names
+
+
+def capable_one(capabilities: Mapping[str, float], requires: Mapping[str, float]) -> bool:
+    """Formula (4) for one robot and one task: b_z >= q_z for every required z (missing b_z = 0).
+
+    The scalar twin of :func:`capable`, for the runtime's roles, which see one robot's
+    announced capabilities and one job's requirements at a time.
+    """
+    return all(capabilities.get(k, 0.0) >= v for k, v in requires.items())
 
 
 def capable(b: np.ndarray, q: np.ndarray) -> np.ndarray:

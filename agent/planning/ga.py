@@ -17,7 +17,9 @@ Per list the GA follows the paper:
   for the simple GA (SGA) baseline; order crossover (OX) and inversion / insertion
   mutation, which keep every chromosome a permutation;
 * Metropolis acceptance (13) of each child against the old population's best (AGA only);
-* stop (step 6): ``generations`` reached, or the best unchanged ``stagnation`` generations.
+* stop (step 6): ``generations`` reached, or the best unchanged ``stagnation`` generations
+  (:meth:`GAParams.stop`); any other :class:`~tendernet.agent.planning.stop.StopCriterion`,
+  e.g. a bidder's :class:`~tendernet.agent.planning.stop.Deadline`, can be passed instead.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+from tendernet.agent.planning.stop import FirstOf, MaxGenerations, Stagnation, StopCriterion
 
 
 @dataclass(frozen=True)
@@ -67,14 +70,22 @@ class GAParams:
         if self.population < 2:
             raise ValueError(f"population < 2 not understood ({self.population}).")
         if not 0 <= self.elite < self.population:
-            raise ValueError(f"elite must be in [0, population): got {self.elite}.")
-        if self.generations < 0 or self.stagnation < 1:
-            raise ValueError("generations must be >= 0 and stagnation >= 1.")
+            raise ValueError(f"elite outside [0, population = {self.population}) not understood ({self.elite}).")
+        if self.generations < 0:
+            raise ValueError(f"generations < 0 not understood ({self.generations}).")
+        if self.stagnation < 1:
+            raise ValueError(f"stagnation < 1 not understood ({self.stagnation}).")
         for name in ("k1", "k2", "k3", "k4", "k5", "k6", "crossover_rate", "mutation_rate", "neighbour_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be within [0, 1].")
-        if self.temperature <= 0 or not 0 < self.cooling <= 1:
-            raise ValueError("temperature must be > 0 and cooling in (0, 1].")
+                raise ValueError(f"{name} outside [0, 1] not understood ({getattr(self, name)}).")
+        if self.temperature <= 0:
+            raise ValueError(f"temperature <= 0 not understood ({self.temperature}).")
+        if not 0 < self.cooling <= 1:
+            raise ValueError(f"cooling outside (0, 1] not understood ({self.cooling}).")
+
+    def stop(self) -> StopCriterion:
+        """Step 6's stop: ``generations`` reached, or every list stagnant ``stagnation`` generations."""
+        return FirstOf(MaxGenerations(self.generations), Stagnation(self.stagnation))
 
     @classmethod
     def aga(cls, **kw: object) -> GAParams:
@@ -239,12 +250,15 @@ def order_tasks(
     rng: np.random.Generator,
     params: GAParams = GAParams(),
     base_costs: np.ndarray | None = None,
+    stop: StopCriterion | None = None,
 ) -> GAResult:
     """Order B task lists with the (adaptive) GA; pure: arrays and a seeded generator in.
 
     ``starts`` (B,): start node per list.  ``genes`` (B, L): the task nodes of each list,
     in the incumbent order (seeded into the population).  ``base_costs`` (B,): D(i, S) of
     formula (10), the cost before the new task (0 when ordering a list from scratch).
+    ``stop`` is asked before each generation; None = ``params.stop()`` (step 6).  A run cut
+    short (a deadline) returns the best order found so far; elitism keeps it.
     """
     starts = np.asarray(starts, dtype=np.intp)
     genes = np.asarray(genes, dtype=np.intp)
@@ -279,8 +293,10 @@ def order_tasks(
     history = [cost.min(axis=1)]
     stagnant = np.zeros(bsz, dtype=np.intp)
     temperature = params.temperature
+    stop = params.stop() if stop is None else stop
     gen = 0
-    for gen in range(1, params.generations + 1):  # noqa: B007 - gen is reported
+    while not stop(gen, stagnant):
+        gen += 1
         order = np.argsort(cost, axis=1, kind="stable")
         pop = pop[rows, order]
         cost = cost[rows, order]
@@ -329,8 +345,6 @@ def order_tasks(
         best = cost.min(axis=1)
         stagnant = np.where(best < history[-1] - 1e-12, 0, stagnant + 1)
         history.append(best)
-        if np.all(stagnant >= params.stagnation):
-            break
 
     best_idx = np.argmin(cost, axis=1)
     best_local = pop[np.arange(bsz), best_idx]

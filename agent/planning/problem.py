@@ -3,6 +3,10 @@
 Node numbering: robots' start points are nodes 0..n-1, tasks are nodes n..n+m-1, so a
 single distance matrix serves every formula.  Task j (0-based in the instance) is node
 ``n + j``.
+
+Planning is pure: arrays in, arrays out.  Reading an instance file, and pricing travel
+around a layout's shelves, happen outside (``tendernet.agent.planner`` and
+``tendernet.agent.costs``); they hand over a finished distance matrix.
 """
 
 from __future__ import annotations
@@ -10,10 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from tendernet.agent.planning.capability import capability_matrix, capable
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.route import route_cost
-from tendernet.protocol.instance import Instance
 
 
 @dataclass(frozen=True)
@@ -44,61 +46,56 @@ class Problem:
     def task_of(self, node: int) -> int:
         return node - self.n_robots
 
-    def capable_node(self, robot: int, node: int) -> bool:
-        return bool(self.capable[robot, node - self.n_robots])
-
 
 def problem_from_arrays(
     starts: np.ndarray,
     points: np.ndarray,
     *,
     metric: Metric = "euclidean",
+    dist: np.ndarray | None = None,
     speed: np.ndarray | None = None,
     capable_mask: np.ndarray | None = None,
     wave: np.ndarray | None = None,
     service: np.ndarray | None = None,
     task_kind: list[str] | None = None,
     waves_after: str = "allocated",
+    robot_ids: list[str] | None = None,
+    task_ids: list[str] | None = None,
 ) -> Problem:
+    """A :class:`Problem` from robot start points (n, 2) and task points (m, 2).
+
+    ``dist`` (n + m, n + m) is the travel cost between the nodes (starts, then tasks),
+    e.g. shortest paths around obstacles computed by the caller; None = ``metric`` on the
+    points (formula (5), or the straight line).  ``capable_mask`` (n, m) is formula (4)
+    (default: everyone can do everything).  Ids default to ``Robot1..`` and ``0..``.
+    """
     starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     n, m = len(starts), len(points)
     coords = np.vstack([starts, points])
+    if dist is None:
+        dist = distance_matrix(coords, metric=metric)
+    else:
+        dist = np.asarray(dist, dtype=np.float64)
+        if dist.shape != (n + m, n + m):
+            raise ValueError(f"dist of shape {dist.shape} not understood (expected {(n + m, n + m)}).")
+    if robot_ids is not None and len(robot_ids) != n:
+        raise ValueError(f"{len(robot_ids)} robot ids for {n} robots not understood.")
+    if task_ids is not None and len(task_ids) != m:
+        raise ValueError(f"{len(task_ids)} task ids for {m} tasks not understood.")
     return Problem(
-        dist=distance_matrix(coords, metric=metric),
+        dist=dist,
         coords=coords,
         speed=np.ones(n) if speed is None else np.asarray(speed, dtype=np.float64),
         capable=np.ones((n, m), dtype=bool) if capable_mask is None else np.asarray(capable_mask, bool),
         task_kind=["move"] * m if task_kind is None else list(task_kind),
         wave=np.zeros(m, dtype=np.intp) if wave is None else np.asarray(wave, dtype=np.intp),
         service=np.zeros(m) if service is None else np.asarray(service, dtype=np.float64),
-        robot_ids=[f"Robot{i + 1}" for i in range(n)],
-        task_ids=[str(j) for j in range(m)],
+        robot_ids=[f"Robot{i + 1}" for i in range(n)] if robot_ids is None else list(robot_ids),
+        task_ids=[str(j) for j in range(m)] if task_ids is None else list(task_ids),
         metric=metric,
         waves_after=waves_after,
     )
-
-
-def problem_from_instance(inst: Instance) -> Problem:
-    b, q, _ = capability_matrix([r.capabilities for r in inst.robots], [t.requires for t in inst.tasks])
-    prob = problem_from_arrays(
-        np.array([r.start for r in inst.robots]),
-        np.array([t.at for t in inst.tasks]).reshape(-1, 2),
-        metric=inst.metric,
-        speed=np.array([r.speed for r in inst.robots]),
-        capable_mask=capable(b, q),
-        wave=np.array([t.wave for t in inst.tasks], dtype=np.intp),
-        service=np.array([t.service_s for t in inst.tasks]),
-        task_kind=[t.kind for t in inst.tasks],
-        waves_after=inst.waves_after,
-    )
-    fields = {**prob.__dict__, "robot_ids": [r.id for r in inst.robots], "task_ids": [t.id for t in inst.tasks]}
-    if inst.layout:  # price what the robots will drive: shortest paths around the shelves
-        from tendernet.sim2d.layout import load_layout
-        from tendernet.sim2d.roadmap import Roadmap
-
-        fields["dist"] = Roadmap(load_layout(inst.layout)).distances(prob.coords)
-    return Problem(**fields)
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""Open-path route cost (8) and cheapest insertion, on a node-indexed distance matrix.
+"""Open-path route cost (8), cheapest insertion and completion time, on a node-indexed distance matrix.
 
 Nodes are indices into ``dist``; a route is an int array of task nodes visited in order
 from a start node (the robot's position, or the task it is executing).  Robots do not
@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+ArrayOrFloat = float | np.ndarray
+
 
 def route_cost(dist: np.ndarray, start: int, order: np.ndarray | list[int]) -> float:
     """Formula (8): C(i, S) = Dis(i, t_1) + sum_k Dis(t_{k-1}, t_k); 0 for an empty list."""
@@ -16,15 +18,6 @@ def route_cost(dist: np.ndarray, start: int, order: np.ndarray | list[int]) -> f
     if order.size == 0:
         return 0.0
     return float(dist[start, order[0]] + dist[order[:-1], order[1:]].sum())
-
-
-def route_costs(dist: np.ndarray, starts: np.ndarray, orders: np.ndarray) -> np.ndarray:
-    """Formula (8) for a batch: ``orders`` (..., L) with ``starts`` broadcast to orders[..., 0]."""
-    orders = np.asarray(orders, dtype=np.intp)
-    if orders.shape[-1] == 0:
-        return np.zeros(orders.shape[:-1])
-    first = dist[np.asarray(starts, dtype=np.intp), orders[..., 0]]
-    return first + dist[orders[..., :-1], orders[..., 1:]].sum(axis=-1)
 
 
 def insertion_deltas(dist: np.ndarray, start: int, order: np.ndarray, tasks: np.ndarray) -> np.ndarray:
@@ -50,6 +43,15 @@ def cheapest_insertion(
     deltas = insertion_deltas(dist, start, order, tasks)
     pos = np.argmin(deltas, axis=1)
     return pos, deltas[np.arange(len(pos)), pos]
+
+
+def completion_time(cost: ArrayOrFloat, speed: ArrayOrFloat, dwell: ArrayOrFloat) -> ArrayOrFloat:
+    """Time to drive a route of cost (8) ``cost`` at ``speed`` and dwell ``dwell`` seconds at its tasks.
+
+    The completion time D(r_i, S_i) of the makespan increment (16); with equal unit speeds
+    and no dwell it is the distance, as in the paper.  Broadcasts over arrays.
+    """
+    return cost / speed + dwell
 
 
 def insert_at(order: np.ndarray, pos: int, task: int) -> np.ndarray:

@@ -10,14 +10,18 @@ duplicate message for a round already past changes nothing.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool
+from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
-from tendernet.agent.planning.route import route_cost
+from tendernet.agent.planning.problem import TaskList
+from tendernet.agent.planning.route import completion_time, route_cost
+from tendernet.agent.planning.stop import Deadline, FirstOf, StopCriterion
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -33,11 +37,6 @@ from tendernet.protocol.messages import (
     NoBid,
     OrderState,
 )
-
-
-def capable(capabilities: dict[str, float], job: JobSpec) -> bool:
-    """Formula (4) for one robot and one job."""
-    return all(capabilities.get(k, 0.0) >= v for k, v in job.requires.items())
 
 
 @dataclass
@@ -69,6 +68,11 @@ class Bidder:
     next_id: Callable[[], str] = field(default=lambda: "m")
     on_change: Callable[[list[HeldContract]], None] = field(default=lambda held: None)
     cost_fn: Callable[[np.ndarray], np.ndarray] | None = None  # travel costs (e.g. around shelves)
+    # Wall-clock budget for pricing one call for bids, seconds (None = the GA's own stop).
+    # A call for bids carries no deadline, so the agent sets this from the fleet's bid
+    # deadline: a bid that arrives after the round closed is wasted work.
+    pricing_budget_s: float | None = None
+    clock: Callable[[], float] = time.monotonic
     held: list[HeldContract] = field(default_factory=list)
     completed: list[HeldContract] = field(default_factory=list)  # done, in the order they were done
     executing: int = 0  # 1 while the first held job is being executed (stays first)
@@ -85,12 +89,18 @@ class Bidder:
         pts = [self.robot.start, *[h.job.at for h in self.held], *[j.at for j in extra]]
         return np.array(pts, dtype=np.float64).reshape(-1, 2)
 
-    def _list_state(self, dist: np.ndarray) -> tuple[int, float, np.ndarray, int]:
-        """(anchor, committed cost, pending nodes, open tasks) of the held list; nodes 1..H."""
+    def _list_state(self) -> TaskList:
+        """The held list as planning's S_i: the robot is node 0, the held jobs nodes 1..H."""
         h = len(self.held)
         if self.executing and h:
-            return 1, float(dist[0, 1]), np.arange(2, h + 1), h
-        return 0, 0.0, np.arange(1, h + 1), h
+            return TaskList(0, executing=1, pending=np.arange(2, h + 1))
+        return TaskList(0, pending=np.arange(1, h + 1))
+
+    def _pricing_stop(self) -> StopCriterion | None:
+        """The GA's own stop (step 6), or that and the pricing budget, whichever comes first."""
+        if self.pricing_budget_s is None:
+            return None
+        return FirstOf(self.ga.stop(), Deadline.after(self.pricing_budget_s, self.clock))
 
     def current_cost(self) -> float:
         if not self.held:
@@ -99,13 +109,14 @@ class Bidder:
         return route_cost(dist, 0, np.arange(1, len(self.held) + 1))
 
     def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
-        return cost / self.robot.speed + sum(j.service_s for j in jobs)
+        """Completion time of a list of route cost ``cost`` with ``jobs``' dwell, as (16) uses it."""
+        return completion_time(cost, self.robot.speed, sum(j.service_s for j in jobs))
 
     def current_s(self) -> float:
         return self.time_for(self.current_cost(), [h.job for h in self.held])
 
     def _price(self, order_id: str, pool: list[JobSpec]) -> _Pool:
-        mine = [j for j in pool if capable(self.robot.capabilities, j)]
+        mine = [j for j in pool if capable_one(self.robot.capabilities, j.requires)]
         cached = self._pools.get(order_id)
         if cached is not None and cached.version == self.version and all(j.job_id in cached.jobs for j in mine):
             keep = {j.job_id for j in mine}
@@ -113,11 +124,11 @@ class Bidder:
                 self._drop(cached, jid)
             return cached
         dist = self._dist(self._points(mine))
-        anchor, committed, pending, n_open = self._list_state(dist)
         base = 1 + len(self.held)
         tasks = np.arange(base, base + len(mine))
         credit = np.array([self.credit.get(j.kind, self.credit_initial) for j in mine]) / self.credit_beta
-        priced = price_pool(dist, anchor, committed, pending, n_open, tasks, credit, self.rng, self.ga, self.auction)
+        priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
+                            stop=self._pricing_stop())
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
         self._pools[order_id] = entry
         return entry
@@ -155,7 +166,7 @@ class Bidder:
             return self._confirm(award)
         if not tenderer_ok:
             return self._decline(award, "not the tenderer of this order")
-        if not capable(self.robot.capabilities, job):
+        if not capable_one(self.robot.capabilities, job.requires):
             return self._decline(award, "not capable")
         pool = self._price(award.order_id, [job]) if not self._in_fresh_pool(award) else self._pools[award.order_id]
         node = 1 + len(self.held) + pool.order.index(job.job_id)
@@ -212,8 +223,8 @@ class Bidder:
         if h - self.executing < 3:
             return
         dist = self._dist(self._points([]))
-        anchor, _, pending, _ = self._list_state(dist)
-        res = order_tasks(dist, np.array([anchor]), pending[None, :], self.rng, self.ga)
+        tl = self._list_state()
+        res = order_tasks(dist, np.array([tl.anchor]), tl.pending[None, :], self.rng, self.ga)
         head = self.held[: self.executing]
         self.held = head + [self.held[int(node) - 1] for node in res.orders[0]]
 

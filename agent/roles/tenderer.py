@@ -21,8 +21,8 @@ from typing import Literal
 
 import numpy as np
 from tendernet.agent.planning.auction import AuctionParams, score_bids
+from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import update_credit
-from tendernet.agent.roles.bidder import capable
 from tendernet.agent.roles.send import Send
 from tendernet.protocol.messages import (
     Award,
@@ -47,11 +47,22 @@ Phase = Literal["idle", "collecting", "awarding", "done"]
 
 @dataclass(frozen=True)
 class Timing:
+    """A tenderer's deadlines (seconds) and retry limits; checked where built."""
+
     bid_deadline_s: float = 1.0
     confirm_deadline_s: float = 0.5
     award_retries: int = 3
     strikes: int = 2  # declines / silences after which a robot is not awarded a job again
     retry_idle_s: float = 0.5  # wait before a new round when nobody eligible is live
+
+    def __post_init__(self) -> None:
+        for name in ("bid_deadline_s", "confirm_deadline_s", "retry_idle_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} <= 0 not understood ({getattr(self, name)}).")
+        if self.award_retries < 1:
+            raise ValueError(f"award_retries < 1 not understood ({self.award_retries}).")
+        if self.strikes < 1:
+            raise ValueError(f"strikes < 1 not understood ({self.strikes}).")
 
 
 @dataclass
@@ -143,13 +154,14 @@ class OrderTender:
             return []
         # a job no robot of the capability table can do is dropped and reported (step 2)
         for jid, job in list(self.pool.items()):
-            if known and not any(capable(c.capabilities, job) for c in known.values()):
+            if known and not any(capable_one(c.capabilities, job.requires) for c in known.values()):
                 self.unassignable.append(jid)
                 del self.pool[jid]
         if not self.pool:
             self.phase = "done"
             return []
-        eligible = {r for r, c in live.items() if any(capable(c.capabilities, j) for j in self.pool.values())}
+        eligible = {r for r, c in live.items()
+                    if any(capable_one(c.capabilities, j.requires) for j in self.pool.values())}
         if not eligible:  # all capable robots gone: wait and retry
             self.deadline = now + self.timing.retry_idle_s
             return []

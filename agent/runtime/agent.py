@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tendernet.agent.costs import travel_costs
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
@@ -92,12 +93,10 @@ class Agent:
         self.bidder.held = self.journal.load()
         self.cost_fn = None
         if self.fleet.twin.listen is not None and self.fleet.twin.price_by_layout:
-            from tendernet.sim2d.layout import load_layout
-            from tendernet.sim2d.roadmap import Roadmap
-
-            roadmap = Roadmap(load_layout(self.fleet.twin.layout), me.radius)
-            self.cost_fn = roadmap.distances  # price what the twin will drive: paths around shelves
+            # price what the twin will drive: paths around shelves (one cached roadmap per layout, radius)
+            self.cost_fn = travel_costs(self.fleet.metric, self.fleet.twin.layout, me.radius)
             self.bidder.cost_fn = self.cost_fn
+        self.bidder.pricing_budget_s = self.fleet.timing.bid_deadline_s / 2  # a bid must beat the round's deadline
         t = self.fleet.timing
         self.timing = Timing(bid_deadline_s=t.bid_deadline_s, confirm_deadline_s=t.confirm_deadline_s,
                              award_retries=t.award_retries)

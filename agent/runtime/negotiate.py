@@ -22,8 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tendernet.agent.planner import to_plan
-from tendernet.agent.planning.problem import problem_from_instance
+from tendernet.agent.planner import problem_from_instance, to_plan
 from tendernet.agent.runtime.agent import query_contracts
 from tendernet.protocol import keys
 from tendernet.protocol.bus import Bus, peer_config

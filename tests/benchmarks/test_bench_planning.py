@@ -13,6 +13,7 @@ from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.planning.auction import AuctionParams, price_pool
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
+from tendernet.agent.planning.problem import TaskList
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +36,7 @@ def test_ga_batch_of_24_lists(benchmark):
 def test_price_pool_of_50_tasks(benchmark, pool_case):
     d, pending, tasks = pool_case
     pool = benchmark.pedantic(
-        price_pool, args=(d, 0, 0.0, pending, len(pending), tasks, np.zeros(tasks.size),
+        price_pool, args=(d, TaskList(0, pending=pending), tasks, np.zeros(tasks.size),
                           np.random.default_rng(0), GAParams(), AuctionParams()), rounds=3, iterations=1)
     assert pool.tasks.size == tasks.size
 

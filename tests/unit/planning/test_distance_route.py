@@ -3,7 +3,13 @@ import itertools
 import numpy as np
 import pytest
 from tendernet.agent.planning.distance import distance_matrix
-from tendernet.agent.planning.route import cheapest_insertion, insert_at, insertion_deltas, route_cost, route_costs
+from tendernet.agent.planning.route import (
+    cheapest_insertion,
+    completion_time,
+    insert_at,
+    insertion_deltas,
+    route_cost,
+)
 
 
 def test_metrics_hand_computed():
@@ -24,7 +30,6 @@ def test_route_cost_is_open_path_formula_8():
     assert route_cost(d, 0, [1, 2, 3]) == pytest.approx(3.0)
     assert route_cost(d, 0, [3, 1]) == pytest.approx(1.0 + np.sqrt(2))
     assert route_cost(d, 0, []) == 0.0
-    assert route_costs(d, np.array([0, 0]), np.array([[1, 2, 3], [3, 2, 1]])) == pytest.approx([3.0, 3.0])
 
 
 def test_insertion_deltas_match_brute_force(rng):
@@ -56,3 +61,11 @@ def test_route_cost_equals_the_sum_of_legs_for_every_order(rng):
         path = pts[[0, *perm]]
         legs = np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum()
         assert route_cost(d, 0, perm) == pytest.approx(legs)
+
+
+def test_completion_time_is_distance_over_speed_plus_dwell():
+    # 12 m at 2 m/s plus 3 s of arm dwell; with unit speed and no dwell it is the distance (16)
+    assert completion_time(12.0, 2.0, 3.0) == pytest.approx(9.0)
+    assert completion_time(7.5, 1.0, 0.0) == pytest.approx(7.5)
+    times = completion_time(np.array([4.0, 9.0]), np.array([2.0, 3.0]), np.array([1.0, 0.5]))
+    assert times == pytest.approx([3.0, 3.5])

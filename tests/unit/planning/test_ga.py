@@ -125,7 +125,15 @@ def test_aga_beats_sga_on_random_lists():
     assert totals["aga"] < totals["sga"]
 
 
-@pytest.mark.parametrize("bad", [dict(population=1), dict(elite=100), dict(k1=1.5), dict(temperature=0)])
-def test_bad_parameters_name_themselves(bad):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(("bad", "message"), [
+    (dict(population=1), r"population < 2 not understood \(1\)\."),
+    (dict(elite=100), r"elite outside \[0, population = 100\) not understood \(100\)\."),
+    (dict(generations=-1), r"generations < 0 not understood \(-1\)\."),
+    (dict(stagnation=0), r"stagnation < 1 not understood \(0\)\."),
+    (dict(k1=1.5), r"k1 outside \[0, 1\] not understood \(1.5\)\."),
+    (dict(temperature=0), r"temperature <= 0 not understood \(0\)\."),
+    (dict(cooling=1.5), r"cooling outside \(0, 1\] not understood \(1.5\)\."),
+])
+def test_bad_parameters_name_themselves(bad, message):
+    with pytest.raises(ValueError, match=message):
         GAParams(**bad)
