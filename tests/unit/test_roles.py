@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.planning.distance import distance_matrix
+from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.planning.route import route_cost
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import ranking, tenderer_of
@@ -20,6 +21,7 @@ from tendernet.protocol.messages import (
     Capabilities,
     Confirm,
     Decline,
+    HeldContract,
     JobSpec,
     NoBid,
     Order,
@@ -236,3 +238,48 @@ def test_tenderer_transfers_keep_one_holder():
     assert t.assigned == {"j": "b"}
     t.tick(0.2, live)
     assert t.settled()
+
+
+def _bidder_with_list(**kw) -> Bidder:
+    rng = np.random.default_rng(3)
+    b = Bidder(RobotSpec("r", (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0), next_id=nid, **kw)
+    b.held = [HeldContract(order_id="o0", job=JobSpec(job_id=f"h{k}", at=tuple(rng.random(2) * 10),
+                                                      requires={"move": 1}), tenderer="t") for k in range(6)]
+    return b
+
+
+def _pool_jobs() -> list[JobSpec]:
+    rng = np.random.default_rng(4)
+    return [JobSpec(job_id=f"p{k}", at=tuple(rng.random(2) * 10), requires={"move": 1}) for k in range(10)]
+
+
+def test_bidder_pricing_budget_spent_prices_every_task_at_its_insertion():
+    spent = _bidder_with_list(pricing_budget_s=0.0, clock=lambda: 7.0)  # deadline = now: no time for the GA
+    insertion_only = _bidder_with_list(ga=GAParams(generations=0))
+    unlimited = _bidder_with_list()
+    priced = {name: b._price("o", _pool_jobs()).priced for name, b in
+              (("spent", spent), ("insertion", insertion_only), ("unlimited", unlimited))}
+    assert priced["spent"].tasks.size == 10
+    assert (priced["spent"].new_costs == priced["insertion"].new_costs).all()
+    assert (priced["spent"].bids == priced["insertion"].bids).all()
+    # without a budget the GA re-orders the top-k lists and finds cheaper ones
+    assert (priced["unlimited"].new_costs < priced["insertion"].new_costs - 1e-9).any()
+
+
+def test_bidder_pricing_budget_ample_changes_nothing():
+    roomy = _bidder_with_list(pricing_budget_s=1e9)
+    plain = _bidder_with_list()
+    a, b = roomy._price("o", _pool_jobs()).priced, plain._price("o", _pool_jobs()).priced
+    assert (a.new_costs == b.new_costs).all() and (a.orders == b.orders).all()
+
+
+@pytest.mark.parametrize(("bad", "message"), [
+    (dict(bid_deadline_s=0.0), r"bid_deadline_s <= 0 not understood \(0.0\)\."),
+    (dict(confirm_deadline_s=-1.0), r"confirm_deadline_s <= 0 not understood \(-1.0\)\."),
+    (dict(retry_idle_s=0.0), r"retry_idle_s <= 0 not understood \(0.0\)\."),
+    (dict(award_retries=0), r"award_retries < 1 not understood \(0\)\."),
+    (dict(strikes=0), r"strikes < 1 not understood \(0\)\."),
+])
+def test_bad_timing_names_itself(bad, message):
+    with pytest.raises(ValueError, match=message):
+        Timing(**bad)

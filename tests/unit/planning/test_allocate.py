@@ -4,7 +4,11 @@ import numpy as np
 import pytest
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
-from tendernet.agent.planning.allocate import allocate_improved
+from tendernet.agent.planning.allocate import (
+    allocate_contract_net,
+    allocate_improved,
+    allocate_traditional_auction,
+)
 from tendernet.agent.planning.problem import problem_from_arrays
 
 
@@ -81,9 +85,14 @@ def test_cnp_round_one_matches_section_412():
     assert holder["job08"] == "qiz02"
 
 
-def test_tasks_nobody_can_do_are_reported_unassigned():
+@pytest.mark.parametrize("allocator", ["aga-cnp", "cnp", "auction"])
+def test_tasks_nobody_can_do_are_reported_unassigned(allocator):
     prob = problem_from_arrays(np.zeros((2, 2)), np.ones((3, 2)),
                                capable_mask=np.array([[True, False, True], [True, False, False]]))
-    for alloc in (allocate_improved(prob, np.random.default_rng(0)),):
-        assert alloc.unassigned == [1]
-        assert sorted(n for r in alloc.routes for n in r) == [2, 4]
+    run = {"aga-cnp": lambda: allocate_improved(prob, np.random.default_rng(0)),
+           "cnp": lambda: allocate_contract_net(prob),
+           "auction": lambda: allocate_traditional_auction(prob)}[allocator]
+    alloc = run()
+    assert alloc.unassigned == [1]
+    assert sorted(n for r in alloc.routes for n in r) == [2, 4]
+    assert 4 in alloc.routes[0]  # task 2: only robot 0 is capable (4)

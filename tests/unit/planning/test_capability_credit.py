@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-from tendernet.agent.planning.capability import capability_matrix, capable, eligible_bidders
-from tendernet.agent.planning.credit import CreditTable, credit_bid, normalised_credit, update_credit
+from tendernet.agent.planning.capability import capability_matrix, capable, capable_one, eligible_bidders
+from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid, normalised_credit, update_credit
 
 
 def test_capability_filter_formula_4_sec41_tables():
@@ -47,3 +47,22 @@ def test_credit_table_per_robot_and_kind():
     assert t.of(2, "load") == 2.5
     assert t.of(1, "load") == 5.0  # per kind
     assert np.allclose(t.normalised(["move", "load"])[1], [0.9, 0.5])
+
+
+def test_capable_one_is_formula_4_for_one_robot_and_agrees_with_the_matrix():
+    qim = {"compute": 3, "move": 1, "crawl": 2}
+    reqs = [{"move": 1}, {"move": 1, "crawl": 1}, {"move": 1, "unloading": 1}, {}, {"crawl": 2}, {"crawl": 2.5}]
+    assert [capable_one(qim, r) for r in reqs] == [True, True, False, True, True, False]
+    b, q, _ = capability_matrix([qim], reqs)
+    assert capable(b, q)[0].tolist() == [capable_one(qim, r) for r in reqs]
+
+
+@pytest.mark.parametrize(("bad", "message"), [
+    (dict(alpha=1.5), r"credit alpha = 1.5 not understood: must be within \[0, 1\]\."),
+    (dict(beta=0.0), r"credit beta = 0.0 not understood: must be > 0\."),
+    (dict(xi=-1.0), r"credit xi = -1.0 not understood: must be >= 0\."),
+    (dict(initial=-2.0), r"credit initial = -2.0 not understood: must be >= 0\."),
+])
+def test_bad_credit_parameters_name_themselves(bad, message):
+    with pytest.raises(ValueError, match=message):
+        CreditParams(**bad)
