@@ -10,7 +10,7 @@ from tendernet.agent.planning.auction import (
     score_bids,
 )
 from tendernet.agent.planning.distance import distance_matrix
-from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.planning.ga import GAParams, GAResult
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import cheapest_insertion, route_cost
 from tendernet.agent.planning.stop import Deadline
@@ -98,18 +98,27 @@ def test_price_pool_with_a_deadline_already_past_prices_every_task_at_its_insert
         assert int(t) in pool.orders[k].tolist()
 
 
-def test_price_pool_cut_short_never_prices_above_the_insertion(rng):
-    """A deadline mid-run, with the paper's seeding (no incumbent): the better price is kept."""
-    d = distance_matrix(rng.random((14, 2)) * 10)
-    tl, tasks, params = TaskList(0, pending=np.arange(1, 9)), np.arange(9, 14), AuctionParams()
-    ticks = iter(range(100))
-    two_generations = Deadline(at=3.0, clock=lambda: float(next(ticks)))  # price_pool asks once first
-    ga = GAParams(seed_incumbent=False, neighbour_share=0.0, population=4, elite=2)
-    pool = price_pool(d, tl, tasks, np.zeros(tasks.size), rng, ga, params, stop=two_generations)
-    ins_costs, _ = _insertion_prices(d, tl, tasks, params)
-    assert (pool.new_costs <= ins_costs + 1e-12).all()
-    for k in range(tasks.size):
-        assert pool.new_costs[k] == pytest.approx(route_cost(d, 0, pool.orders[k]))
+def test_price_pool_cut_short_never_prices_above_the_insertion(rng, monkeypatch):
+    """A deadline mid-run can leave the GA behind the insertion it started from (the
+    paper's seeding omits it): under a stop, the better of the two is kept."""
+    import tendernet.agent.planning.auction as auction
+
+    def behind(dist, starts, genes, rng, params, base_costs=None, stop=None):  # a GA cut short
+        orders = genes[:, ::-1].copy()
+        costs = np.array([route_cost(dist, int(s), o) for s, o in zip(starts, orders, strict=True)])
+        return GAResult(orders, costs, 1, costs[None, :])
+
+    monkeypatch.setattr(auction, "order_tasks", behind)
+    d = distance_matrix(np.array([[0.0, 0.0]] + [[float(x), 0.0] for x in range(1, 9)] + [[4.5, 0.1], [7.5, 0.1]]))
+    tl, tasks, params = TaskList(0, pending=np.arange(1, 9)), np.array([9, 10]), AuctionParams()
+    ins_costs, ins_bids = _insertion_prices(d, tl, tasks, params)
+    never = Deadline(at=float("inf"), clock=lambda: 0.0)
+    pool = price_pool(d, tl, tasks, np.zeros(2), rng, GAParams(), params, stop=never)
+    assert pool.new_costs == pytest.approx(ins_costs, abs=0, rel=0)
+    assert pool.bids == pytest.approx(ins_bids, abs=0, rel=0)
+    # without a stop the GA's (full) result is the price, as in the paper's procedure
+    unbounded = price_pool(d, tl, tasks, np.zeros(2), rng, GAParams(), params)
+    assert (unbounded.new_costs > ins_costs).all()
 
 
 def test_price_pool_takes_the_robot_list_state(rng):
