@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 from tendernet.agent.planning.ga import GAParams, order_tasks
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import cheapest_insertion, insert_at
@@ -38,7 +39,8 @@ class AuctionParams:
             raise ValueError(f"price_top_k < 1 not understood ({self.price_top_k}).")
 
 
-def bid_value(new_cost, old_cost, n_after, credit_norm, params: AuctionParams):
+def bid_value(new_cost: ArrayLike, old_cost: ArrayLike, n_after: ArrayLike, credit_norm: ArrayLike,
+              params: AuctionParams) -> np.ndarray:
     """Formula (14): [alpha * C(S+t)/n + beta * (C(S+t) - C(S))] * (1 - gamma * CrV*)."""
     new_cost = np.asarray(new_cost, dtype=np.float64)
     pressure = params.pressure_weight * new_cost / n_after
@@ -49,12 +51,12 @@ def bid_value(new_cost, old_cost, n_after, credit_norm, params: AuctionParams):
     return (pressure + extra) * trust
 
 
-def makespan_increment(new_time, fleet_makespan):
+def makespan_increment(new_time: ArrayLike, fleet_makespan: float) -> np.ndarray:
     """Formula (16): f_t = D(r_i, S_i + t_k) - D(r, S) if positive, else 0."""
     return np.maximum(np.asarray(new_time, dtype=np.float64) - fleet_makespan, 0.0)
 
 
-def score(bid, increment, params: AuctionParams):
+def score(bid: ArrayLike, increment: ArrayLike, params: AuctionParams) -> np.ndarray:
     """Formula (17): Core_i = v * Bid_i + (1 - v) * f_t; the lowest score wins."""
     return params.score_weight * np.asarray(bid) + (1.0 - params.score_weight) * np.asarray(increment)
 

@@ -40,7 +40,7 @@ def normalised_credit(credit: np.ndarray | float, beta: float) -> np.ndarray | f
     return np.asarray(credit, dtype=np.float64) / beta
 
 
-def credit_bid(travel_cost: np.ndarray | float, credit: np.ndarray | float, alpha: float, beta: float):
+def credit_bid(travel_cost: np.ndarray | float, credit: np.ndarray | float, alpha: float, beta: float) -> np.ndarray:
     """Formula (6): Bid(i, j) = C(t_j) * (1 - alpha * CrV(i, j) / beta); lowest bid wins."""
     return np.asarray(travel_cost, dtype=np.float64) * (1.0 - alpha * normalised_credit(credit, beta))
 

@@ -101,7 +101,7 @@ class GAParams:
         return replace(self, population=population, elite=max(1, population // 2))
 
 
-def _local_distances(dist: np.ndarray, starts: np.ndarray, genes: np.ndarray):
+def _local_distances(dist: np.ndarray, starts: np.ndarray, genes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Start->gene (B, L) and gene->gene (B, L, L) distances for each batch row."""
     sd = dist[starts[:, None], genes]
     ld = dist[genes[:, :, None], genes[:, None, :]]
@@ -132,7 +132,7 @@ def _nearest_neighbour(sd: np.ndarray, ld: np.ndarray) -> np.ndarray:
     return order
 
 
-def _cut_points(rng: np.random.Generator, n_rows: int, length: int):
+def _cut_points(rng: np.random.Generator, n_rows: int, length: int) -> tuple[np.ndarray, np.ndarray]:
     a = rng.integers(0, length, n_rows)
     b = rng.integers(0, length, n_rows)
     return np.minimum(a, b)[:, None], np.maximum(a, b)[:, None] + 1  # segment [i, j), len >= 1
