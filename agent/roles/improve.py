@@ -10,10 +10,11 @@ move; a fleet whose robots hold other orders' jobs too is left as it is.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
-from tendernet.agent.costs import CostFn, travel_costs
 from tendernet.agent.planning.capability import capable_one
-from tendernet.agent.planning.distance import Metric
+from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import problem_from_arrays
 from tendernet.agent.planning.route import route_cost
@@ -25,11 +26,11 @@ Transfer = tuple[str, str, str]  # (job, from robot, to robot)
 def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
                    metric: Metric, rng: np.random.Generator, min_gain: float = 1e-3,
                    rounds: int | None = None,
-                   cost_fn: CostFn | None = None) -> list[Transfer]:
+                   cost_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Transfer]:
     """Transfers (job, from, to) that shorten the fleet's open lists of ``order_id`` by > ``min_gain``.
 
-    Travel costs come from ``cost_fn``, the bidders' own (:func:`tendernet.agent.costs.travel_costs`);
-    None = ``travel_costs(metric)``.  Empty when there is nothing safe to move.
+    Travel costs come from ``cost_fn``, the bidders' own (the agent builds it with
+    ``tendernet.agent.costs.travel_costs``); None = the fleet's metric.  Empty when there is nothing safe to move.
     """
     robots = sorted(r for r in contracts if r in caps)
     if len(robots) < 2:
@@ -45,7 +46,9 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     starts = np.array([caps[r].position for r in robots], dtype=np.float64)
     points = np.array([j.at for j in jobs], dtype=np.float64)
     mask = np.array([[capable_one(caps[r].capabilities, j.requires) for j in jobs] for r in robots])
-    costs = travel_costs(metric) if cost_fn is None else cost_fn  # the same costs the bidders price with
+    def costs(points: np.ndarray) -> np.ndarray:  # the same travel costs the bidders price with
+        return distance_matrix(points, metric=metric) if cost_fn is None else cost_fn(points)
+
     prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask,
                                dist=costs(np.vstack([starts, points])))
     node_of = {j.job_id: n + k for k, j in enumerate(jobs)}

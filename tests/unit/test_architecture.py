@@ -94,7 +94,6 @@ def test_the_scan_sees_every_package():
     assert len(EDGES) > 200  # a scan that found nothing would pass every rule
 
 
-@pytest.mark.xfail(strict=True, reason="planning still adapts instances and reads layouts (lands with h1)")
 def test_planning_is_pure():
     assert _violations(("tendernet.agent.planning",), ("tendernet.agent.planning",)) == []
 
@@ -124,7 +123,6 @@ def test_roles_import_planning_protocol_and_the_driver_base():
     assert _violations(("tendernet.agent.roles",), allowed) == []
 
 
-@pytest.mark.xfail(strict=True, reason="the bidder and the planner build roadmaps themselves (lands with h1)")
 def test_the_agent_uses_the_twin_only_through_the_cost_seam_and_the_cli():
     geometry = ("tendernet.sim2d.layout", "tendernet.sim2d.roadmap")
     wrong = [str(e) for e in EDGES if _in(e.module, "tendernet.agent") and _in(e.target, "tendernet.sim2d")
