@@ -31,6 +31,7 @@ is the twin when a ``[twin]`` endpoint is set, else none.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -114,6 +115,17 @@ class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
                             f"(robots: {', '.join(r.id for r in self.robots)})")
 
 
+_UNKNOWN = re.compile(r"^Object contains unknown field `([^`]+)`(?: - at `([^`]+)`)?$")
+
+
+def _key_path(message: str) -> str:
+    """msgspec names the object holding an unknown key; name the key itself (``$.robots[0].speeed``)."""
+    m = _UNKNOWN.match(message)
+    if m is None:
+        return message
+    return f"unknown key `{m.group(1)}` - at `{m.group(2) or '$'}.{m.group(1)}`"
+
+
 def load_fleet(path: str | Path) -> FleetConfig:
     """Read a fleet file; :class:`FleetError` names the file and the path of a fault."""
     path = Path(path)
@@ -127,7 +139,7 @@ def load_fleet(path: str | Path) -> FleetConfig:
         else:
             cfg = msgspec.toml.decode(data, type=FleetConfig)
     except msgspec.DecodeError as exc:
-        raise FleetError(f"{path}: {exc}") from None
+        raise FleetError(f"{path}: {_key_path(str(exc))}") from None
     except RecursionError:
         raise FleetError(f"{path}: nested too deeply to be a fleet file") from None
     seen: set[str] = set()

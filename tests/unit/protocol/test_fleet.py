@@ -76,21 +76,14 @@ UNKNOWN = [
     (BASE.replace("start = [0.0, 0.0]", "start = [0.0, 0.0]\nspeeed = 2.0"), "$.robots[0]", "speeed"),
     (BASE + SECOND.replace("start = [1.0, 0.0]", "start = [1.0, 0.0]\nspeeed = 2.0"), "$.robots[1]", "speeed"),
     (BASE + "[timing]\nbid_deadline = 1.0\n", "$.timing", "bid_deadline"),
-    ("colour = 1\n" + BASE, "", "colour"),  # top level: msgspec names no path
+    ("colour = 1\n" + BASE, "$", "colour"),  # top level
 ]
 
 
 @pytest.mark.parametrize(("text", "where", "key"), UNKNOWN, ids=["robot0", "robot1", "timing", "top"])
-def test_an_unknown_key_is_named_with_the_object_it_is_in(tmp_path, text, where, key):
+def test_an_unknown_key_names_its_own_path(tmp_path, text, where, key):
     msg = fails(write(tmp_path, text))
-    assert f"unknown field `{key}`" in msg and (not where or f"at `{where}`" in msg), msg
-
-
-@pytest.mark.xfail(strict=True, reason="protocol/fleet.py passes msgspec's message on: 'unknown field `speeed` - "
-                   "at `$.robots[0]`', not the key's own path `$.robots[0].speeed` (the brief's contract)")
-def test_an_unknown_key_names_its_own_path(tmp_path):
-    msg = fails(write(tmp_path, UNKNOWN[0][0]))
-    assert "`$.robots[0].speeed`" in msg, msg
+    assert f"unknown key `{key}` - at `{where}.{key}`" in msg, msg
 
 
 def test_a_duplicate_robot_is_named(tmp_path):
