@@ -60,6 +60,9 @@ class Capabilities(Msg, frozen=True, tag="caps"):
     capabilities: Annotated[dict[Id, NonNegative], msgspec.Meta(max_length=64)]
     speed: Annotated[float, msgspec.Meta(gt=0, le=100)]
     position: tuple[Finite, Finite]
+    # the robots whose liveliness tokens this one sees (itself included), so that a feeder
+    # can wait until every peer sees every peer before the first order (bounded, like all input)
+    sees: Annotated[list[Id], msgspec.Meta(max_length=1024)] = []
 
 
 # --- orders and tenders ---------------------------------------------------------------

@@ -19,17 +19,15 @@ from pathlib import Path
 import numpy as np
 from tendernet.agent.catalog import random_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
-from tendernet.agent.runtime.negotiate import (
-    Fleet,
-    Observer,
-    allocate_wave,
-    fleet_for,
-    free_ports,
-    jobs_of,
-    plan_from_contracts,
-)
+from tendernet.agent.runtime.feeder import FleetClient, jobs_of, plan_from_contracts
+from tendernet.agent.runtime.procs import Fleet, fleet_for, free_ports
 from tendernet.protocol.fleet import TimingSettings
-from tendernet.protocol.messages import Order
+
+# A 200-task pool priced by 10 GA bidders on a loaded 2-core box needs more than the
+# loopback default's half second per round.
+BENCH_TIMING = TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5, award_retries=4)
+READY_S = 60.0  # 30 peers take 2-3 s to see each other (ZENOH.md); generous on a loaded box
+ALLOCATE_S = 180.0
 
 _STATS_ORDER = re.compile(r"STATS order=\S+ awards=(\d+) rounds=(\d+) messages=(\d+) "
                           r"latency_p50=([\d.]+) latency_p99=([\d.]+)")
@@ -65,10 +63,9 @@ class FleetBench:
 def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float = 0.0,
                 keep_logs: Path | None = None) -> FleetBench:
     inst = random_instance(robots, tasks, seed)
-    timing = TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5, award_retries=4)
     with tempfile.TemporaryDirectory(prefix="tendernet-bench-") as tmp:
         workdir = Path(tmp)
-        config = fleet_for(inst, f"bench{seed}", free_ports(robots), timing)
+        config = fleet_for(inst, f"bench{seed}", free_ports(robots), BENCH_TIMING)
         fleet = Fleet(config, workdir, drop=drop, seed=seed)
         peak: dict[int, float] = {}
         done = threading.Event()
@@ -83,15 +80,13 @@ def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float =
             fleet.start()
             sampler = threading.Thread(target=sample, daemon=True)
             sampler.start()
-            with Observer(config) as obs:
-                obs.wait_for({r.id for r in inst.robots}, timeout_s=60.0, fleet=fleet)
-                time.sleep(1.0)
-                jobs = jobs_of(inst, 0)
-                order = Order(sender="feeder", msg_id=obs.next_id(), order_id="bench", jobs=jobs)
+            with FleetClient(config, supervisor=fleet) as client:
+                client.wait_ready(timeout_s=READY_S)
+                order = client.order("bench", jobs_of(inst, 0))
                 t0 = time.monotonic()
-                contracts = allocate_wave(obs, order, {j.job_id for j in jobs}, 180.0, fleet)
+                contracts = client.wait_allocated(order, ALLOCATE_S)
                 allocate_s = time.monotonic() - t0
-                plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp", seed, allocate_s)
+                plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp", seed, allocate_s, order_ids={"bench"})
         finally:
             done.set()
             fleet.stop(timeout_s=10.0)

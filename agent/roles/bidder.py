@@ -56,6 +56,11 @@ class _Pool:
     order: list[str]  # job ids in node order
 
 
+# Completed contracts kept (and sent in every Contracts answer), newest last: a long-lived
+# robot must not grow without bound; feeders only wait for the orders of the moment.
+COMPLETED_KEPT = 1000
+
+
 @dataclass
 class Bidder:
     robot: RobotSpec
@@ -70,7 +75,7 @@ class Bidder:
     on_change: Callable[[list[HeldContract]], None] = field(default=lambda held: None)
     cost_fn: Callable[[np.ndarray], np.ndarray] | None = None  # travel costs (e.g. around shelves)
     held: list[HeldContract] = field(default_factory=list)
-    completed: list[HeldContract] = field(default_factory=list)  # done, in the order they were done
+    completed: list[HeldContract] = field(default_factory=list)  # done, in order; the last COMPLETED_KEPT
     executing: int = 0  # 1 while the first held job is being executed (stays first)
     version: int = 0
     _pools: dict[str, _Pool] = field(default_factory=dict)
@@ -247,6 +252,7 @@ class Bidder:
         if self._take(contract):
             self.completed.append(HeldContract(order_id=contract.order_id, job=contract.job,
                                                tenderer=contract.tenderer, done=True))
+            del self.completed[:-COMPLETED_KEPT]
         self.robot.start = tuple(contract.job.at)
         self.executing = 0
         self._changed()

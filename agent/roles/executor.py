@@ -22,6 +22,9 @@ from tendernet.agent.roles.send import Send
 from tendernet.protocol.messages import HeldContract, Progress, Result
 
 ARM_ACTION = {"pick": "pick", "load": "pick", "place": "place", "unload": "place"}
+# A command with no word back is sent again (same id) after this long: a lost command or
+# completion costs at most this much, and a driver runs each id once, so repeats are free.
+RESEND_S = 2.0
 
 
 @dataclass
@@ -33,7 +36,7 @@ class _Running:
 
 
 class Executor:
-    def __init__(self, bidder: Bidder, driver: Driver, next_id: Callable[[], str], resend_s: float = 2.0,
+    def __init__(self, bidder: Bidder, driver: Driver, next_id: Callable[[], str], resend_s: float = RESEND_S,
                  wake: Callable[[], None] = lambda: None) -> None:
         self.bidder, self.driver, self.next_id, self.resend_s = bidder, driver, next_id, resend_s
         self.completions: queue.SimpleQueue[Completion] = queue.SimpleQueue()

@@ -43,6 +43,9 @@ from tendernet.protocol.messages import (
 )
 
 Phase = Literal["idle", "collecting", "awarding", "done"]
+# After an order's last change its state is repeated this much longer: enough for a
+# restarted or partitioned bidder (lease 2 s) to hear the truth and drop stale contracts.
+STATE_QUIET_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -211,7 +214,7 @@ class OrderTender:
 
     # --- what arrives ---------------------------------------------------------------------
 
-    def state_worth_repeating(self, now: float, quiet_s: float = 10.0) -> bool:
+    def state_worth_repeating(self, now: float, quiet_s: float = STATE_QUIET_S) -> bool:
         """Repeat the state while the order is open and for ``quiet_s`` after its last change."""
         return not self.allocated() or now - self.changed_at < quiet_s
 

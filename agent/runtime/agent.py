@@ -2,8 +2,25 @@
 
 A single thread runs everything: Zenoh callbacks enqueue events, :meth:`Agent.step`
 takes them off, hands them to the pure roles and sends what the roles return.  Nothing
-that arrives can raise into this loop: an undecodable or invalid message is counted and
-logged once per sender and kind.
+can raise out of this loop: an undecodable or invalid message is counted and logged
+once per sender and kind, and every other thing the loop runs (timers, the
+improvement step, a take-over, the executor, query replies, membership) is guarded
+the same way: a failure is counted in :attr:`Agent.faults` and logged once per kind,
+with its traceback, and the robot goes on.
+
+The loop never blocks on the network: the contract lists an improvement step or a
+take-over needs are asked for with :meth:`Bus.query_async`; the replies come back as
+events tagged with the query, and the work continues when the last one (``reply_done``)
+arrives or the query's own deadline passes.
+
+Finished orders are forgotten after a retention period (:data:`FINISHED_RETENTION_S`,
+:data:`ORDER_RETENTION_S`), and only the last :data:`~tendernet.agent.roles.bidder.COMPLETED_KEPT`
+completed contracts are kept, so a long-lived fleet does not grow without bound.
+
+Testability seam: ``Agent(..., clock=...)`` is the only source of time of
+:meth:`Agent.step`, and ``Agent.open(bus=..., driver=...)`` takes an already open bus
+(anything with the :class:`~tendernet.protocol.bus.Bus` methods) and a driver instead of
+opening a Zenoh session and building the fleet file's driver.
 """
 
 from __future__ import annotations
@@ -13,10 +30,14 @@ import logging
 import queue
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+from tendernet.agent.drivers.base import Driver
+from tendernet.agent.drivers.factory import make_driver
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
@@ -54,29 +75,48 @@ from tendernet.protocol.messages import (
 log = logging.getLogger("tendernet.agent")
 
 
-def query_contracts(bus: Bus, fleet: str, live: set[str]) -> dict[str, Contracts]:
-    """robot -> its contract list, from the contracts queryables of the live robots."""
-    out: dict[str, Contracts] = {}
-    for raw in bus.query(keys.contracts_all(fleet), timeout_s=1.0):
-        try:
-            msg = decode(raw)
-        except WireError:
-            continue
-        if isinstance(msg, Contracts) and msg.robot in live:
-            out[msg.robot] = msg
-    return out
+# A contracts query waits this long for the last live robot: loopback answers in
+# milliseconds, a frozen peer is only noticed after the lease; the query is asynchronous,
+# so the loop goes on answering calls for bids meanwhile.
+QUERY_TIMEOUT_S = 1.0
+QUERY_GRACE_S = 0.5  # a query with no "reply_done" this long after its timeout ends with what it has
+STEP_TIMEOUT_S = 0.02  # a step waits this long for the first event: timers run at >= 50 Hz when idle
+# Events handled per step before the timers run: a flood of messages cannot starve the
+# tenderers' deadlines (bid 0.5 s, confirm 0.3 s on loopback), and 500 decode in ~10 ms.
+MAX_EVENTS_PER_STEP = 500
+STATE_EVERY_S = 1.0  # how often a tenderer repeats its orders' state (it heals lost cancels and news)
+# A tendered order whose jobs are all done is forgotten this long after: late repeats of
+# its results and the bidders' last state questions are over by then.
+FINISHED_RETENTION_S = 60.0
+# A robot that is not an order's tenderer and holds nothing open of it forgets the order
+# this long after it last heard of it (it only needed it for a take-over).
+ORDER_RETENTION_S = 600.0
+PRUNE_EVERY_S = 1.0  # how often the retention rules are applied
+MAX_FORGOTTEN = 10_000  # ids of forgotten orders remembered, so a late repeat of an Order is not tendered again
+MAX_SEES = 1024  # Capabilities.sees is bounded on the wire (protocol/messages.py)
+
+Purpose = Literal["improve", "take_over"]
+
+
+@dataclass
+class _PendingQuery:
+    """A contracts query in flight: what it is for, until when, and what has come back."""
+
+    purpose: Purpose
+    order_id: str
+    deadline: float
+    replies: dict[str, Contracts] = field(default_factory=dict)
 
 
 @dataclass
 class Agent:
-    STATE_EVERY_S = 1.0  # how often a tenderer repeats its orders' state
-
     fleet: FleetConfig
     robot_id: str
     journal_path: Path | None = None
     drop: float = 0.0
     seed: int = 0
     extra_connect: list[str] = field(default_factory=list)
+    clock: Callable[[], float] = time.monotonic  # the only time source of step() and its timers
 
     def __post_init__(self) -> None:
         me = self.fleet.robot(self.robot_id)
@@ -105,48 +145,67 @@ class Agent:
         self.caps: dict[str, Capabilities] = {}
         self.orders: dict[str, Order] = {}
         self.claimed_by: dict[str, str] = {}  # order -> the tenderer this peer believes in
-        self.awarded_seen: dict[str, set[str]] = {}
         self.tenders: dict[str, OrderTender] = {}
-        self.bad: Counter[tuple[str, str]] = Counter()
+        self.bad: Counter[tuple[str, str]] = Counter()  # undecodable or failing messages, per (sender, kind)
+        self.faults: Counter[str] = Counter()  # failures of the loop's own work, per kind (see _guard)
+        self._queries: dict[str, _PendingQuery] = {}  # tag -> contracts query in flight
+        self._query_n = 0
+        self._heard: dict[str, float] = {}  # order -> when this robot last heard of it
+        self._finished_since: dict[str, float] = {}  # tendered order -> since when all its jobs are done
+        self._forgotten: dict[str, None] = {}  # pruned order ids, oldest first (bounded)
+        self._next_prune = 0.0
+        self._own_bus = False
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
         self._next_state = 0.0
         self._snapshot: tuple = ()
         self.executor: Executor | None = None
-        self.bus: Bus | None = None
+        self.bus: Bus | None = None  # or any object with the Bus methods (Agent.open(bus=...))
 
     # --- wiring -----------------------------------------------------------------------
 
-    def open(self) -> Bus:
+    def open(self, bus: Bus | None = None, driver: Driver | None = None) -> Bus:
+        """Join the fleet: declare keys, the contracts queryable, the token; build the executor.
+
+        ``bus``: an open bus to use (this agent will not close it) instead of opening a
+        Zenoh session; ``driver``: the driver to execute with instead of the fleet file's.
+        """
         others = [r.listen for r in self.fleet.robots if r.id != self.me.id]
         if self.fleet.twin.listen is not None:
             others.append(self.fleet.twin.listen)
-        cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
-                          self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
-        tr = Bus(cfg, drop=self.drop, seed=self.seed).__enter__()
-        self.bus = tr
+        if bus is None:
+            cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
+                              self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
+            bus = Bus(cfg, drop=self.drop, seed=self.seed).open()
+            self._own_bus = True
+        self.bus = bus
         f, me = self.fleet.name, self.me.id
-        for key in (keys.inbox(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
-            tr.subscribe(key)
-        tr.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
-        tr.declare_token(keys.alive(f, me))
-        tr.watch_liveliness(keys.alive_all(f))
-        if self.fleet.twin.listen is not None:  # execute the list in the twin
-            from tendernet.agent.drivers.twin import TwinDriver
-
-            self.executor = Executor(self.bidder, TwinDriver(tr, f, me), self.next_id,
-                                     wake=lambda: tr.events.put_nowait(BusEvent("wake", "")))
+        try:
+            for key in (keys.inbox(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
+                bus.subscribe(key)
+            bus.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
+            bus.declare_token(keys.alive(f, me))
+            bus.watch_liveliness(keys.alive_all(f))
+            if driver is None:
+                driver = make_driver(self.fleet.driver_of(me), bus, self.fleet, self.me)
+            if driver is not None:  # execute the list (else: plan, hold contracts, never move)
+                self.executor = Executor(self.bidder, driver, self.next_id, wake=bus.wake)
+        except BaseException:
+            self.close()  # a session left open hangs the process at exit (ZENOH.md pitfall 1)
+            raise
         self.live.add(me)
         self.caps[me] = self._my_caps()
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
                  me, f, self.me.listen, len(others), len(self.bidder.held))
-        return tr
+        return bus
 
     def close(self) -> None:
         if self.bus is not None:
             self.report()
-            self.bus.close()
+            if self._own_bus:
+                self.bus.close()
             self.bus = None
+            self._own_bus = False
 
     def report(self) -> None:
         """One summary line per tendered order and one for the transport (read by the benchmarks)."""
@@ -156,13 +215,14 @@ class Agent:
                      order_id, t.awards, t.round, t.messages_out, np.percentile(lat, 50), np.percentile(lat, 99))
         if self.bus is not None:
             bad = sum(self.bad.values())
-            log.info("STATS transport sent=%d dropped=%d bad_in=%d", self.bus.sent, self.bus.dropped, bad)
+            log.info("STATS transport sent=%d dropped=%d bad_in=%d faults=%d", getattr(self.bus, "sent", 0),
+                     getattr(self.bus, "dropped", 0), bad, sum(self.faults.values()))
 
     def _my_caps(self) -> Capabilities:
         # position: where this robot's open list starts (it moves as contracts complete)
         return Capabilities(sender=self.me.id, msg_id=self.next_id(), robot=self.me.id,
                             capabilities=dict(self.me.capabilities), speed=self.me.speed,
-                            position=tuple(self.bidder.robot.start))
+                            position=tuple(self.bidder.robot.start), sees=sorted(self.live)[:MAX_SEES])
 
     def _send(self, out: list[Send]) -> None:
         assert self.bus is not None
@@ -173,55 +233,91 @@ class Agent:
 
     # --- the loop -----------------------------------------------------------------------
 
-    def step(self, timeout: float = 0.02) -> None:
-        """Handle what arrived (up to a bounded batch), then advance every timer."""
+    def _guard(self, kind: str, fn: Callable[..., object], *args: object) -> object:
+        """Run ``fn(*args)``; a failure is counted in :attr:`faults` and logged once per kind."""
+        try:
+            return fn(*args)
+        except Exception:
+            self.faults[kind] += 1
+            if self.faults[kind] == 1:
+                log.exception("%s failed (counted, logged once; the robot goes on)", kind)
+            return None
+
+    def _announce(self) -> None:
         assert self.bus is not None
-        now = time.monotonic()
+        self.caps[self.me.id] = self._my_caps()
+        self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self.caps[self.me.id]))
+
+    def step(self, timeout: float = STEP_TIMEOUT_S) -> None:
+        """Handle what arrived (up to a bounded batch), then advance every timer.
+
+        Time is read only through :attr:`clock`.
+        """
+        assert self.bus is not None
+        now = self.clock()
         if now >= self._next_announce:
-            self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self._my_caps()))
             self._next_announce = now + self.fleet.timing.announce_s
+            self._guard("announce", self._announce)
         try:
             event = self.bus.events.get(timeout=timeout)
         except queue.Empty:
             event = None
         handled = 0
-        while event is not None and handled < 500:
-            self._on_event(event, time.monotonic())
+        while event is not None and handled < MAX_EVENTS_PER_STEP:
+            self._on_event(event, self.clock())
             handled += 1
             try:
                 event = self.bus.events.get_nowait()
             except queue.Empty:
                 event = None
-        now = time.monotonic()
+        now = self.clock()
+        for tag, q in list(self._queries.items()):
+            if now >= q.deadline:  # no "reply_done": finish with what came back
+                del self._queries[tag]
+                self._guard(f"query.{q.purpose}", self._finish_query, q, now)
         if self.executor is not None:
-            before = self.bidder.version
-            self._send(self.executor.tick(now))
-            if self.bidder.version != before:
-                self.caps[self.me.id] = self._my_caps()
-                self._next_announce = 0.0  # the tenderers should price from where we are now
+            self._guard("executor.tick", self._tick_executor, now)
         live_caps = {r: c for r, c in self.caps.items() if r in self.live}
         publish_state = now >= self._next_state
         if publish_state:
-            self._next_state = now + self.STATE_EVERY_S
-        for order_id, tender in self.tenders.items():
-            self._send(tender.tick(now, live_caps, self.caps))
-            if tender.wants_improvement():
-                self._improve(order_id, tender, live_caps, now)
-            if publish_state and tender.state_worth_repeating(now):
-                self._send([Send("news", order_id, tender.state())])
+            self._next_state = now + STATE_EVERY_S
+        for order_id, tender in list(self.tenders.items()):
+            self._guard("tender.tick", self._tick_tender, order_id, tender, live_caps, now, publish_state)
+        if now >= self._next_prune:
+            self._next_prune = now + PRUNE_EVERY_S
+            self._guard("prune", self._prune, now)
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
                     self.bidder.executing)
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
             self._contracts_bytes = encode(self.bidder.contracts(sorted(self.tenders)))
 
+    def _tick_executor(self, now: float) -> None:
+        assert self.executor is not None
+        before = self.bidder.version
+        self._send(self.executor.tick(now))
+        if self.bidder.version != before:
+            self.caps[self.me.id] = self._my_caps()
+            self._next_announce = 0.0  # the tenderers should price from where we are now
+
+    def _tick_tender(self, order_id: str, tender: OrderTender, live_caps: dict[str, Capabilities], now: float,
+                     publish_state: bool) -> None:
+        self._send(tender.tick(now, live_caps, self.caps))
+        if tender.wants_improvement() and not self._querying("improve", order_id):
+            self._guard("improve", self._start_query, "improve", order_id, now)
+        if publish_state and tender.state_worth_repeating(now):
+            self._send([Send("news", order_id, tender.state())])
+
     def _on_event(self, event: BusEvent, now: float) -> None:
-        if event.kind == "wake":  # a driver completion: the executor picks it up below
+        if event.kind == "wake":  # a driver completion: the executor picks it up in step()
             return
         if event.kind in ("alive", "gone"):
             robot = keys.robot_of(event.key)
             if robot is not None:
-                self._membership(robot, event.kind == "alive", now)
+                self._guard("membership", self._membership, robot, event.kind == "alive", now)
+            return
+        if event.kind in ("reply", "reply_done"):
+            self._guard("query.reply", self._on_reply, event, now)
             return
         try:
             msg = decode(event.payload)
@@ -241,13 +337,14 @@ class Agent:
         if alive:
             if robot not in self.live:
                 self.live.add(robot)
-                self._next_announce = 0.0  # let the newcomer learn our capabilities
+                self._next_announce = 0.0  # let the newcomer learn our capabilities (and feeders what we see)
                 for tender in self.tenders.values():  # and the truth about our orders: a
                     tender.changed_at = now  # restarted robot drops what is no longer its own
             return
         if robot == self.me.id or robot not in self.live:
             return
         self.live.discard(robot)
+        self._next_announce = 0.0  # what we see changed: say so at once
         log.info("robot %s left", robot)
         for tender in self.tenders.values():
             tender.on_robot_lost(robot, now)
@@ -255,48 +352,121 @@ class Agent:
             if owner == robot:
                 self._maybe_take_over(order_id, now)
 
+    # --- contract queries (never blocking the loop) ---------------------------------------
+
+    def _querying(self, purpose: Purpose, order_id: str) -> bool:
+        return any(q.purpose == purpose and q.order_id == order_id for q in self._queries.values())
+
+    def _start_query(self, purpose: Purpose, order_id: str, now: float) -> None:
+        """Ask every robot for its contract list; :meth:`_finish_query` continues when they answered."""
+        assert self.bus is not None
+        self._query_n += 1
+        tag = f"{purpose}/{order_id}/{self._query_n}"
+        # recorded first: if the query cannot even be sent, its deadline still ends it
+        self._queries[tag] = _PendingQuery(purpose, order_id, now + QUERY_TIMEOUT_S + QUERY_GRACE_S)
+        self.bus.query_async(keys.contracts_all(self.fleet.name), tag, QUERY_TIMEOUT_S)
+
+    def _on_reply(self, event: BusEvent, now: float) -> None:
+        q = self._queries.get(event.tag)
+        if q is None:
+            return  # late: that query already ended
+        if event.kind == "reply_done":
+            del self._queries[event.tag]
+            self._guard(f"query.{q.purpose}", self._finish_query, q, now)
+            return
+        try:
+            msg = decode(event.payload)
+        except WireError:
+            kind, sender = kind_of(event.payload)
+            self.bad[(sender, kind)] += 1
+            return
+        if isinstance(msg, Contracts) and msg.robot in self.live and msg.robot != self.me.id:
+            q.replies[msg.robot] = msg
+
+    def _finish_query(self, q: _PendingQuery, now: float) -> None:
+        lists = dict(q.replies)
+        lists[self.me.id] = self.bidder.contracts()  # our own list, as it is now
+        if q.purpose == "improve":
+            self._improve(q.order_id, lists, now)
+        else:
+            self._take_over(q.order_id, lists, now)
+
     def _maybe_take_over(self, order_id: str, now: float) -> None:
-        order = self.orders[order_id]
+        order = self.orders.get(order_id)
+        if order is None:
+            return
         new = tenderer_of(order_id, self.live)
         self.claimed_by[order_id] = new or ""
-        if new != self.me.id or order_id in self.tenders:
+        if new != self.me.id or order_id in self.tenders or self._querying("take_over", order_id):
             return
-        held = self._collect_contracts(order_id)
-        log.info("taking over order %s (%d jobs held by live robots)", order_id,
-                 sum(1 for j in order.jobs if j.job_id in held))
-        self.tenders[order_id] = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
-                                                      credit_xi=self.fleet.credit.xi,
-                                                      credit_beta=self.fleet.credit.beta,
-                                                      credit_initial=self.fleet.credit.initial)
+        self._start_query("take_over", order_id, now)
 
-    def _improve(self, order_id: str, tender: OrderTender, live_caps: dict[str, Capabilities], now: float) -> None:
-        """The improvement step for an allocated order: transfers between robots (roles/improve.py)."""
-        assert self.bus is not None
-        lists = query_contracts(self.bus, self.fleet.name, self.live)
-        lists[self.me.id] = self.bidder.contracts()
-        if set(lists) < set(live_caps):  # somebody did not answer: leave the plan as it is
-            tender.start_transfers([], now)
-            return
-        t0 = time.monotonic()
-        transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng,
-                                   cost_fn=self.cost_fn)
-        log.info("order %s: improvement step proposes %d transfers (%.2f s)", order_id, len(transfers),
-                 time.monotonic() - t0)
-        tender.start_transfers(transfers, time.monotonic())
-
-    def _collect_contracts(self, order_id: str) -> dict[str, str]:
-        """job -> robot for one order, from every live robot's contracts queryable and our list."""
-        assert self.bus is not None
-        lists = query_contracts(self.bus, self.fleet.name, self.live)
-        lists[self.me.id] = self.bidder.contracts()
+    def _take_over(self, order_id: str, lists: dict[str, Contracts], now: float) -> None:
+        order = self.orders.get(order_id)
+        if order is None or self.claimed_by.get(order_id) != self.me.id or order_id in self.tenders:
+            return  # membership changed again while the lists were on their way
         held: dict[str, str] = {}
+        done: set[str] = set()
         for robot, msg in sorted(lists.items()):
             for h in msg.contracts:
                 if h.order_id == order_id:
                     held.setdefault(h.job.job_id, robot)
-        return held
+                    if h.done:
+                        done.add(h.job.job_id)
+        log.info("taking over order %s (%d jobs held by live robots, %d done)", order_id,
+                 sum(1 for j in order.jobs if j.job_id in held), len(done))
+        tender = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
+                                       credit_xi=self.fleet.credit.xi, credit_beta=self.fleet.credit.beta,
+                                       credit_initial=self.fleet.credit.initial)
+        tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
+        self.tenders[order_id] = tender
+
+    def _improve(self, order_id: str, lists: dict[str, Contracts], now: float) -> None:
+        """The improvement step for an allocated order: transfers between robots (roles/improve.py)."""
+        tender = self.tenders.get(order_id)
+        if tender is None or not tender.wants_improvement():
+            return  # the order changed while the lists were on their way; the next step asks again
+        live_caps = {r: c for r, c in self.caps.items() if r in self.live}
+        if set(lists) < set(live_caps):  # somebody did not answer: leave the plan as it is
+            tender.start_transfers([], now)
+            return
+        t0 = self.clock()
+        transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng,
+                                   cost_fn=self.cost_fn)
+        log.info("order %s: improvement step proposes %d transfers (%.2f s)", order_id, len(transfers),
+                 self.clock() - t0)
+        tender.start_transfers(transfers, self.clock())
+
+    # --- retention ------------------------------------------------------------------------
+
+    def _prune(self, now: float) -> None:
+        """Forget finished orders (see :data:`FINISHED_RETENTION_S` and :data:`ORDER_RETENTION_S`)."""
+        open_orders = {h.order_id for h in self.bidder.held}
+        for order_id in list(self.orders):
+            tender = self.tenders.get(order_id)
+            if tender is not None:
+                finished = tender.settled() and set(tender.assigned) <= tender.completed \
+                    and not self._querying("improve", order_id)
+                if not finished:
+                    self._finished_since.pop(order_id, None)
+                elif now - self._finished_since.setdefault(order_id, now) >= FINISHED_RETENTION_S:
+                    self._forget(order_id)
+            elif order_id not in open_orders and now - self._heard.get(order_id, now) >= ORDER_RETENTION_S \
+                    and not self._querying("take_over", order_id):
+                self._forget(order_id)
+
+    def _forget(self, order_id: str) -> None:
+        log.info("forgetting finished order %s", order_id)
+        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since):
+            table.pop(order_id, None)  # type: ignore[attr-defined]
+        self._forgotten[order_id] = None
+        while len(self._forgotten) > MAX_FORGOTTEN:
+            del self._forgotten[next(iter(self._forgotten))]
 
     def _dispatch(self, msg: Msg, now: float) -> None:
+        order_id = getattr(msg, "order_id", None)
+        if order_id is not None and order_id in self.orders:
+            self._heard[order_id] = now
         match msg:
             case Capabilities():
                 self.caps[msg.robot] = msg
@@ -328,7 +498,6 @@ class Agent:
                 if tender is not None:
                     tender.on_decline(msg, now)
             case Awarded():
-                self.awarded_seen.setdefault(msg.order_id, set()).add(msg.job_id)
                 self.bidder.on_awarded(msg)
             case Result():
                 tender = self.tenders.get(msg.order_id)
@@ -345,9 +514,10 @@ class Agent:
                 pass
 
     def _on_order(self, order: Order, now: float) -> None:
-        if order.order_id in self.orders:
-            return  # duplicate (the feeder repeats until the order is taken)
+        if order.order_id in self.orders or order.order_id in self._forgotten:
+            return  # duplicate (the feeder repeats until the order is taken), or finished and forgotten
         self.orders[order.order_id] = order
+        self._heard[order.order_id] = now
         tenderer = tenderer_of(order.order_id, self.live)
         self.claimed_by[order.order_id] = tenderer or ""
         if tenderer == self.me.id:
@@ -359,11 +529,11 @@ class Agent:
 
     def run(self, stop: object | None = None, max_s: float | None = None) -> None:
         """Run until ``stop.is_set()`` (a threading/multiprocessing Event) or ``max_s``."""
-        t0 = time.monotonic()
+        t0 = self.clock()
         self.open()
         try:
             while not (stop is not None and stop.is_set()):  # type: ignore[attr-defined]
-                if max_s is not None and time.monotonic() - t0 > max_s:
+                if max_s is not None and self.clock() - t0 > max_s:
                     break
                 self.step()
         finally:

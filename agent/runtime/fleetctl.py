@@ -13,10 +13,16 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from tendernet.agent.runtime.negotiate import Fleet, Observer, allocate_wave, holders, jobs_of
+import msgspec
+from tendernet.agent.runtime.feeder import READY_TIMEOUT_S, FleetClient, Wave, holders
+from tendernet.agent.runtime.journal import JournalFile
+from tendernet.agent.runtime.procs import Fleet
 from tendernet.protocol.fleet import FleetConfig, dump_fleet, load_fleet
 from tendernet.protocol.instance import Instance
-from tendernet.protocol.messages import Contracts, Order, OrderState, WireError, decode
+from tendernet.protocol.messages import Contracts, OrderState
+
+UP_ORDER_TIMEOUT_S = 120.0  # `up --orders`: how long each wave may take to allocate
+WATCH_EVERY_S = 0.5  # how often `up` looks for dead agents
 
 
 def state_dir(fleet: str) -> Path:
@@ -37,35 +43,53 @@ def resolve_fleet(fleet: str | None, config: Path | None) -> FleetConfig:
     return cfg
 
 
+def journaled(logdir: Path) -> list[tuple[Path, int | None]]:
+    """Each journal in ``logdir`` with the number of contracts it holds (None: unreadable).
+
+    Read-only: the agent itself sets an unreadable journal aside when it starts.
+    """
+    out: list[tuple[Path, int | None]] = []
+    for path in sorted(logdir.glob("*.journal.json")):
+        try:
+            out.append((path, len(msgspec.json.decode(path.read_bytes(), type=JournalFile).contracts)))
+        except (OSError, msgspec.DecodeError, RecursionError):
+            out.append((path, None))
+    return out
+
+
 def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[str], None],
            orders: Instance | None = None, drop: float = 0.0, seed: int = 0,
            stop: threading.Event | None = None, max_s: float | None = None, fresh: bool = False) -> int:
     """Start the fleet and watch it; returns the exit status (1 if an agent died).
 
-    Agents resume the contracts their journals hold; ``fresh`` deletes the journals first.
+    Agents resume the contracts their journals hold, and ``up`` says so, one line per
+    journal; ``fresh`` deletes the journals first.
     """
     logdir.mkdir(parents=True, exist_ok=True)
     if fresh:
         for journal in logdir.glob("*.journal.json"):
             journal.unlink()
+    else:
+        for path, n in journaled(logdir):
+            if n is None:
+                say(f"journal {path} is unreadable: its agent sets it aside and starts empty")
+            else:
+                say(f"resuming {n} contracts from {path} (--fresh forgets them)")
     dump_fleet(config, state_dir(config.name) / "fleet.json")  # for status / order / logs
-    fleet = Fleet(config, logdir, drop=drop, seed=seed)
+    fleet = Fleet(config, logdir, drop=drop, seed=seed, config_path=config_path)
     stop = stop or threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     status = 0
     try:
-        for k, r in enumerate(config.robots):
-            proc = fleet.start_one(r.id, config_path, k)
-            say(f"started {r.id} (pid {proc.pid}), log {logdir / (r.id + '.log')}")
-        with Observer(config) as obs:
-            obs.wait_for({r.id for r in config.robots}, timeout_s=30.0, fleet=fleet)
+        for r in config.robots:
+            proc = fleet.start_one(r.id)
+            say(f"started {r.id} (pid {proc.pid}), log {fleet.log_path(r.id)}")
+        with FleetClient(config, supervisor=fleet) as client:
+            client.wait_ready(timeout_s=READY_TIMEOUT_S)
             say(f"fleet {config.name}: {len(config.robots)} robots live")
             if orders is not None:
-                for wave in sorted({t.wave for t in orders.tasks}):
-                    jobs = jobs_of(orders, wave)
-                    order = Order(sender="feeder", msg_id=obs.next_id(), order_id=f"{orders.name}-w{wave}", jobs=jobs)
-                    allocate_wave(obs, order, {j.job_id for j in jobs}, 120.0, fleet)
-                    say(f"order {order.order_id}: {len(jobs)} jobs allocated")
+                client.submit_waves(orders, lambda w: f"{orders.name}-w{w}", UP_ORDER_TIMEOUT_S,
+                                    on_wave=lambda wave: say(wave.describe()))
             reported: set[str] = set()
             t0 = time.monotonic()
             while not stop.is_set() and (max_s is None or time.monotonic() - t0 < max_s):
@@ -74,7 +98,7 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
                         reported.add(robot)
                         status = 1
                         say(f"agent {robot} exited with status {code} (not restarted; see its log)")
-                stop.wait(0.5)
+                stop.wait(WATCH_EVERY_S)
     finally:
         say("stopping the fleet")
         fleet.stop()
@@ -85,43 +109,33 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
 
 def submit_orders(config: FleetConfig, inst: Instance, order_id: str, wait_s: float,
                   say: Callable[[str], None]) -> dict[str, list[str]]:
-    """Submit an instance's tasks (one order per wave); wait until each is allocated."""
-    with Observer(config) as obs:
-        live = obs.live()
-        if not live:
+    """Submit an instance's tasks (one order per wave); wait until each is allocated.
+
+    Jobs no robot of the fleet is capable of are not waited for; they are reported
+    through ``say`` as unassignable.
+    """
+    with FleetClient(config) as client:
+        if not client.live():
             raise RuntimeError(f"no robot of fleet {config.name!r} is live")
         held: dict[str, list[str]] = {}  # "order/job" -> robots
-        for wave in sorted({t.wave for t in inst.tasks}):
-            jobs = jobs_of(inst, wave)
-            oid = order_id if wave == 0 else f"{order_id}-w{wave}"
-            order = Order(sender="feeder", msg_id=obs.next_id(), order_id=oid, jobs=jobs)
-            if wait_s <= 0:
-                obs.submit(order)
-                say(f"order {oid}: {len(jobs)} jobs submitted")
-                continue
-            contracts = allocate_wave(obs, order, {j.job_id for j in jobs}, wait_s)
-            held.update({f"{oid}/{job}": robots for job, robots in holders(contracts, oid).items()})
-            say(f"order {oid}: {len(jobs)} jobs allocated")
+
+        def said(wave: Wave) -> None:
+            oid = wave.order.order_id
+            held.update({f"{oid}/{job}": robots for job, robots in holders(wave.contracts, oid).items()})
+            say(wave.describe("submitted" if wait_s <= 0 else "allocated"))
+
+        client.submit_waves(inst, lambda w: order_id if w == 0 else f"{order_id}-w{w}", wait_s,
+                            until="submitted" if wait_s <= 0 else "allocated", on_wave=said)
         return held
 
 
 def fleet_status(config: FleetConfig, listen_s: float = 1.5) -> tuple[dict[str, Contracts], list[OrderState]]:
     """What every live robot holds, and the open tenders' last published state."""
-    with Observer(config) as obs:
-        states: dict[str, OrderState] = {}
+    with FleetClient(config) as client:
         deadline = time.monotonic() + listen_s  # tenderers repeat their state every second
-        while time.monotonic() < deadline:
-            try:
-                event = obs.bus.events.get(timeout=0.1)
-            except Exception:  # queue.Empty
-                continue
-            try:
-                msg = decode(event.payload)
-            except WireError:
-                continue
-            if isinstance(msg, OrderState):
-                states[msg.order_id] = msg
-        return obs.contracts(), sorted(states.values(), key=lambda s: s.order_id)
+        while (left := deadline - time.monotonic()) > 0:
+            client.pump(min(left, 0.1))
+        return client.contracts(), sorted(client.states.values(), key=lambda s: s.order_id)
 
 
 def follow_logs(logdir: Path, follow: bool, stop: threading.Event | None = None,

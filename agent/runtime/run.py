@@ -12,29 +12,15 @@ from __future__ import annotations
 
 import contextlib
 import os
-import subprocess
-import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tendernet.agent.runtime.negotiate import (
-    Fleet,
-    NegotiationError,
-    Observer,
-    allocate_wave,
-    fleet_for,
-    free_ports,
-    holders,
-    jobs_of,
-    plan_from_contracts,
-)
-from tendernet.protocol import keys
-from tendernet.protocol.fleet import FleetConfig, TimingSettings, TwinSettings, dump_fleet
+from tendernet.agent.runtime.feeder import FleetClient, Wave, plan_from_contracts
+from tendernet.agent.runtime.procs import LOOPBACK_TIMING, Fleet, fleet_for, free_ports
+from tendernet.protocol.fleet import FleetConfig, TwinSettings
 from tendernet.protocol.instance import Instance, Plan
-from tendernet.protocol.messages import Contracts, Order
 from tendernet.protocol.twinlog import TwinEvent, TwinRecord, read_events, read_record
 
 
@@ -61,16 +47,8 @@ class RunReport:
 
 def run_fleet_config(inst: Instance, layout: str, speedup: float, name: str) -> FleetConfig:
     ports = free_ports(len(inst.robots) + 1)
-    base = fleet_for(inst, name, ports[:-1], TimingSettings(bid_deadline_s=0.5, confirm_deadline_s=0.3,
-                                                             award_retries=4))
     twin = TwinSettings(listen=f"tcp/127.0.0.1:{ports[-1]}", layout=layout, speedup=speedup)
-    return FleetConfig(name=base.name, robots=base.robots, metric=base.metric, zenoh=base.zenoh,
-                       timing=base.timing, credit=base.credit, twin=twin)
-
-
-def _all_done(contracts: dict[str, Contracts], order_id: str, expected: set[str]) -> bool:
-    done = {h.job.job_id for c in contracts.values() for h in c.contracts if h.order_id == order_id and h.done}
-    return expected <= done
+    return fleet_for(inst, name, ports[:-1], LOOPBACK_TIMING, twin=twin)
 
 
 def _lower_bounds(events: list[TwinEvent], config: FleetConfig) -> tuple[dict[str, float], dict[str, float], int]:
@@ -102,76 +80,32 @@ def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, dr
         if workdir is None:
             workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="tendernet-run-")))
         config = run_fleet_config(inst, layout, speedup, f"run{os.getpid()}")
-        path = dump_fleet(config, workdir / "fleet.json")
         events_path, record_path = workdir / "events.jsonl", workdir / "record.json"
-        twin_log = open(workdir / "twin.log", "ab")  # noqa: SIM115 - handed to the child
-        twin = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "world", "--config", str(path), "--events",
-                                 str(events_path), "--record", str(record_path)],
-                                stdout=twin_log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        twin_log.close()
-
-        def stop_twin() -> None:
-            if twin.poll() is None:
-                twin.terminate()
-                try:
-                    twin.wait(timeout=15)
-                except subprocess.TimeoutExpired:
-                    twin.kill()
-                    twin.wait(timeout=5)
-
-        stack.callback(stop_twin)
         fleet = Fleet(config, workdir, drop=drop, seed=seed)
         stack.callback(fleet.stop)
+        fleet.start_twin(events_path, record_path)
         fleet.start()
-        obs = stack.enter_context(Observer(config))
-        obs.wait_for({r.id for r in inst.robots}, timeout_s=30.0, fleet=fleet)
-        deadline = time.monotonic() + 30.0
-        while not obs.bus.live_tokens(keys.twin_alive(config.name)):
-            if twin.poll() is not None or time.monotonic() > deadline:
-                raise NegotiationError(f"the twin did not come up (see {workdir / 'twin.log'})")
-            time.sleep(0.1)
-        time.sleep(1.0)
-        contracts: dict[str, Contracts] = {}
-        orders: list[tuple[str, set[str]]] = []
-        for wave in sorted({t.wave for t in inst.tasks}):
-            jobs = jobs_of(inst, wave)
-            order = Order(sender="feeder", msg_id=obs.next_id(), order_id=f"wave{wave}", jobs=jobs)
-            expected = {j.job_id for j in jobs if any(all(r.capabilities.get(k, 0) >= v
-                                                          for k, v in j.requires.items()) for r in inst.robots)}
-            contracts = allocate_wave(obs, order, expected, timeout_s, fleet)
-            orders.append((order.order_id, expected))
-            say(f"wave {wave}: {len(jobs)} jobs allocated")
+        client = stack.enter_context(FleetClient(config, supervisor=fleet))
+        client.wait_ready(twin=True)
+
+        def said(wave: Wave) -> None:
+            say(f"wave {wave.wave}: {len(wave.order.jobs)} jobs allocated"
+                + (f", {len(wave.unassignable)} unassignable" if wave.unassignable else ""))
             if inst.waves_after == "completed":
-                contracts = _wait_done(obs, orders[-1:], timeout_s, fleet, twin)
-                say(f"wave {wave}: done in the twin")
-        contracts = _wait_done(obs, orders, timeout_s, fleet, twin)
-        plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp+twin", seed, 0.0)
-        fleet.stop()
-        stop_twin()
+                say(f"wave {wave.wave}: done in the twin")
+
+        waves = client.submit_waves(inst, timeout_s=timeout_s,
+                                    until="done" if inst.waves_after == "completed" else "allocated", on_wave=said)
+        contracts = client.wait_done({w.order.order_id: w.expected for w in waves}, timeout_s)
+        plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp+twin", seed, 0.0,
+                                   order_ids={w.order.order_id for w in waves})
+        fleet.stop()  # the twin writes its event log and record as it stops
         events = read_events(events_path)
         last, bound, contacts = _lower_bounds(events, config)
         completion = {r.id: round(last.get(r.id, 0.0), 3) for r in inst.robots}
         driven = {r: round(v, 3) for r, v in robot_path_lengths(read_record(record_path)).items()}
         return RunReport(plan, completion, {r: round(v, 3) for r, v in bound.items()},
                          max(completion.values(), default=0.0), contacts, len(events), driven)
-
-
-def _wait_done(obs: Observer, orders: list[tuple[str, set[str]]], timeout_s: float, fleet: Fleet,
-               twin: subprocess.Popen) -> dict[str, Contracts]:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if fleet.dead() or twin.poll() is not None:
-            raise NegotiationError(f"a process died: agents {fleet.dead()}, twin {twin.poll()}")
-        contracts = obs.contracts()
-        if all(_all_done(contracts, oid, exp) for oid, exp in orders):
-            for oid, exp in orders:
-                held = holders(contracts, oid)
-                if any(len(held.get(j, [])) != 1 for j in exp):
-                    break
-            else:
-                return contracts
-        time.sleep(0.2)
-    raise NegotiationError(f"not every job done in the twin after {timeout_s:.0f}s")
 
 
 def robot_path_lengths(record: TwinRecord) -> dict[str, float]:

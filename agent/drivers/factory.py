@@ -1,0 +1,64 @@
+"""The driver a robot's agent executes with, as the fleet file chooses it.
+
+``driver`` in the fleet file (a robot's own entry overrides the fleet's ``[driver]``):
+
+* ``"twin"``: :class:`~tendernet.agent.drivers.twin.TwinDriver`, the pymunk twin of the
+  ``[twin]`` section, over the agent's own bus;
+* ``"none"``: no driver: the robot plans (bids, holds contracts) but never executes;
+* ``"auto"``: the twin when the fleet file has a ``[twin]`` endpoint, else none;
+* ``"package.module:Class"``: a driver of your own (a real robot's).
+
+**Constructor convention for your own driver** (the one thing ``make_driver`` assumes):
+the class is called with keyword arguments only,
+
+    Class(bus=bus, fleet=fleet, robot=robot, **options)
+
+where ``bus`` is the agent's open :class:`~tendernet.protocol.bus.Bus` (use
+``bus.subscribe(key, callback)`` and ``bus.put``, or ignore it and talk to your robot
+your own way), ``fleet`` the :class:`~tendernet.protocol.fleet.FleetConfig`, ``robot``
+this robot's :class:`~tendernet.protocol.fleet.RobotEntry`, and ``options`` the
+``driver_options`` table of the fleet file.  The object must implement
+:class:`~tendernet.agent.drivers.base.Driver`.  A class that cannot be imported, or
+refuses those arguments, is a one-line :class:`~tendernet.protocol.fleet.FleetError`.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from tendernet.agent.drivers.base import Driver
+from tendernet.protocol.fleet import DriverSettings, FleetConfig, FleetError, RobotEntry
+
+
+def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot: RobotEntry) -> Driver | None:
+    """Build the driver ``settings`` names (see the module docstring); None for ``"none"``."""
+    kind = settings.kind
+    if kind == "auto":
+        kind = "twin" if fleet.twin.listen is not None else "none"
+    if kind == "none":
+        return None
+    if kind == "twin":
+        from tendernet.agent.drivers.twin import TwinDriver
+
+        return TwinDriver(bus, fleet.name, robot.id)  # type: ignore[arg-type]
+    module_name, _, class_name = kind.partition(":")
+    if not module_name or not class_name:
+        raise FleetError(f"driver {kind!r} of robot {robot.id}: expected 'twin', 'none' or 'package.module:Class'")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as exc:  # ImportError, or the module failed while importing
+        raise FleetError(f"driver {kind!r} of robot {robot.id}: cannot import {module_name} "
+                         f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from None
+    cls = getattr(module, class_name, None)
+    if cls is None or not callable(cls):
+        raise FleetError(f"driver {kind!r} of robot {robot.id}: {module_name} has no class {class_name}")
+    try:
+        driver = cls(bus=bus, fleet=fleet, robot=robot, **dict(settings.options))
+    except TypeError as exc:
+        why = " ".join(str(exc).split())[:200]
+        raise FleetError(f"driver {kind!r} of robot {robot.id}: its constructor refused "
+                         f"Class(bus=, fleet=, robot=, **driver_options) ({why})") from None
+    if not isinstance(driver, Driver):
+        raise FleetError(f"driver {kind!r} of robot {robot.id}: {class_name} does not implement the Driver protocol "
+                         "(goto, pick, place, cancel, state, on_complete)")
+    return driver
