@@ -140,6 +140,7 @@ class FleetClient:
         try:
             self.bus.subscribe(keys.news_all(self.config.name))
             self.bus.subscribe(keys.caps_all(self.config.name))
+            self.bus.watch_liveliness(keys.alive_all(self.config.name))  # to forget a leaver's announcement
         except BaseException:
             self.bus.close()
             raise
@@ -159,6 +160,11 @@ class FleetClient:
             except queue.Empty:
                 return
             block = False
+            if event.kind == "gone":  # its announcement is stale now; a restarted robot sends a new one
+                robot = keys.robot_of(event.key)
+                if robot is not None:
+                    self.caps.pop(robot, None)
+                continue
             if event.kind != "msg":
                 continue
             try:

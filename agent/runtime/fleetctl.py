@@ -75,6 +75,7 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
                 say(f"journal {path} is unreadable: its agent sets it aside and starts empty")
             else:
                 say(f"resuming {n} contracts from {path} (--fresh forgets them)")
+    state_dir(config.name).mkdir(parents=True, exist_ok=True)  # also when the logs live elsewhere
     dump_fleet(config, state_dir(config.name) / "fleet.json")  # for status / order / logs
     fleet = Fleet(config, logdir, drop=drop, seed=seed, config_path=config_path)
     stop = stop or threading.Event()

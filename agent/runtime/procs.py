@@ -74,6 +74,7 @@ class Supervisor:
     def __init__(self, workdir: Path) -> None:
         self.workdir = Path(workdir)
         self.procs: dict[str, subprocess.Popen] = {}
+        self.killed: set[str] = set()  # children ended on purpose by kill(): their death is no failure
 
     def log_path(self, child: str) -> Path:
         return self.workdir / f"{child}.log"
@@ -87,6 +88,7 @@ class Supervisor:
             proc = subprocess.Popen([sys.executable, "-m", "tendernet.agent", *args], stdout=log,
                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         self.procs[child] = proc
+        self.killed.discard(child)
         return proc
 
     def dead(self) -> dict[str, int]:
@@ -94,8 +96,8 @@ class Supervisor:
         return {c: p.returncode for c, p in self.procs.items() if p.poll() is not None}
 
     def check(self) -> None:
-        """Raise :class:`NegotiationError` naming the dead children and their logs."""
-        dead = self.dead()
+        """Raise :class:`NegotiationError` naming the children that died (not by :meth:`kill`)."""
+        dead = {c: code for c, code in self.dead().items() if c not in self.killed}
         if dead:
             detail = ", ".join(f"{c} (status {code}, see {self.log_path(c)})" for c, code in sorted(dead.items()))
             raise NegotiationError(f"a process died: {detail}")
@@ -116,6 +118,8 @@ class Supervisor:
         proc = self.procs[child]
         if proc.poll() is not None:
             return
+        if sig not in (signal.SIGSTOP, signal.SIGCONT):
+            self.killed.add(child)
         with contextlib.suppress(ProcessLookupError):
             os.kill(proc.pid, sig)
         if sig in (signal.SIGKILL, signal.SIGTERM):

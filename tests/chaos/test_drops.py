@@ -25,42 +25,34 @@ def test_tenderer_killed_mid_order_under_drops(tmp_path):
     import time
 
     from tendernet.agent.roles.election import tenderer_of
-    from tendernet.agent.runtime.negotiate import (
-        Fleet,
-        Observer,
-        allocate_wave,
-        fleet_for,
-        free_ports,
-        holders,
-        jobs_of,
-    )
-    from tendernet.protocol.fleet import TimingSettings
-    from tendernet.protocol.messages import Order
+    from tendernet.agent.runtime.feeder import FleetClient, holders, jobs_of
+    from tendernet.agent.runtime.procs import LOOPBACK_TIMING, Fleet, fleet_for, free_ports
 
     inst = load_instance("paper-fig11")
     config = fleet_for(inst, f"chaos{tmp_path.name[-6:]}".replace("_", ""), free_ports(len(inst.robots)),
-                       TimingSettings(bid_deadline_s=0.5, confirm_deadline_s=0.3, award_retries=4))
+                       LOOPBACK_TIMING)
     fleet = Fleet(config, tmp_path, drop=0.1, seed=3)
     everyone = {r.id for r in inst.robots}
     try:
         fleet.start()
-        with Observer(config) as obs:
-            obs.wait_for(everyone, timeout_s=30.0, fleet=fleet)
-            time.sleep(1.0)
+        with FleetClient(config, supervisor=fleet) as client:
+            client.wait_ready(timeout_s=30.0)  # every robot sees every token: one tenderer elected
             jobs = jobs_of(inst, 0)
-            order = Order(sender="feeder", msg_id=obs.next_id(), order_id="wave0", jobs=jobs)
-            obs.submit(order)
+            order = client.order("wave0", jobs)
+            client.submit(order)
             victim = tenderer_of("wave0", everyone)
             deadline = time.monotonic() + 30
-            while time.monotonic() < deadline:  # kill it once a few jobs are out
-                if sum(len(c.contracts) for c in obs.contracts().values()) >= 5:
-                    break
+            out = 0
+            while time.monotonic() < deadline and out < 5:  # kill it once a few jobs are out
+                out = sum(len(c.contracts) for c in client.contracts().values())
                 time.sleep(0.05)
+            assert out >= 5, "the order never got going"
             fleet.kill(victim)
             # the feeder repeats the order (it does not know who tenders); the take-over finishes it
-            contracts = allocate_wave(obs, order, {j.job_id for j in jobs}, 90.0)
+            contracts = client.wait_allocated(order, 90.0)
             held = holders(contracts, "wave0")
             assert victim not in contracts
             assert all(len(held[j.job_id]) == 1 and held[j.job_id][0] != victim for j in jobs)
+            assert "taking over order wave0" in "".join(fleet.log_path(r).read_text() for r in everyone - {victim})
     finally:
         fleet.stop()

@@ -7,14 +7,16 @@ import re
 import signal
 import subprocess
 import sys
-import time
+from pathlib import Path
 
 import pytest
 from tendernet.agent.catalog import load_instance
-from tendernet.agent.runtime.negotiate import fleet_for, free_ports
+from tendernet.agent.runtime.journal import Journal
+from tendernet.agent.runtime.procs import fleet_for, free_ports
 from tendernet.protocol.fleet import dump_fleet
+from tendernet.protocol.messages import HeldContract, JobSpec
 
-from tests.integration.conftest import FAST
+from tests.integration.conftest import FAST, LineReader
 
 pytestmark = pytest.mark.slow
 
@@ -24,20 +26,38 @@ def cli(*args: str, cwd, timeout: float = 120) -> subprocess.CompletedProcess:
                           timeout=timeout, cwd=cwd)
 
 
+def start_up(*args: str, cwd) -> tuple[subprocess.Popen, LineReader]:
+    up = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "up", *args], cwd=cwd,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          env={**os.environ, "COLUMNS": "500"})  # no wrapping of long lines
+    return up, LineReader(up)
+
+
+def stop_up(up: subprocess.Popen, reader: LineReader) -> str:
+    """Ctrl-C: a clean shutdown of every agent; everything `up` said after that."""
+    if up.poll() is None:
+        up.send_signal(signal.SIGINT)
+    try:
+        up.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        up.kill()
+        up.wait(timeout=10)
+    return reader.rest(timeout_s=10)
+
+
 def test_up_order_status_logs_and_a_dying_agent(tmp_path):
     inst = load_instance("paper-fig10")
     name = f"cli{os.getpid()}"
     fleet_file = dump_fleet(fleet_for(inst, name, free_ports(3), FAST), tmp_path / "fleet.json")
     env_cwd = tmp_path
-    up = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "up", str(fleet_file)], cwd=env_cwd,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    up, reader = start_up(str(fleet_file), cwd=env_cwd)
+    pids: dict[str, int] = {}
     try:
-        lines = []
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not any("robots live" in ln for ln in lines):
-            lines.append(up.stdout.readline())
-        assert any("3 robots live" in ln for ln in lines), lines
-        pids = {m.group(1): int(m.group(2)) for ln in lines if (m := re.search(r"started (\S+) \(pid (\d+)\)", ln))}
+        reader.until(lambda ln: "robots live" in ln, timeout_s=60)
+        assert any("3 robots live" in ln for ln in reader.lines), reader.lines
+        assert not any("resuming" in ln for ln in reader.lines)  # nothing journaled yet
+        pids = {m.group(1): int(m.group(2)) for ln in reader.lines
+                if (m := re.search(r"started (\S+) \(pid (\d+)\)", ln))}
         assert set(pids) == {"Robot1", "Robot2", "Robot3"}
 
         res = cli("order", "paper-fig10", "--fleet", name, "--id", "o1", cwd=env_cwd)
@@ -50,17 +70,63 @@ def test_up_order_status_logs_and_a_dying_agent(tmp_path):
         assert res.returncode == 0 and "Robot1:" in res.stdout
 
         os.kill(pids["Robot3"], signal.SIGKILL)  # up reports it, restarts nothing
-        reported = ""
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and "exited" not in reported:
-            reported = up.stdout.readline()
+        reported = reader.until(lambda ln: "exited" in ln, timeout_s=20)
         assert "agent Robot3 exited with status -9" in reported
         res = cli("status", "--fleet", name, cwd=env_cwd)
         assert "2 of 3 robots live" in res.stdout
     finally:
-        up.send_signal(signal.SIGINT)  # Ctrl-C: a clean shutdown of every agent
-        rest = up.communicate(timeout=30)[0]
+        rest = stop_up(up, reader)
     assert "stopping the fleet" in rest
     for pid in pids.values():
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)  # gone, not orphaned
+
+
+def _journal(path: Path, robot: str, n: int) -> None:
+    held = [HeldContract(order_id="old", job=JobSpec(job_id=f"j{k}", at=(1.0, 1.0 + k)), tenderer="Robot1")
+            for k in range(n)]
+    Journal(path, robot).save(held)
+
+
+def test_up_says_which_journals_it_resumes_and_fresh_forgets_them(tmp_path):
+    inst = load_instance("paper-fig10")
+    name = f"jr{os.getpid()}"
+    fleet_file = dump_fleet(fleet_for(inst, name, free_ports(3), FAST), tmp_path / "fleet.json")
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    _journal(logs / "Robot1.journal.json", "Robot1", 3)
+    _journal(logs / "Robot2.journal.json", "Robot2", 1)
+    up, reader = start_up(str(fleet_file), "--logs", str(logs), cwd=tmp_path)
+    try:
+        reader.until(lambda ln: "robots live" in ln, timeout_s=60)
+    finally:
+        stop_up(up, reader)
+    said = [ln.strip() for ln in reader.lines if "resuming" in ln]
+    assert said == [f"resuming 3 contracts from {logs / 'Robot1.journal.json'} (--fresh forgets them)",
+                    f"resuming 1 contracts from {logs / 'Robot2.journal.json'} (--fresh forgets them)"], reader.lines
+    # and the agents did resume them
+    assert "3 contracts from the journal" in (logs / "Robot1.log").read_text()
+
+    up, reader = start_up(str(fleet_file), "--logs", str(logs), "--fresh", cwd=tmp_path)
+    try:
+        reader.until(lambda ln: "robots live" in ln, timeout_s=60)
+    finally:
+        stop_up(up, reader)
+    assert not any("resuming" in ln for ln in reader.lines), reader.lines
+    assert re.findall(r"(\d+) contracts from the journal", (logs / "Robot1.log").read_text())[-1] == "0"
+
+
+def test_the_console_script_works_beside_the_users_own_top_level_names(tmp_path):
+    """A folder holding protocol.py, agent/ and sim2d.py (a user's own modules of those names)
+    does not shadow tendernet's: `tendernet negotiate` and `tendernet run` still work there."""
+    (tmp_path / "protocol.py").write_text("raise ImportError('the user protocol.py was imported')\n")
+    (tmp_path / "sim2d.py").write_text("raise ImportError('the user sim2d.py was imported')\n")
+    (tmp_path / "agent").mkdir()
+    (tmp_path / "agent" / "__init__.py").write_text("raise ImportError('the user agent/ was imported')\n")
+    script = Path(sys.executable).parent / "tendernet"
+    assert script.exists(), script
+    for command in ("negotiate", "run"):
+        res = subprocess.run([str(script), command, "paper-fig10", "--json"], cwd=tmp_path, capture_output=True,
+                             text=True, timeout=240)
+        assert res.returncode == 0, (command, res.stderr[-2000:])
+        assert '"routes"' in res.stdout, command

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import time
@@ -11,10 +12,11 @@ import pytest
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.roles.election import tenderer_of
-from tendernet.agent.runtime.negotiate import allocate_wave, holders, jobs_of
+from tendernet.agent.runtime.feeder import holders, jobs_of
 from tendernet.protocol import keys
 from tendernet.protocol.instance import decode_plan
-from tendernet.protocol.messages import Order
+
+from tests.integration.conftest import wait_until
 
 pytestmark = pytest.mark.slow
 
@@ -44,22 +46,24 @@ def test_sec41_respects_capabilities_over_the_wire():
     assert sorted(t for r in plan["routes"].values() for t in r) == sorted(kinds)
 
 
-def _allocate(obs, fleet, inst, order_id="wave0"):
-    jobs = jobs_of(inst, 0)
-    order = Order(sender="feeder", msg_id=obs.next_id(), order_id=order_id, jobs=jobs)
-    return order, allocate_wave(obs, order, {j.job_id for j in jobs}, 60.0, fleet)
+def _allocate(client, fleet, inst, order_id="wave0"):
+    order = client.order(order_id, jobs_of(inst, 0))
+    return order, client.wait_allocated(order, 60.0)
 
 
-def _wait_single_holders(obs, expected: set[str], alive: set[str], timeout_s: float = 40.0):
-    deadline = time.monotonic() + timeout_s
-    held = {}
-    while time.monotonic() < deadline:
-        contracts = obs.contracts()
-        held = holders(contracts, "wave0")
-        if set(contracts) <= alive and all(len(held.get(j, [])) == 1 for j in expected):
-            return held
-        time.sleep(0.2)
-    raise AssertionError(f"not every job held exactly once: {held}")
+def _wait_single_holders(client, expected: set[str], alive: set[str], timeout_s: float = 40.0):
+    """Every live robot answers, none of the dead, and every job has exactly one holder."""
+    last = {}
+
+    def single():
+        contracts = client.contracts()
+        last["held"] = held = holders(contracts, "wave0")
+        return held if set(contracts) == alive and all(len(held.get(j, [])) == 1 for j in expected) else None
+
+    try:
+        return wait_until(single, timeout_s, "not every job held exactly once by the live robots", poll_s=0.2)
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}: {last.get('held')}") from None
 
 
 @pytest.mark.parametrize("victim_role", ["contractor", "tenderer"])
@@ -100,39 +104,50 @@ def test_garbage_on_the_wire_does_not_crash_an_agent(running_fleet):
 
 def test_a_restarted_agent_resumes_from_its_journal_without_duplicates(running_fleet):
     inst = load_instance("paper-fig11")
-    fleet, obs = running_fleet(inst)
+    fleet, client = running_fleet(inst)
     everyone = {r.id for r in inst.robots}
     tenderer = tenderer_of("wave0", everyone)
-    _, contracts = _allocate(obs, fleet, inst)
+    _, contracts = _allocate(client, fleet, inst)
     victim = max((r for r in contracts if r != tenderer), key=lambda r: len(contracts[r].contracts))
     journal = fleet.workdir / f"{victim}.journal.json"
-    assert journal.exists() and json.loads(journal.read_text())  # it journaled what it confirmed
+    journaled = json.loads(journal.read_text())["contracts"]
+    assert journaled  # it journaled what it confirmed
     fleet.kill(victim)
     expected = {j.job_id for j in jobs_of(inst, 0)}
-    _wait_single_holders(obs, expected, everyone - {victim})  # re-tendered to the others
-    fleet.start_one(victim, k=list(everyone).index(victim))  # restart: it reloads its journal
-    obs.wait_for({victim}, timeout_s=30.0, fleet=fleet)
-    time.sleep(3.0)  # long enough for the tenderer's state to reach it
-    _wait_single_holders(obs, expected, everyone)  # what it held went back: nothing held twice
+    _wait_single_holders(client, expected, everyone - {victim})  # re-tendered to the others
+    fleet.start_one(victim)  # restart: it reloads its journal
+    client.wait_ready(timeout_s=30.0)
+    resumed = re.findall(r"(\d+) contracts from the journal", fleet.log_path(victim).read_text())
+    assert len(resumed) == 2 and int(resumed[-1]) == len(journaled) > 0, resumed  # it really resumed them
+    # what it resumed was re-tendered meanwhile: the tenderer's state makes it drop them,
+    # so once it answers again every job has exactly one holder
+    _wait_single_holders(client, expected, everyone)
 
 
 def test_execution_feedback_updates_credit_over_the_wire(running_fleet):
-    """A contractor's result reaches the tenderer, which applies (7) and tells the robot."""
+    """A contractor's result reaches the tenderer, which applies (7) once and tells the robot,
+    however often the result arrives."""
     from tendernet.protocol.messages import Result, encode
 
     inst = load_instance("paper-sec41")
-    fleet, obs = running_fleet(inst)
-    _, contracts = _allocate(obs, fleet, inst)
+    fleet, client = running_fleet(inst)
+    _, contracts = _allocate(client, fleet, inst)
     robot, held = next((r, c) for r, c in sorted(contracts.items()) if c.contracts)
     job = held.contracts[0].job
-    result = Result(sender=robot, msg_id=obs.next_id(), robot=robot, order_id="wave0", job_id=job.job_id,
+    result = Result(sender=robot, msg_id=client.next_id(), robot=robot, order_id="wave0", job_id=job.job_id,
                     completed=True)
-    deadline = time.monotonic() + 20
-    credit = {}
-    while time.monotonic() < deadline:
-        obs.bus.put(keys.reply(fleet.config.name, "wave0"), encode(result))  # repeats are idempotent
-        time.sleep(0.5)
-        credit = obs.contracts()[robot].credit
-        if credit.get(job.kind) == 7.0:
-            break
-    assert credit.get(job.kind) == 7.0  # 5 + xi, once, however often the result arrived
+    key = keys.reply(fleet.config.name, "wave0")
+
+    def credit():
+        client.bus.put(key, encode(result))  # the same result, again and again
+        return client.contracts()[robot].credit.get(job.kind)
+
+    for _ in range(5):
+        client.bus.put(key, encode(result))
+    wait_until(lambda: credit() is not None and credit() != 5.0, 20.0, "the credit never changed")
+    seen = []
+    t_end = time.monotonic() + 2.5  # > 2 state repeats (STATE_EVERY_S = 1 s) after it changed
+    while time.monotonic() < t_end and len(seen) < 100:
+        seen.append(credit())
+        time.sleep(0.1)
+    assert seen and set(seen) == {7.0}, seen  # 5 + xi, once

@@ -83,7 +83,7 @@ def test_twin_driver_passes_the_conformance_kit(tmp_path):
 
     from tendernet.agent.drivers.conformance import Harness, run_all
     from tendernet.agent.drivers.twin import TwinDriver
-    from tendernet.agent.runtime.negotiate import free_ports
+    from tendernet.agent.runtime.procs import free_ports
     from tendernet.protocol.bus import Bus, peer_config
     from tendernet.protocol.fleet import FleetConfig, RobotEntry, TwinSettings, dump_fleet
 
