@@ -33,7 +33,7 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from tendernet.agent.drivers.base import Driver
@@ -110,6 +110,8 @@ class _PendingQuery:
 
 @dataclass
 class Agent:
+    STATE_EVERY_S: ClassVar[float] = STATE_EVERY_S  # the module constant, under its old name
+
     fleet: FleetConfig
     robot_id: str
     journal_path: Path | None = None

@@ -151,3 +151,23 @@ def test_execution_feedback_updates_credit_over_the_wire(running_fleet):
         seen.append(credit())
         time.sleep(0.1)
     assert seen and set(seen) == {7.0}, seen  # 5 + xi, once
+
+
+def test_order_reports_a_job_nobody_can_do_and_does_not_wait_for_it(running_fleet):
+    """The unassignable rule, applied by the one feeder for every caller (here `order`)."""
+    import msgspec
+    from tendernet.agent.runtime.fleetctl import submit_orders
+    from tendernet.protocol.instance import Task
+
+    inst = load_instance("paper-fig10")
+    fleet, _ = running_fleet(inst)
+    nobody = Task(id="fly1", at=(1.0, 1.0), kind="move", requires={"fly": 1.0})
+    with_it = msgspec.structs.replace(inst, tasks=[*inst.tasks, nobody])
+    said: list[str] = []
+    t0 = time.monotonic()
+    held = submit_orders(fleet.config, with_it, "u1", 60.0, said.append)
+    assert time.monotonic() - t0 < 30.0  # not the 60 s wait for a job nobody takes
+    assert said == [f"order u1: {len(inst.tasks)} jobs allocated; 1 unassignable (no robot of the fleet is capable): "
+                    "fly1"], said
+    assert "u1/fly1" not in held and len(held) == len(inst.tasks)
+    assert all(len(robots) == 1 for robots in held.values())
