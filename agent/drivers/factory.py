@@ -1,6 +1,6 @@
 """The driver a robot's agent executes with, as the fleet file chooses it.
 
-``driver`` in the fleet file (a robot's own entry overrides the fleet's ``[driver]``):
+``[driver] kind`` in the fleet file (a robot's own ``driver`` entry overrides the fleet's):
 
 * ``"twin"``: :class:`~tendernet.agent.drivers.twin.TwinDriver`, the pymunk twin of the
   ``[twin]`` section, over the agent's own bus;
@@ -17,7 +17,12 @@ where ``bus`` is the agent's open :class:`~tendernet.protocol.bus.Bus` (use
 ``bus.subscribe(key, callback)`` and ``bus.put``, or ignore it and talk to your robot
 your own way), ``fleet`` the :class:`~tendernet.protocol.fleet.FleetConfig`, ``robot``
 this robot's :class:`~tendernet.protocol.fleet.RobotEntry`, and ``options`` the
-``driver_options`` table of the fleet file.  The object must implement
+driver's ``options`` table in the fleet file::
+
+    [driver]
+    kind = "mycompany.robots:Cr5Driver"
+    options = { chassis_url = "http://10.0.0.5:1448", arm_ip = "10.0.0.6" }
+  The object must implement
 :class:`~tendernet.agent.drivers.base.Driver`.  A class that cannot be imported, or
 refuses those arguments, is a one-line :class:`~tendernet.protocol.fleet.FleetError`.
 """
@@ -57,7 +62,7 @@ def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot
     except TypeError as exc:
         why = " ".join(str(exc).split())[:200]
         raise FleetError(f"driver {kind!r} of robot {robot.id}: its constructor refused "
-                         f"Class(bus=, fleet=, robot=, **driver_options) ({why})") from None
+                         f"Class(bus=, fleet=, robot=, **options) ({why})") from None
     if not isinstance(driver, Driver):
         raise FleetError(f"driver {kind!r} of robot {robot.id}: {class_name} does not implement the Driver protocol "
                          "(goto, pick, place, cancel, state, on_complete)")
