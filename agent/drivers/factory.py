@@ -16,13 +16,14 @@ the class is called with keyword arguments only,
 where ``bus`` is the agent's open :class:`~tendernet.protocol.bus.Bus` (use
 ``bus.subscribe(key, callback)`` and ``bus.put``, or ignore it and talk to your robot
 your own way), ``fleet`` the :class:`~tendernet.protocol.fleet.FleetConfig`, ``robot``
-this robot's :class:`~tendernet.protocol.fleet.RobotEntry`, and ``options`` the
+this robot's id (its entry is ``fleet.robot(robot)``), and ``options`` the
 driver's ``options`` table in the fleet file::
 
     [driver]
     kind = "mycompany.robots:Cr5Driver"
     options = { chassis_url = "http://10.0.0.5:1448", arm_ip = "10.0.0.6" }
-  The object must implement
+  Take what you need and swallow the rest with ``**_``, as
+:class:`~tendernet.agent.drivers.jsonline.JsonLineDriver` does.  The object must implement
 :class:`~tendernet.agent.drivers.base.Driver`.  A class that cannot be imported, or
 refuses those arguments, is a one-line :class:`~tendernet.protocol.fleet.FleetError`.
 """
@@ -32,10 +33,10 @@ from __future__ import annotations
 import importlib
 
 from tendernet.agent.drivers.base import Driver
-from tendernet.protocol.fleet import DriverSettings, FleetConfig, FleetError, RobotEntry
+from tendernet.protocol.fleet import DriverSettings, FleetConfig, FleetError
 
 
-def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot: RobotEntry) -> Driver | None:
+def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot: str) -> Driver | None:
     """Build the driver ``settings`` names (see the module docstring); None for ``"none"``."""
     kind = settings.kind
     if kind == "auto":
@@ -45,25 +46,25 @@ def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot
     if kind == "twin":
         from tendernet.agent.drivers.twin import TwinDriver
 
-        return TwinDriver(bus, fleet.name, robot.id)  # type: ignore[arg-type]
+        return TwinDriver(bus, fleet.name, robot)  # type: ignore[arg-type]
     module_name, _, class_name = kind.partition(":")
     if not module_name or not class_name:
-        raise FleetError(f"driver {kind!r} of robot {robot.id}: expected 'twin', 'none' or 'package.module:Class'")
+        raise FleetError(f"driver {kind!r} of robot {robot}: expected 'twin', 'none' or 'package.module:Class'")
     try:
         module = importlib.import_module(module_name)
     except Exception as exc:  # ImportError, or the module failed while importing
-        raise FleetError(f"driver {kind!r} of robot {robot.id}: cannot import {module_name} "
+        raise FleetError(f"driver {kind!r} of robot {robot}: cannot import {module_name} "
                          f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from None
     cls = getattr(module, class_name, None)
     if cls is None or not callable(cls):
-        raise FleetError(f"driver {kind!r} of robot {robot.id}: {module_name} has no class {class_name}")
+        raise FleetError(f"driver {kind!r} of robot {robot}: {module_name} has no class {class_name}")
     try:
         driver = cls(bus=bus, fleet=fleet, robot=robot, **dict(settings.options))
     except TypeError as exc:
         why = " ".join(str(exc).split())[:200]
-        raise FleetError(f"driver {kind!r} of robot {robot.id}: its constructor refused "
+        raise FleetError(f"driver {kind!r} of robot {robot}: its constructor refused "
                          f"Class(bus=, fleet=, robot=, **options) ({why})") from None
     if not isinstance(driver, Driver):
-        raise FleetError(f"driver {kind!r} of robot {robot.id}: {class_name} does not implement the Driver protocol "
+        raise FleetError(f"driver {kind!r} of robot {robot}: {class_name} does not implement the Driver protocol "
                          "(goto, pick, place, cancel, state, on_complete)")
     return driver

@@ -13,11 +13,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from tendernet.agent.planning.distance import Metric
+from tendernet.agent.planning.capability import capable_one
+from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.polish import polish_routes
-from tendernet.agent.planning.problem import Problem, problem_from_arrays
+from tendernet.agent.planning.problem import problem_from_arrays
 from tendernet.agent.planning.route import route_cost
-from tendernet.agent.roles.bidder import capable
 from tendernet.protocol.messages import Capabilities, Contracts
 
 Transfer = tuple[str, str, str]  # (job, from robot, to robot)
@@ -27,6 +27,11 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
                    metric: Metric, rng: np.random.Generator, min_gain: float = 1e-3,
                    rounds: int | None = None,
                    cost_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Transfer]:
+    """Transfers (job, from, to) that shorten the fleet's open lists of ``order_id`` by > ``min_gain``.
+
+    Travel costs come from ``cost_fn``, the bidders' own (the agent builds it with
+    ``tendernet.agent.costs.travel_costs``); None = the fleet's metric.  Empty when there is nothing safe to move.
+    """
     robots = sorted(r for r in contracts if r in caps)
     if len(robots) < 2:
         return []
@@ -40,10 +45,12 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     n = len(robots)
     starts = np.array([caps[r].position for r in robots], dtype=np.float64)
     points = np.array([j.at for j in jobs], dtype=np.float64)
-    mask = np.array([[capable(caps[r].capabilities, j) for j in jobs] for r in robots])
-    prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask)
-    if cost_fn is not None:  # the same travel costs the bidders price with
-        prob = Problem(**{**prob.__dict__, "dist": cost_fn(prob.coords)})
+    mask = np.array([[capable_one(caps[r].capabilities, j.requires) for j in jobs] for r in robots])
+    def costs(points: np.ndarray) -> np.ndarray:  # the same travel costs the bidders price with
+        return distance_matrix(points, metric=metric) if cost_fn is None else cost_fn(points)
+
+    prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask,
+                               dist=costs(np.vstack([starts, points])))
     node_of = {j.job_id: n + k for k, j in enumerate(jobs)}
     nodes = {r: [node_of[h.job.job_id] for h in open_lists[r]] for r in robots}
     fixed = {r: 1 if contracts[r].executing and nodes[r] else 0 for r in robots}

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from tendernet.agent.planner import problem_from_instance, to_plan
-from tendernet.agent.planning.capability import capability_matrix, capable
+from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.runtime.procs import POLL_S, NegotiationError, Supervisor
 from tendernet.protocol import keys
 from tendernet.protocol.bus import Bus, peer_config
@@ -73,11 +73,7 @@ def waves_of(inst: Instance) -> list[int]:
 
 def unassignable_jobs(config: FleetConfig, jobs: list[JobSpec]) -> list[str]:
     """The jobs no robot of the fleet is capable of (formula (4)), in order."""
-    if not jobs:
-        return []
-    b, q, _ = capability_matrix([dict(r.capabilities) for r in config.robots], [dict(j.requires) for j in jobs])
-    doable = capable(b, q).any(axis=0)
-    return [j.job_id for j, ok in zip(jobs, doable, strict=True) if not ok]
+    return [j.job_id for j in jobs if not any(capable_one(r.capabilities, j.requires) for r in config.robots)]
 
 
 def plan_from_contracts(inst: Instance, contracts: Mapping[str, Contracts], method: str, seed: int,
