@@ -6,7 +6,6 @@ hand, so a negotiation that takes seconds of protocol time takes milliseconds he
 
 from __future__ import annotations
 
-import inspect
 import itertools
 from collections import Counter
 
@@ -40,9 +39,6 @@ from tendernet.protocol.messages import (
 )
 
 from tests.fakes import FakeBus, FakeClock, FakeDriver, FakeNetwork
-
-_has_seam = "clock" in inspect.signature(Agent).parameters and "bus" in inspect.signature(Agent.open).parameters
-pytestmark = pytest.mark.xfail(not _has_seam, reason="needs the Agent seam from branch h2", strict=False)
 
 FLEET = "f"
 ROBOTS = {"r1": (0.0, 0.0), "r2": (10.0, 0.0), "r3": (5.0, 8.0)}
