@@ -6,6 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
 from tendernet.protocol.instance import Instance, InstanceError, Robot, Task, check_instance, decode_instance
 
 

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from functools import lru_cache, partial
 
 import numpy as np
+
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.sim2d.layout import load_layout
 from tendernet.sim2d.roadmap import Roadmap

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
 from tendernet.agent import plots
 from tendernet.agent.catalog import load_instance, random_instance
 from tendernet.agent.planner import PlanOptions, ga_params, plan_instance, route_lengths

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
+
 from tendernet.agent.costs import travel_costs
 from tendernet.agent.planning.allocate import (
     Allocation,

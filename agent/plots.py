@@ -12,6 +12,7 @@ matplotlib.use("Agg")  # files only; no screen on robots or CI
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+
 from tendernet.agent.planning.problem import Problem
 from tendernet.agent.planning.route import route_cost
 

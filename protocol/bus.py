@@ -31,6 +31,7 @@ from typing import Literal
 
 import numpy as np
 import zenoh
+
 from tendernet.protocol.errors import BusError
 
 __all__ = ["Bus", "BusError", "BusEvent", "BusEventKind", "peer_config"]

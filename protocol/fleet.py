@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import msgspec
+
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.instance import Credit
 from tendernet.protocol.types import Coord, Endpoint, Id

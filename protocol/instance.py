@@ -22,6 +22,7 @@ import math
 from typing import Annotated, Literal
 
 import msgspec
+
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.types import Coord, Id, NonNegative, Positive
 

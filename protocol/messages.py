@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import msgspec
+
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.types import Count, Finite, Id, NonNegative
 

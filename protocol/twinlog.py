@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Literal
 
 import msgspec
+
 from tendernet.protocol.errors import TendernetError
 
 TwinEventKind = Literal["goto", "arrived", "pick", "place", "done", "cancel", "cancelled", "rejected",

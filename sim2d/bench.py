@@ -12,6 +12,7 @@ import time
 import tracemalloc
 
 import numpy as np
+
 from tendernet.sim2d.layout import load_layout
 from tendernet.sim2d.world import RobotSpec, World
 

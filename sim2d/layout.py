@@ -19,6 +19,7 @@ from typing import Annotated, Literal
 
 import msgspec
 import numpy as np
+
 from tendernet.protocol.errors import TendernetError
 
 Id = Annotated[str, msgspec.Meta(min_length=1, max_length=64)]

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Rectangle
+
 from tendernet.protocol.twinlog import TwinRecord, read_record
 from tendernet.sim2d.layout import Layout, load_layout
 

@@ -13,6 +13,7 @@ This is what bidders price and what the twin drives, so they agree.
 from __future__ import annotations
 
 import numpy as np
+
 from tendernet.sim2d.layout import Layout, LayoutError
 
 _PUSH = 1e-6  # corners sit this far outside the grown rectangle

@@ -21,6 +21,7 @@ from typing import Literal
 
 import numpy as np
 import pymunk
+
 from tendernet.protocol.twinlog import TwinEvent, TwinEventKind
 from tendernet.sim2d.layout import Layout
 from tendernet.sim2d.roadmap import Roadmap

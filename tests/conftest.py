@@ -7,6 +7,7 @@ import os
 import numpy as np
 import pytest
 from hypothesis import settings
+
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.planner import problem_from_instance
 

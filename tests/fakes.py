@@ -30,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from tendernet.agent.drivers.base import Completion, DriverState
 from tendernet.protocol.bus import BusEvent
 from tendernet.protocol.errors import BusError

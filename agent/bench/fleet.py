@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from tendernet.agent.catalog import random_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.runtime.feeder import FleetClient, jobs_of, plan_from_contracts

@@ -8,6 +8,7 @@ OR-Tools is optional (``pip install -e .[bench]``); :func:`available` says wheth
 from __future__ import annotations
 
 import numpy as np
+
 from tendernet.agent.planning.problem import Problem
 
 _SCALE = 1000.0

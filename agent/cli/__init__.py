@@ -13,10 +13,11 @@ from __future__ import annotations
 import sys
 
 import typer
+from typer.exceptions import TyperException
+
 from tendernet.agent.cli import fleet, planning, twin  # noqa: F401 - they register their commands
 from tendernet.agent.cli.app import app, err
 from tendernet.protocol.errors import TendernetError
-from typer.exceptions import TyperException
 
 __all__ = ["app", "main"]
 

@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 from rich.table import Table
+
 from tendernet.agent.cli.app import Drop, FleetFile, FleetName, Seed, app, err, fail, fleet_config, out, positive
 from tendernet.agent.cli.planning import print_plan_json
 

@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 from rich.table import Table
+
 from tendernet.agent.cli.app import app, err, out, positive
 
 

@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 from rich.table import Table
+
 from tendernet.agent.cli.app import (
     Drop,
     FleetFile,

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool, score_bids
 from tendernet.agent.planning.capability import eligible_bidders
 from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid

@@ -12,6 +12,7 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from tendernet.agent.planning.ga import GAParams, order_tasks
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import cheapest_insertion, insert_at

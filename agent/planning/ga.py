@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+
 from tendernet.agent.planning.stop import FirstOf, MaxGenerations, Stagnation, StopCriterion
 
 

@@ -18,6 +18,7 @@ nodes), best improvement first.  The objective is the total distance (9).
 from __future__ import annotations
 
 import numpy as np
+
 from tendernet.agent.planning.route import route_cost
 
 _K_NEIGHBOURS = 24

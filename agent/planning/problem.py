@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.route import route_cost
 

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.distance import Metric, distance_matrix

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.polish import polish_routes

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+
 from tendernet.agent.planning.auction import AuctionParams, score_bids
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import update_credit

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import ClassVar, Literal
 
 import numpy as np
+
 from tendernet.agent.costs import travel_costs
 from tendernet.agent.drivers.base import Driver
 from tendernet.agent.drivers.factory import make_driver

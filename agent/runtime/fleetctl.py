@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import msgspec
+
 from tendernet.agent.runtime.feeder import READY_TIMEOUT_S, FleetClient, Wave, holders
 from tendernet.agent.runtime.journal import JournalFile
 from tendernet.agent.runtime.procs import Fleet

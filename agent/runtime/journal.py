@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 
 import msgspec
+
 from tendernet.protocol.messages import HeldContract
 
 log = logging.getLogger("tendernet.journal")

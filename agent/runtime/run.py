@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from tendernet.agent.runtime.feeder import FleetClient, Wave, plan_from_contracts
 from tendernet.agent.runtime.procs import LOOPBACK_TIMING, Fleet, fleet_for, free_ports
 from tendernet.protocol.fleet import FleetConfig, TwinSettings

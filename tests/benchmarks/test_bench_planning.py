@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from tendernet.agent.catalog import load_instance, random_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.planning.auction import AuctionParams, price_pool

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.runtime.negotiate import negotiate
 from tendernet.protocol.instance import check_plan

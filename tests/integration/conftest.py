@@ -8,6 +8,7 @@ import threading
 import time
 
 import pytest
+
 from tendernet.agent.runtime.feeder import FleetClient
 from tendernet.agent.runtime.procs import LOOPBACK_TIMING, Fleet, fleet_for, free_ports
 

@@ -10,12 +10,12 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.runtime.journal import Journal
 from tendernet.agent.runtime.procs import fleet_for, free_ports
 from tendernet.protocol.fleet import dump_fleet
 from tendernet.protocol.messages import HeldContract, JobSpec
-
 from tests.integration.conftest import FAST, LineReader
 
 pytestmark = pytest.mark.slow

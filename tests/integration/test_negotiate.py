@@ -9,13 +9,13 @@ import sys
 import time
 
 import pytest
+
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.runtime.feeder import holders, jobs_of
 from tendernet.protocol import keys
 from tendernet.protocol.instance import decode_plan
-
 from tests.integration.conftest import wait_until
 
 pytestmark = pytest.mark.slow
@@ -156,6 +156,7 @@ def test_execution_feedback_updates_credit_over_the_wire(running_fleet):
 def test_order_reports_a_job_nobody_can_do_and_does_not_wait_for_it(running_fleet):
     """The unassignable rule, applied by the one feeder for every caller (here `order`)."""
     import msgspec
+
     from tendernet.agent.runtime.fleetctl import submit_orders
     from tendernet.protocol.instance import Task
 

@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.runtime.run import run_instance
 from tendernet.protocol.twinlog import read_events, read_record

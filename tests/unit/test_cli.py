@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from tendernet.agent.cli import main
 from tendernet.protocol.instance import decode_instance, decode_plan
 

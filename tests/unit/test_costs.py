@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tendernet.agent import costs
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.sim2d.layout import load_layout

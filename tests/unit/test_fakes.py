@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 import zenoh
+
 from tendernet.agent.drivers.base import Driver
 from tendernet.protocol import keys
 from tendernet.protocol.errors import BusError
-
 from tests.fakes import FakeClock, FakeDriver, FakeNetwork, intersects
 
 PAIRS = [

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tendernet.agent.planner import PlanOptions, allocate, problem_from_instance
 from tendernet.agent.planning.auction import AuctionParams
 

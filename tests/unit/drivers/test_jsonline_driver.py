@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
 from tendernet.agent.drivers.base import Driver
 from tendernet.agent.drivers.conformance import Harness, run_all
 from tendernet.agent.drivers.jsonline import JsonLineDriver, TcpLink

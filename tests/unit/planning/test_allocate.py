@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.planning.allocate import (

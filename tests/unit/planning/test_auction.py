@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+
 from tendernet.agent.planning.auction import (
     AuctionParams,
     BidPool,

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+
 from tendernet.agent.planning.capability import capability_matrix, capable, capable_one, eligible_bidders
 from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid, normalised_credit, update_credit
 

@@ -2,6 +2,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.route import (
     cheapest_insertion,

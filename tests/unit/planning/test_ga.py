@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.ga import (
     GAParams,

@@ -9,6 +9,7 @@ import ast
 from pathlib import Path
 
 import pytest
+
 import tendernet.agent.planning as planning
 
 PLANNING = Path(planning.__file__).parent

@@ -1,4 +1,5 @@
 import numpy as np
+
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.route import route_cost

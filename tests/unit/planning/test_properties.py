@@ -6,6 +6,7 @@ import msgspec
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
+
 from tendernet.agent.catalog import random_instance
 from tendernet.agent.planner import METHODS, PlanOptions, plan_instance
 from tendernet.protocol.instance import Instance, check_plan, decode_plan, encode

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
 from tendernet.agent.planning.stop import Deadline, FirstOf, MaxGenerations, Stagnation

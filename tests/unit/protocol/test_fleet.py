@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+
 from tendernet.protocol.fleet import FleetError, load_fleet
 
 FLEETS = sorted((Path(__file__).resolve().parents[3] / "deploy" / "fleets").glob("*.toml"))

@@ -1,6 +1,7 @@
 import json
 
 import pytest
+
 from tendernet.agent.catalog import load_instance, shipped_names
 from tendernet.protocol.instance import InstanceError, decode_instance, decode_plan, encode
 

@@ -9,6 +9,7 @@ import msgspec
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from tendernet.protocol import keys
 from tendernet.protocol.messages import (
     PROTOCOL_VERSION,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.protocol.messages import Awarded, Bid, CallForBids, JobSpec
 

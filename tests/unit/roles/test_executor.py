@@ -6,10 +6,10 @@ import itertools
 
 import numpy as np
 import pytest
+
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.executor import Executor
 from tendernet.protocol.messages import Award, Cancel, JobSpec, Progress, Result
-
 from tests.fakes import FakeDriver
 
 _ids = itertools.count()

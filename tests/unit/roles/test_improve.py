@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.route import route_cost
 from tendernet.agent.roles.improve import plan_transfers

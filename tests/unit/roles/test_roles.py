@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from tendernet.agent.catalog import load_instance
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.ga import GAParams

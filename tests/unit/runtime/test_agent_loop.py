@@ -11,6 +11,7 @@ from collections import Counter
 
 import msgspec
 import pytest
+
 from tendernet.agent.roles.election import ranking, tenderer_of
 from tendernet.agent.runtime.agent import Agent
 from tendernet.protocol import keys
@@ -37,7 +38,6 @@ from tendernet.protocol.messages import (
     decode,
     encode,
 )
-
 from tests.fakes import FakeBus, FakeClock, FakeDriver, FakeNetwork
 
 FLEET = "f"

@@ -6,6 +6,7 @@ import os
 
 import msgspec
 import pytest
+
 from tendernet.agent.runtime import journal as journal_mod
 from tendernet.agent.runtime.journal import JOURNAL_VERSION, Journal
 from tendernet.protocol.messages import HeldContract, JobSpec

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 from tendernet.sim2d.layout import LayoutError, decode_layout, load_layout, shipped_layouts
 from tendernet.sim2d.roadmap import Roadmap, segments_blocked
 

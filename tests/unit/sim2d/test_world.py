@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from tendernet.sim2d.layout import load_layout
 from tendernet.sim2d.roadmap import segments_blocked
 from tendernet.sim2d.world import RobotSpec, World
