@@ -21,8 +21,8 @@ import msgspec
 import numpy as np
 
 from tendernet.protocol.errors import TendernetError
+from tendernet.protocol.types import Id
 
-Id = Annotated[str, msgspec.Meta(min_length=1, max_length=64)]
 Positive = Annotated[float, msgspec.Meta(gt=0, le=10_000)]
 Coord = tuple[float, float]
 
