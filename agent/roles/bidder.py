@@ -18,6 +18,7 @@ import numpy as np
 
 from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool
 from tendernet.agent.planning.capability import capable_one
+from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
 from tendernet.agent.planning.problem import TaskList
@@ -69,8 +70,7 @@ class Bidder:
     ga: GAParams = field(default_factory=GAParams)
     auction: AuctionParams = field(default_factory=lambda: AuctionParams(price_top_k=8))
     credit: dict[str, float] = field(default_factory=dict)  # CrV per task kind, as announced
-    credit_initial: float = 5.0
-    credit_beta: float = 10.0
+    credit_params: CreditParams = field(default_factory=CreditParams)  # (6)/(7): initial and beta used here
     next_id: Callable[[], str] = field(default=lambda: "m")
     on_change: Callable[[list[HeldContract]], None] = field(default=lambda held: None)
     cost_fn: Callable[[np.ndarray], np.ndarray] | None = None  # travel costs (e.g. around shelves)
@@ -132,7 +132,8 @@ class Bidder:
         dist = self._dist(self._points(mine))
         base = 1 + len(self.held)
         tasks = np.arange(base, base + len(mine))
-        credit = np.array([self.credit.get(j.kind, self.credit_initial) for j in mine]) / self.credit_beta
+        cp = self.credit_params
+        credit = np.array([self.credit.get(j.kind, cp.initial) for j in mine]) / cp.beta
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
                             stop=self._pricing_stop())
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])

@@ -23,7 +23,7 @@ import numpy as np
 
 from tendernet.agent.planning.auction import AuctionParams, score_bids
 from tendernet.agent.planning.capability import capable_one
-from tendernet.agent.planning.credit import update_credit
+from tendernet.agent.planning.credit import CreditParams, update_credit
 from tendernet.agent.roles.send import Send
 from tendernet.protocol.messages import (
     Award,
@@ -76,9 +76,7 @@ class OrderTender:
     next_id: Callable[[], str]
     timing: Timing = field(default_factory=Timing)
     auction: AuctionParams = field(default_factory=AuctionParams)
-    credit_xi: float = 2.0
-    credit_beta: float = 10.0
-    credit_initial: float = 5.0
+    credit_params: CreditParams = field(default_factory=CreditParams)  # (7): xi, beta, the initial credit
     pool: dict[str, JobSpec] = field(default_factory=dict)
     assigned: dict[str, str] = field(default_factory=dict)  # job -> robot (confirmed)
     completed: set[str] = field(default_factory=set)
@@ -312,8 +310,9 @@ class OrderTender:
             self.assigned[msg.job_id] = msg.robot
             self.changed_at = max(self.changed_at, now)
         kind = self.jobs[msg.job_id].kind
-        old = self.credit.get((msg.robot, kind), self.credit_initial)
-        new = update_credit(old, msg.completed, self.credit_xi, self.credit_beta)
+        cp = self.credit_params
+        old = self.credit.get((msg.robot, kind), cp.initial)
+        new = update_credit(old, msg.completed, cp.xi, cp.beta)
         self.credit[(msg.robot, kind)] = new
         if msg.completed:
             self.completed.add(msg.job_id)

@@ -35,11 +35,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, Literal
 
+import msgspec
 import numpy as np
 
 from tendernet.agent.costs import travel_costs
 from tendernet.agent.drivers.base import Driver
 from tendernet.agent.drivers.factory import make_driver
+from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
@@ -129,9 +131,11 @@ class Agent:
         counter = itertools.count()
         self.next_id = lambda: f"{me.id}.{boot}.{next(counter)}"
         self.journal = Journal(self.journal_path, me.id)
+        # the fleet file's credit section, as the roles' parameter object (validated there)
+        self.credit_params = CreditParams(**msgspec.structs.asdict(self.fleet.credit))
         self.bidder = Bidder(RobotSpec(me.id, tuple(me.start), me.speed, dict(me.capabilities)), self.fleet.metric,
                              np.random.default_rng(self.seed), GAParams(), next_id=self.next_id,
-                             credit_initial=self.fleet.credit.initial, credit_beta=self.fleet.credit.beta,
+                             credit_params=self.credit_params,
                              on_change=self.journal.save)
         self.bidder.held = self.journal.load()
         self.cost_fn = None
@@ -418,8 +422,7 @@ class Agent:
         log.info("taking over order %s (%d jobs held by live robots, %d done)", order_id,
                  sum(1 for j in order.jobs if j.job_id in held), len(done))
         tender = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
-                                       credit_xi=self.fleet.credit.xi, credit_beta=self.fleet.credit.beta,
-                                       credit_initial=self.fleet.credit.initial)
+                                       credit_params=self.credit_params)
         tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
         self.tenders[order_id] = tender
 
@@ -525,9 +528,7 @@ class Agent:
         if tenderer == self.me.id:
             log.info("tendering order %s (%d jobs)", order.order_id, len(order.jobs))
             self.tenders[order.order_id] = OrderTender(order=order, me=self.me.id, next_id=self.next_id,
-                                                       timing=self.timing, credit_xi=self.fleet.credit.xi,
-                                                       credit_beta=self.fleet.credit.beta,
-                                                       credit_initial=self.fleet.credit.initial)
+                                                       timing=self.timing, credit_params=self.credit_params)
 
     def run(self, stop: object | None = None, max_s: float | None = None) -> None:
         """Run until ``stop.is_set()`` (a threading/multiprocessing Event) or ``max_s``."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 
+from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.roles.tenderer import OrderTender, Timing
 from tendernet.protocol.messages import (
     Award,
@@ -44,9 +45,10 @@ def allocated(assigned: dict[str, str]) -> OrderTender:
 
 def test_take_over_rebuilds_the_pool_and_assignment_from_what_live_robots_hold():
     held = {"j0": "a", "j2": "b", "other-order-job": "a"}
-    t = OrderTender.take_over(ORDER, "b", held, nid, timing=Timing(bid_deadline_s=1.0), credit_xi=3.0)
+    t = OrderTender.take_over(ORDER, "b", held, nid, timing=Timing(bid_deadline_s=1.0),
+                            credit_params=CreditParams(xi=3.0))
     assert t.me == "b" and t.assigned == {"j0": "a", "j2": "b"}
-    assert sorted(t.pool) == ["j1", "j3"] and t.phase == "idle" and t.credit_xi == 3.0
+    assert sorted(t.pool) == ["j1", "j3"] and t.phase == "idle" and t.credit_params.xi == 3.0
     out = t.tick(0.0, caps("a", "b"))  # the new tenderer goes on with the jobs nobody holds
     cfp = out[0].msg
     assert isinstance(cfp, CallForBids) and cfp.tenderer == "b" and sorted(j.job_id for j in cfp.pool) == ["j1", "j3"]
