@@ -13,5 +13,10 @@ class TendernetError(Exception):
     """Base of every error tendernet reports to a user in one line."""
 
 
+class RunError(TendernetError, RuntimeError):
+    """A run that failed, not a user's mistake: a wave not allocated in time, a child process
+    that died.  The command line prints ``tendernet: failed: ...`` and exits with status 1."""
+
+
 class BusError(TendernetError, RuntimeError):
     """Zenoh refused: a bad endpoint, a port in use, an unreadable Zenoh config (one line)."""

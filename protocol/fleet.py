@@ -42,6 +42,10 @@ from tendernet.protocol.instance import Credit
 from tendernet.protocol.types import Coord, Endpoint, Id
 
 
+class FleetCredit(Credit, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """The instance's ``credit`` section, strict: in a fleet file a typo is an error, not a default."""
+
+
 class FleetError(TendernetError, ValueError):
     """A fleet file that cannot be read or does not make sense; the message names the path."""
 
@@ -97,7 +101,7 @@ class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
     metric: Literal["euclidean", "manhattan"] = "euclidean"
     zenoh: ZenohSettings = ZenohSettings()
     timing: TimingSettings = TimingSettings()
-    credit: Credit = Credit()
+    credit: FleetCredit = FleetCredit()
     twin: TwinSettings = TwinSettings()
     driver: DriverSettings = DriverSettings()
 
@@ -143,6 +147,10 @@ def load_fleet(path: str | Path) -> FleetConfig:
         raise FleetError(f"{path}: {_key_path(str(exc))}") from None
     except RecursionError:
         raise FleetError(f"{path}: nested too deeply to be a fleet file") from None
+    if cfg.zenoh.config_file and not Path(cfg.zenoh.config_file).is_absolute():
+        # relative to the fleet file, like any path in it, not to wherever the command runs
+        zenoh = msgspec.structs.replace(cfg.zenoh, config_file=str((path.parent / cfg.zenoh.config_file).resolve()))
+        cfg = msgspec.structs.replace(cfg, zenoh=zenoh)
     seen: set[str] = set()
     for k, r in enumerate(cfg.robots):
         if r.id in seen:

@@ -17,7 +17,7 @@ from typer.exceptions import TyperException
 
 from tendernet.agent.cli import fleet, planning, twin  # noqa: F401 - they register their commands
 from tendernet.agent.cli.app import app, err
-from tendernet.protocol.errors import TendernetError
+from tendernet.protocol.errors import RunError, TendernetError
 
 __all__ = ["app", "main"]
 
@@ -35,6 +35,9 @@ def main(argv: list[str] | None = None) -> int:
         message = exc.format_message().replace("Value error, ", "")
         err.print(f"tendernet: error: {_one_line(message)}", highlight=False, markup=False, soft_wrap=True)
         return 2
+    except RunError as exc:  # the fleet did not make it: not the user's mistake
+        err.print(f"tendernet: failed: {_one_line(str(exc))}", highlight=False, markup=False, soft_wrap=True)
+        return 1
     except TendernetError as exc:  # a malformed file, an id the wire cannot carry, Zenoh refusing
         err.print(f"tendernet: error: {_one_line(str(exc))}", highlight=False, markup=False, soft_wrap=True)
         return 2

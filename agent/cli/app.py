@@ -8,6 +8,7 @@ left in ``.tendernet/<fleet>/``.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated, NoReturn
 
@@ -73,6 +74,8 @@ def fleet_config(fleet: str | None, config: Path | None):
     from tendernet.agent.runtime.fleetctl import resolve_fleet
     from tendernet.protocol.fleet import FleetError
 
+    if config is not None and fleet is not None and fleet == os.environ.get("TENDERNET_FLEET"):
+        fleet = None  # the name came from the environment: a --config flag beats it
     try:
         return resolve_fleet(fleet, config)
     except FleetError:

@@ -134,8 +134,10 @@ def bench_twin_cmd(
         sizes = [int(v) for v in robots.split(",")]
     except ValueError:
         raise typer.BadParameter(f"not a list of integers: {robots!r}", param_hint="--robots") from None
-    if not sizes or min(sizes) < 1 or sim_s <= 0:
-        raise typer.BadParameter("fleet sizes must be >= 1 and --sim-s > 0", param_hint="--robots")
+    if not sizes or min(sizes) < 1:
+        raise typer.BadParameter("fleet sizes must be >= 1", param_hint="--robots")
+    if sim_s <= 0:
+        raise typer.BadParameter(f"must be > 0, got {sim_s:g}", param_hint="--sim-s")
     table = Table(title="tendernet bench-twin (paper warehouse, pick-and-drive loop)")
     for col in ("robots", "simulated s", "wall s", "sim s / wall s", "peak MiB", "contacts"):
         table.add_column(col, justify="right")

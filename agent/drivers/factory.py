@@ -44,9 +44,9 @@ def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot
     if kind == "none":
         return None
     if kind == "twin":
-        from tendernet.agent.drivers.twin import TwinDriver
-
-        return TwinDriver(bus, fleet.name, robot)  # type: ignore[arg-type]
+        # by name, like any driver of your own: drivers depend on the driver base only
+        twin = importlib.import_module("tendernet.agent.drivers.twin")
+        return twin.TwinDriver(bus, fleet.name, robot)
     module_name, _, class_name = kind.partition(":")
     if not module_name or not class_name:
         raise FleetError(f"driver {kind!r} of robot {robot}: expected 'twin', 'none' or 'package.module:Class'")
@@ -64,6 +64,9 @@ def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot
         why = " ".join(str(exc).split())[:200]
         raise FleetError(f"driver {kind!r} of robot {robot}: its constructor refused "
                          f"Class(bus=, fleet=, robot=, **options) ({why})") from None
+    except Exception as exc:  # e.g. the robot's bridge refused the connection
+        why = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise FleetError(f"driver {kind!r} of robot {robot}: could not start ({type(exc).__name__}: {why})") from None
     if not isinstance(driver, Driver):
         raise FleetError(f"driver {kind!r} of robot {robot}: {class_name} does not implement the Driver protocol "
                          "(goto, pick, place, cancel, state, on_complete)")

@@ -11,6 +11,7 @@ driver's thread into a queue; everything else runs in the agent's loop.
 
 from __future__ import annotations
 
+import hashlib
 import queue
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from tendernet.agent.drivers.base import Completion, Driver
 from tendernet.agent.roles.bidder import Bidder
 from tendernet.agent.roles.send import Send
 from tendernet.protocol.messages import HeldContract, Progress, Result
+from tendernet.protocol.types import ID_MAX
 
 ARM_ACTION = {"pick": "pick", "load": "pick", "place": "place", "unload": "place"}
 # A command with no word back is sent again (same id) after this long: a lost command or
@@ -52,8 +54,17 @@ class Executor:
         self._n = 0
 
     def _cmd_id(self, job_id: str, phase: str) -> str:
+        """A command id unique per boot of this agent (``next_id`` carries the boot id).
+
+        Opaque to everyone else: the job travels in its own field.  Ids are never cut
+        (two cut ids could collide and the body would replay the wrong completion); one
+        that would be too long for the wire is replaced by a digest of itself.
+        """
         self._n += 1
-        return f"{self.bidder.robot.id}.{job_id}.{phase}.{self._n}"[:120]
+        cmd_id = f"{self.next_id()}.{phase}"
+        if len(cmd_id) > ID_MAX:
+            cmd_id = f"{hashlib.blake2b(cmd_id.encode(), digest_size=16).hexdigest()}.{phase}"
+        return cmd_id
 
     def _send(self, now: float) -> None:
         assert self.running is not None

@@ -13,10 +13,8 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import msgspec
-
 from tendernet.agent.runtime.feeder import READY_TIMEOUT_S, FleetClient, Wave, holders
-from tendernet.agent.runtime.journal import JournalFile
+from tendernet.agent.runtime.journal import peek
 from tendernet.agent.runtime.procs import Fleet
 from tendernet.protocol.fleet import FleetConfig, dump_fleet, load_fleet
 from tendernet.protocol.instance import Instance
@@ -45,17 +43,12 @@ def resolve_fleet(fleet: str | None, config: Path | None) -> FleetConfig:
 
 
 def journaled(logdir: Path) -> list[tuple[Path, int | None]]:
-    """Each journal in ``logdir`` with the number of contracts it holds (None: unreadable).
+    """Each journal in ``logdir`` with the number of contracts its agent would resume (None: set aside).
 
     Read-only: the agent itself sets an unreadable journal aside when it starts.
     """
-    out: list[tuple[Path, int | None]] = []
-    for path in sorted(logdir.glob("*.journal.json")):
-        try:
-            out.append((path, len(msgspec.json.decode(path.read_bytes(), type=JournalFile).contracts)))
-        except (OSError, msgspec.DecodeError, RecursionError):
-            out.append((path, None))
-    return out
+    return [(path, peek(path, path.name.removesuffix(".journal.json")))
+            for path in sorted(logdir.glob("*.journal.json"))]
 
 
 def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[str], None],

@@ -29,6 +29,24 @@ class JournalFile(msgspec.Struct, kw_only=True):
     contracts: list[HeldContract]
 
 
+def check(doc: JournalFile, robot: str = "") -> str | None:
+    """Why this journal must not be resumed (another format version, another robot), or None."""
+    if doc.version != JOURNAL_VERSION:
+        return f"format version {doc.version}, this agent writes {JOURNAL_VERSION}"
+    if robot and doc.robot and doc.robot != robot:
+        return f"it belongs to robot {doc.robot!r}, not {robot!r}"
+    return None
+
+
+def peek(path: Path, robot: str = "") -> int | None:
+    """How many contracts an agent would resume from ``path`` (None: it would set it aside). Read-only."""
+    try:
+        doc = msgspec.json.decode(path.read_bytes(), type=JournalFile)
+    except (OSError, msgspec.DecodeError, RecursionError):
+        return None
+    return None if check(doc, robot) else len(doc.contracts)
+
+
 class Journal:
     """Load once at start, :meth:`save` on every change of the held list."""
 
@@ -46,10 +64,9 @@ class Journal:
             doc = msgspec.json.decode(data, type=JournalFile)
         except (OSError, msgspec.DecodeError, RecursionError) as exc:
             return self._set_aside(f"unreadable ({' '.join(str(exc).split())[:200]})")
-        if doc.version != JOURNAL_VERSION:
-            return self._set_aside(f"format version {doc.version}, this agent writes {JOURNAL_VERSION}")
-        if self.robot and doc.robot and doc.robot != self.robot:
-            return self._set_aside(f"it belongs to robot {doc.robot!r}, not {self.robot!r}")
+        problem = check(doc, self.robot)
+        if problem is not None:
+            return self._set_aside(problem)
         return doc.contracts
 
     def _set_aside(self, why: str) -> list[HeldContract]:

@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from tendernet.protocol.errors import RunError
 from tendernet.protocol.fleet import FleetConfig, RobotEntry, TimingSettings, TwinSettings, ZenohSettings, dump_fleet
 from tendernet.protocol.instance import Instance
 
@@ -41,7 +42,7 @@ KILL_WAIT_S = 10.0  # a signalled child is reaped within this (SIGKILL is immedi
 POLL_S = 0.05  # how often a readiness condition is re-checked
 
 
-class NegotiationError(RuntimeError):
+class NegotiationError(RunError):
     """The fleet did not allocate (or execute) in time, or a child process died."""
 
 

@@ -114,7 +114,11 @@ def test_sim2d_imports_protocol_only():
 
 
 def test_drivers_import_protocol_and_the_driver_base_only():
-    assert _violations(("tendernet.agent.drivers",), ("tendernet.protocol", "tendernet.agent.drivers")) == []
+    """A driver (the twin's, a real robot's) needs nothing of the runtime, nor of another driver."""
+    base = ("tendernet.protocol", "tendernet.agent.drivers.base")
+    wrong = [str(e) for e in EDGES if _in(e.module, "tendernet.agent.drivers") and _project(e.target)
+             and not _in(e.target, *base) and e.target != "tendernet.agent.drivers"]
+    assert wrong == []
 
 
 def test_roles_import_planning_protocol_and_the_driver_base():

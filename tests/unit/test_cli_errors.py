@@ -68,3 +68,29 @@ def test_the_fleet_name_can_come_from_the_environment(capsys, monkeypatch):
 def test_no_arguments_prints_the_help(capsys):
     assert main([]) == 0
     assert "Usage: tendernet" in capsys.readouterr().out
+
+
+def test_a_config_flag_beats_the_environment_s_fleet_name(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("TENDERNET_FLEET", "some-other-fleet")
+    fleet = _fleet_file(tmp_path, 1)
+    from tendernet.agent.cli.app import fleet_config
+
+    assert fleet_config("some-other-fleet", __import__("pathlib").Path(fleet)).name == "x"
+
+
+def test_a_failed_run_is_one_line_and_status_1(capsys, monkeypatch, tmp_path):
+    """`up` (and every command) ends a failed run in one line: an agent that died, a wave that timed out."""
+    from tendernet.agent.runtime import fleetctl
+    from tendernet.agent.runtime.procs import NegotiationError
+
+    def dies(*args, **kw):
+        raise NegotiationError("a process died: R1 (status 2, see R1.log)")
+
+    monkeypatch.setattr(fleetctl, "run_up", dies)
+    code = main(["up", _fleet_file(tmp_path, 1)])
+    err = capsys.readouterr().err
+    assert code == 1 and err.strip() == "tendernet: failed: a process died: R1 (status 2, see R1.log)"
+
+
+def test_bench_twin_names_the_bad_flag(capsys):
+    assert "--sim-s" in _one_line_error(capsys, "bench-twin", "--sim-s", "-1")

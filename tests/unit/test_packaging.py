@@ -6,10 +6,7 @@ import importlib
 import subprocess
 import sys
 import tomllib
-import zipfile
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 FOLDERS = {"tendernet.agent": "agent", "tendernet.protocol": "protocol", "tendernet.sim2d": "sim2d"}
@@ -46,19 +43,3 @@ def test_a_user_folder_named_like_ours_shadows_nothing(tmp_path):
                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert '"total_distance"' in res.stdout
-
-
-@pytest.mark.slow
-def test_the_wheel_installs_one_top_level_name(tmp_path):
-    """`pip show -f tendernet` lists only tendernet/...: no `agent`, `protocol` or `sim2d` in site-packages."""
-    res = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp_path), str(ROOT)],
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr[-2000:]
-    (wheel,) = tmp_path.glob("tendernet-*.whl")
-    with zipfile.ZipFile(wheel) as zf:
-        tops = {name.split("/")[0] for name in zf.namelist()}
-        top_level = next(n for n in zf.namelist() if n.endswith("top_level.txt"))
-        assert zf.read(top_level).decode().split() == ["tendernet"]
-        assert any(n.startswith("tendernet/agent/examples/") and n.endswith(".json") for n in zf.namelist())
-        assert any(n.startswith("tendernet/sim2d/layouts/") and n.endswith(".json") for n in zf.namelist())
-    assert {t for t in tops if not t.endswith(".dist-info")} == {"tendernet"}

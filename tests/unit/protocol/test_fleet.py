@@ -104,3 +104,50 @@ def test_unreadable_files_are_one_line(tmp_path):
     deep = write(tmp_path, '{"name": "f", "robots": [], "driver": {"options": {"x": ' + "[" * 5000
                  + "]" * 5000 + "}}}", "deep.json")
     fails(deep)
+
+
+def test_a_typo_in_the_credit_section_is_an_error_not_a_default(tmp_path):
+    msg = fails(write(tmp_path, BASE + "[credit]\nalhpa = 0.9\n"))
+    assert "unknown key `alhpa` - at `$.credit.alhpa`" in msg
+
+
+def test_a_relative_zenoh_config_is_relative_to_the_fleet_file(tmp_path):
+    (tmp_path / "site").mkdir()
+    path = write(tmp_path / "site", BASE.replace('name = "f"', 'name = "f"\n[zenoh]\nconfig_file = "zenoh.json5"'))
+    cfg = load_fleet(path)
+    assert cfg.zenoh.config_file == str((tmp_path / "site" / "zenoh.json5").resolve())
+
+
+def test_the_driver_factory_builds_plugins_and_names_every_failure(tmp_path):
+    import socket
+
+    from tendernet.agent.drivers.factory import make_driver
+    from tendernet.agent.drivers.jsonline import JsonLineDriver
+    from tendernet.protocol.fleet import DriverSettings
+    from tests.fakes import FakeNetwork
+
+    cfg = load_fleet(write(tmp_path, BASE))
+    bus = FakeNetwork().bus("a")
+    with socket.socket() as bridge:  # a listening bridge: the driver connects
+        bridge.bind(("127.0.0.1", 0))
+        bridge.listen(1)
+        ok = DriverSettings(kind="tendernet.agent.drivers.jsonline:JsonLineDriver",
+                            options={"host": "127.0.0.1", "port": bridge.getsockname()[1]})
+        driver = make_driver(ok, bus, cfg, "a")
+        assert isinstance(driver, JsonLineDriver) and driver.robot == "a"
+        driver.close()
+    assert make_driver(DriverSettings(kind="none"), bus, cfg, "a") is None
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        closed_port = s.getsockname()[1]  # nothing listens here once closed
+    cases = {
+        "tendernet.agent.drivers.jsonline:JsonLineDriver": ("could not start", {"port": closed_port}),
+        "tendernet.no_such_module:Driver": ("cannot import tendernet.no_such_module", {}),
+        "tendernet.agent.drivers.jsonline:NoSuchClass": ("has no class NoSuchClass", {}),
+        "collections:OrderedDict": ("does not implement the Driver protocol", {}),
+        "tendernet.agent.drivers.base:DriverState": ("constructor refused", {}),
+    }
+    for kind, (needle, options) in cases.items():
+        with pytest.raises(FleetError, match=needle) as info:
+            make_driver(DriverSettings(kind=kind, options=options), bus, cfg, "a")
+        assert "robot a" in str(info.value) and "\n" not in str(info.value)

@@ -136,3 +136,22 @@ def test_a_repeated_completion_changes_nothing():
     assert ex.tick(0.2) == []
     assert ex.finished == 1 and ex.failed == 0 and bidder.held == held and len(bidder.completed) == 1
     assert ex.running is not None and ex.running.cmd_id == second
+
+
+def test_command_ids_never_collide_even_for_the_longest_ids():
+    """Ids may be 128 characters; cutting "robot.job.phase.n" to length made goto and pick collide."""
+    long_robot, long_job = "r" * 128, "j" * 128
+    bidder = Bidder(RobotSpec(long_robot, (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0),
+                    next_id=lambda: f"{long_robot}.{next(_ids)}")
+    job = JobSpec(job_id=long_job, kind="pick", at=(1.0, 0.0), pieces=1)
+    bidder.on_award(Award(sender="t", msg_id="a", order_id="o", round=1, robot=long_robot, job=job))
+    driver = FakeDriver()
+    ex = Executor(bidder, driver, bidder.next_id)
+    ex.tick(0.0)
+    goto = driver.last
+    driver.complete(goto.cmd_id)
+    ex.tick(0.1)
+    pick = driver.last
+    assert pick.action == "pick" and pick.cmd_id != goto.cmd_id
+    assert max(len(goto.cmd_id), len(pick.cmd_id)) <= 128  # the wire's Id
+    assert goto.job_id == pick.job_id == long_job  # the job travels in its own field

@@ -85,3 +85,18 @@ def test_save_fsyncs_the_file_before_the_rename_and_the_folder_after(tmp_path, m
     assert [c[0] for c in calls] == ["fsync", "replace", "fsync"]
     if calls[0][1] is not None:  # Linux: the first is the file, the last the folder
         assert calls[0][1] is False and calls[2][1] is True
+
+
+def test_up_counts_only_what_the_agent_would_resume(tmp_path):
+    """`up` says how many contracts each journal holds; one the agent would set aside counts as None."""
+    from tendernet.agent.runtime.fleetctl import journaled
+
+    Journal(tmp_path / "R1.journal.json", "R1").save([HeldContract(order_id="o", job=JobSpec(job_id="j", at=(0, 0)),
+                                                                   tenderer="t")])
+    Journal(tmp_path / "R2.journal.json", "R1").save([])  # R1's journal under R2's name
+    (tmp_path / "R3.journal.json").write_bytes(msgspec.json.encode({"version": 99, "contracts": []}))
+    (tmp_path / "R4.journal.json").write_bytes(b'{"version": 1, "contr')
+    counts = {p.name: n for p, n in journaled(tmp_path)}
+    assert counts == {"R1.journal.json": 1, "R2.journal.json": None, "R3.journal.json": None,
+                      "R4.journal.json": None}
+    assert (tmp_path / "R3.journal.json").exists()  # read-only: nothing set aside by looking
