@@ -153,6 +153,7 @@ class Agent:
         self.claimed_by: dict[str, str] = {}  # order -> the tenderer this peer believes in
         self.tenders: dict[str, OrderTender] = {}
         self.bad: Counter[tuple[str, str]] = Counter()  # undecodable or failing messages, per (sender, kind)
+        self.refused: Counter[tuple[str, str]] = Counter()  # well-formed messages beyond their sender's authority
         self.faults: Counter[str] = Counter()  # failures of the loop's own work, per kind (see _guard)
         self._queries: dict[str, _PendingQuery] = {}  # tag -> contracts query in flight
         self._query_n = 0
@@ -221,8 +222,8 @@ class Agent:
                      order_id, t.awards, t.round, t.messages_out, np.percentile(lat, 50), np.percentile(lat, 99))
         if self.bus is not None:
             bad = sum(self.bad.values())
-            log.info("STATS transport sent=%d dropped=%d bad_in=%d faults=%d", getattr(self.bus, "sent", 0),
-                     getattr(self.bus, "dropped", 0), bad, sum(self.faults.values()))
+            log.info("STATS transport sent=%d dropped=%d bad_in=%d faults=%d refused=%d", getattr(self.bus, "sent", 0),
+                     getattr(self.bus, "dropped", 0), bad, sum(self.faults.values()), sum(self.refused.values()))
 
     def _my_caps(self) -> Capabilities:
         # position: where this robot's open list starts (it moves as contracts complete)
@@ -468,7 +469,61 @@ class Agent:
         while len(self._forgotten) > MAX_FORGOTTEN:
             del self._forgotten[next(iter(self._forgotten))]
 
+    # --- authority: who may say what ---------------------------------------------------------
+
+    def _rightful(self, order_id: str) -> str:
+        """The tenderer this peer believes in for ``order_id`` (the election over its live set)."""
+        claimed = self.claimed_by.get(order_id)
+        return claimed if claimed is not None else (tenderer_of(order_id, self.live) or "")
+
+    def _my_tenderers(self) -> set[str]:
+        return {h.tenderer for h in (*self.bidder.held, *self.bidder.completed)}
+
+    def _refusal(self, msg: Msg) -> str | None:
+        """Why ``msg`` is beyond its sender's authority (None: it may say this).
+
+        Issue 9's receiver-side rules: a robot speaks only for itself (announcements,
+        bids, confirmations, progress, results); calls for bids, cancels, order states and
+        awarded notices come only from the order's elected tenderer (awards are declined by
+        the bidder itself, so the tenderer hears why); credit updates only from a tenderer
+        this robot has a contract with, and within the credit's bounds (7).  Senders are
+        named in the payload until keys name them (issue 9, item 2); then these checks
+        bind to authenticated identities unchanged.
+        """
+        match msg:
+            case Capabilities() if msg.sender != msg.robot:
+                return "announces for another robot"
+            case Bid() | NoBid() | Confirm() | Decline() | Progress() | Result() if msg.sender != msg.robot:
+                return "speaks for another robot"
+            case Bid() if msg.bid < 0.0 or msg.completion_s < msg.current_s:
+                return "a bid outside (14)/(16): negative, or finishing before it starts"
+            case CallForBids() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
+                return "calls for bids without being the order's tenderer"
+            case OrderState() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
+                return "states an order it does not tender"
+            case Cancel() if msg.sender != self._rightful(msg.order_id) and not any(
+                    h.tenderer == msg.sender for h in self.bidder.held
+                    if h.order_id == msg.order_id and h.job.job_id == msg.job_id):
+                return "cancels a contract it did not award"
+            case Awarded() if msg.sender != self._rightful(msg.order_id):
+                return "announces an award for an order it does not tender"
+            case CreditUpdate() if msg.robot == self.me.id and msg.sender not in self._my_tenderers():
+                return "updates credit without a contract with this robot"
+            case CreditUpdate() if msg.credit > self.credit_params.beta:
+                return "credit above its upper limit beta (7)"
+        return None
+
+    def _refuse(self, msg: Msg, why: str) -> None:
+        key = (msg.sender, type(msg).__name__)
+        self.refused[key] += 1
+        if self.refused[key] == 1:  # once per sender and kind; the counts are in the STATS line
+            log.warning("refusing %s from %s: %s", type(msg).__name__, msg.sender, why)
+
     def _dispatch(self, msg: Msg, now: float) -> None:
+        why = self._refusal(msg)
+        if why is not None:
+            self._refuse(msg, why)
+            return
         order_id = getattr(msg, "order_id", None)
         if order_id is not None and order_id in self.orders:
             self._heard[order_id] = now
@@ -477,13 +532,10 @@ class Agent:
                 self.caps[msg.robot] = msg
             case Order():
                 self._on_order(msg, now)
-            case CallForBids():
-                if self.claimed_by.get(msg.order_id, msg.tenderer) == msg.tenderer:
-                    reply = self.bidder.on_cfp(msg)
-                    self._send([Send("reply", msg.order_id, reply)])
+            case CallForBids():  # from the rightful tenderer (checked above)
+                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg))])
             case Award():
-                rightful = self.claimed_by.get(msg.order_id) in (None, msg.sender)
-                reply = self.bidder.on_award(msg, tenderer_ok=rightful)
+                reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id))
                 self._send([Send("reply", msg.order_id, reply)])
             case Cancel():
                 if msg.robot == self.me.id:

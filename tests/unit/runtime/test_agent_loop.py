@@ -283,11 +283,57 @@ def test_dispatch_keeps_capabilities_orders_and_its_own_credit(lone, monkeypatch
     assert agent.orders[order.order_id] == order and agent.claimed_by[order.order_id] != "r1"
     assert order.order_id not in agent.tenders
     send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
+    assert agent.bidder.credit == {} and agent.refused[("r2", "CreditUpdate")] == 1  # no contract with r2 yet
+    send(peers["r2"], agent, Award(**H, order_id="o", round=1, robot="r1", job=JOB))  # r2 tenders "o"
+    send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
     send(peers["r2"], agent, CreditUpdate(**H, robot="r3", kind="move", credit=1.0))  # someone else's
     assert agent.bidder.credit == {"move": 7.0}
     for msg in IGNORED:
         send(peers["r2"], agent, msg)
-    assert calls == [] and not agent.bad
+    assert [c for c, _ in calls] == ["on_award"] and not agent.bad
+
+
+R3 = {"sender": "r3", "msg_id": "x3"}  # r3: a live robot, but not the tenderer of order "o" (r2 is)
+BEYOND_AUTHORITY = [
+    Capabilities(**R3, robot="r2", capabilities={}, speed=1.0, position=(0.0, 0.0)),
+    Bid(**R3, order_id="o", round=1, robot="r2", job_id="j", bid=1.0, new_cost=1.0, completion_s=1.0, current_s=0.0),
+    Bid(**H, order_id="o", round=1, robot="r2", job_id="j", bid=-1e12, new_cost=1.0, completion_s=1.0,
+        current_s=0.0),
+    Confirm(**R3, order_id="o", round=1, robot="r2", job_id="j"),
+    Result(**R3, robot="r2", order_id="o", job_id="j", completed=False),
+    Progress(**R3, robot="r2", order_id="o", job_id="j", state="started"),
+    CallForBids(**R3, order_id="o", round=1, tenderer="r3", pool=[JOB]),
+    CallForBids(**R3, order_id="o", round=1, tenderer="r2", pool=[JOB]),  # naming the rightful one is not enough
+    Cancel(**R3, order_id="o", job_id="j", robot="r1"),
+    OrderState(**R3, order_id="o", tenderer="r3", assigned={"j": "r3"}, pool=[]),
+    Awarded(**R3, order_id="o", round=1, job_id="j", robot="r3"),
+    CreditUpdate(**H, robot="r2", kind="move", credit=1e12),  # beyond beta, whoever it is for
+]
+
+
+@pytest.mark.parametrize("msg", BEYOND_AUTHORITY, ids=lambda m: type(m).__name__)
+def test_a_message_beyond_its_sender_s_authority_is_refused_and_counted(lone, monkeypatch, msg):
+    """Issue 9: a forged cancel, order state, bid, result or credit update changes nothing."""
+    agent, peers, _ = lone
+    send(peers["r2"], agent, Award(**H, order_id="o", round=1, robot="r1", job=JOB))  # r1 holds o/j from r2
+    stub = StubTender()
+    agent.tenders["o"] = stub
+    calls = spy_bidder(agent, monkeypatch)
+    before = (list(agent.bidder.held), dict(agent.caps), dict(agent.bidder.credit))
+    drain(peers["r2"])
+    send(peers["r3"] if msg.sender == "r3" else peers["r2"], agent, msg)
+    assert calls == [] and stub.calls == [] and drain(peers["r2"]) == []
+    assert (list(agent.bidder.held), dict(agent.caps), dict(agent.bidder.credit)) == before
+    assert sum(agent.refused.values()) == 1 and not agent.bad
+
+
+def test_the_rightful_tenderer_may_cancel_and_state(lone):
+    agent, peers, _ = lone
+    send(peers["r2"], agent, Award(**H, order_id="o", round=1, robot="r1", job=JOB))
+    send(peers["r2"], agent, OrderState(**H, order_id="o", tenderer="r2", assigned={"j": "r1"}, pool=[]))
+    assert agent.bidder.holds("o", "j")
+    send(peers["r2"], agent, Cancel(**H, order_id="o", job_id="j", robot="r1"))
+    assert not agent.bidder.holds("o", "j") and not agent.refused
 
 
 def test_an_order_this_agent_is_elected_for_is_tendered_by_it(lone):
