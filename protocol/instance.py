@@ -125,7 +125,7 @@ def _non_finite_path(data: bytes) -> str | None:
     """Where a NaN / Infinity literal sits (Python's json writes them; JSON forbids them)."""
     try:
         doc = json.loads(data)
-    except (ValueError, UnicodeDecodeError):
+    except (ValueError, UnicodeDecodeError, RecursionError):
         return None
 
     def walk(node: object, path: str) -> str | None:
@@ -138,10 +138,14 @@ def _non_finite_path(data: bytes) -> str | None:
                 return found
         return None
 
-    return walk(doc, "$")
+    try:
+        return walk(doc, "$")
+    except RecursionError:  # nested deeper than the walk goes: just not located
+        return None
 
 
 def _decode(data: bytes, kind: type):
+    """Parse one file; every failure is one :class:`InstanceError` line, never a traceback."""
     try:
         return msgspec.json.decode(data, type=kind)
     except msgspec.ValidationError as exc:
@@ -151,6 +155,10 @@ def _decode(data: bytes, kind: type):
         if where:
             raise InstanceError(f"number is not finite (NaN or Infinity) - at `{where}`") from None
         raise InstanceError(str(exc)) from None
+    except RecursionError:  # msgspec skips an unknown field recursively (issue 9)
+        raise InstanceError("nested too deeply to be an instance or plan file") from None
+    except Exception as exc:  # MemoryError, OverflowError, ...: still one line
+        raise InstanceError(f"cannot be read ({type(exc).__name__})") from None
 
 
 def decode_instance(data: bytes) -> Instance:

@@ -9,6 +9,16 @@ serves tracing and logs.
 Only :func:`encode` and :func:`decode` name the codec.  ``decode`` validates types and
 ranges and checks the protocol version; anything undecodable raises :class:`WireError`,
 which the runtime counts and logs, never lets into the agent loop.
+
+Decoding is hardened against hostile bytes (issue 9): :func:`decode` raises
+:class:`WireError` and nothing else, whatever it is given, and :func:`kind_of` never
+raises.  Two bounds are checked before msgspec sees the bytes: the size
+(:data:`MAX_MESSAGE_BYTES`) and the nesting depth of msgpack containers
+(:data:`MAX_NESTING`, by :func:`nesting_exceeds`).  The depth bound matters because
+msgspec skips an unknown field recursively: a ~1 KB payload nested 1000 levels deep
+raised ``RecursionError``, and how deep a message could be nested before that happened
+depended on how deep the caller's stack was.  With the bound, acceptance no longer
+depends on the caller, and no Zenoh callback thread recurses more than a few dozen levels.
 """
 
 from __future__ import annotations
@@ -22,6 +32,20 @@ from tendernet.protocol.types import Count, Finite, Id, NonNegative
 
 PROTOCOL_VERSION = 1
 MAX_JOBS = 5000  # per order / call for bids: bounds what a hostile message can make a bidder price
+# The largest payload decoded at all; anything larger is refused before msgspec reads a
+# byte.  Measured (tests/unit/protocol/test_fuzz.py checks it): a CallForBids or Order of
+# MAX_JOBS jobs with every field at its schema maximum (128-character ids, 64 requirements
+# of 128-character names per job) encodes to 46.2 MB, a Contracts answer holding MAX_JOBS
+# such contracts to 47.6 MB; realistic ones are far smaller (5000 paper-style jobs: 0.5 MB;
+# 128-character ids with 4 requirements: 4.5 MB).  64 MiB admits every message the schema
+# admits for an order of MAX_JOBS jobs, with headroom, and still stops Zenoh's default
+# (a 1 GiB message) from reaching the decoder.
+MAX_MESSAGE_BYTES = 64 * 1024 * 1024
+# Deepest msgpack container nesting decoded.  The deepest message of this protocol is a
+# Contracts answer: message > contracts list > contract > job > requires / at = 5 levels.
+# 32 leaves room for fields a newer peer may add, and is far below the ~1000 levels at
+# which msgspec's recursion runs out of Python stack.
+MAX_NESTING = 32
 
 
 
@@ -268,28 +292,147 @@ def encode(msg: Msg) -> bytes:
     return _ENCODER.encode(msg)
 
 
+# --- the nesting bound ------------------------------------------------------------------
+#
+# One byte of msgpack says what follows.  _FIXED[b] is the whole size of a scalar whose
+# size the first byte fixes (fixint, nil, bool, fixstr, ints, floats, fixext); 0 means a
+# container or a length-prefixed string / bin / ext, which the scan reads further.
+
+def _fixed_sizes() -> tuple[int, ...]:
+    fixed = [0] * 256
+    for b in (*range(0x00, 0x80), *range(0xE0, 0x100), 0xC0, 0xC2, 0xC3):
+        fixed[b] = 1
+    for b in range(0xA0, 0xC0):
+        fixed[b] = 1 + (b - 0xA0)
+    for b, n in {0xCA: 5, 0xCB: 9, 0xCC: 2, 0xCD: 3, 0xCE: 5, 0xCF: 9, 0xD0: 2, 0xD1: 3, 0xD2: 5, 0xD3: 9,
+                 0xD4: 3, 0xD5: 4, 0xD6: 6, 0xD7: 10, 0xD8: 18}.items():
+        fixed[b] = n
+    return tuple(fixed)
+
+
+_FIXED = _fixed_sizes()
+# (length bytes, extra bytes) of the length-prefixed strings, bins and exts
+_PREFIXED = {0xD9: (1, 0), 0xDA: (2, 0), 0xDB: (4, 0), 0xC4: (1, 0), 0xC5: (2, 0), 0xC6: (4, 0),
+             0xC7: (1, 1), 0xC8: (2, 1), 0xC9: (4, 1)}
+# every byte that is not a container marker (fixmap, fixarray, array16/32, map16/32)
+_NOT_CONTAINER = bytes(b for b in range(256) if not (0x80 <= b <= 0x9F or 0xDC <= b <= 0xDF))
+
+
+def nesting_exceeds(data: bytes, limit: int = MAX_NESTING) -> bool:
+    """Whether the msgpack ``data`` nests containers more than ``limit`` deep.
+
+    Two steps, both linear and iterative (no recursion, whatever the input):
+
+    * a C-speed bound: nesting ``d`` needs ``d`` container markers, so a payload with at
+      most ``limit`` bytes that could be one is shallow enough (every small message:
+      bids, confirms, awards, states of small orders, most garbage);
+    * else an exact walk of the element headers, which skips strings by their length.
+
+    Malformed or truncated input that is not too deep returns False: msgspec then
+    reports what is wrong with it.
+    """
+    if len(data.translate(None, _NOT_CONTAINER)) <= limit:
+        return False
+    n, pos, depth, remaining = len(data), 0, 0, 1
+    stack: list[int] = []
+    fixed, prefixed = _FIXED, _PREFIXED
+    while True:  # bounded: every turn consumes a byte or closes a container
+        if not remaining:
+            if not stack:
+                return False
+            remaining = stack.pop()
+            depth -= 1
+            continue
+        if pos >= n:
+            return False  # truncated: msgspec says so
+        b = data[pos]
+        remaining -= 1
+        size = fixed[b]
+        if size:
+            pos += size
+            continue
+        if 0x80 <= b <= 0x9F:
+            count = (b - 0x80) * 2 if b <= 0x8F else b - 0x90
+            pos += 1
+        elif 0xDC <= b <= 0xDF:
+            width = 2 if b in (0xDC, 0xDE) else 4
+            count = int.from_bytes(data[pos + 1:pos + 1 + width], "big") * (2 if b >= 0xDE else 1)
+            pos += 1 + width
+        elif b in prefixed:
+            width, extra = prefixed[b]
+            pos += 1 + width + extra + int.from_bytes(data[pos + 1:pos + 1 + width], "big")
+            continue
+        else:
+            return False  # 0xc1, never used: msgspec refuses it
+        if count:
+            if count > n - pos:
+                return False  # more elements than bytes left: cannot be complete, msgspec refuses it
+            stack.append(remaining)
+            remaining = count
+            depth += 1
+            if depth > limit:
+                return True
+
+
+def _bounds_error(data: bytes) -> str | None:
+    """Why ``data`` is refused before decoding (size, type, nesting), or None."""
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        return f"not bytes but {type(data).__name__}"
+    if len(data) > MAX_MESSAGE_BYTES:
+        return f"message of {len(data)} bytes (at most {MAX_MESSAGE_BYTES})"
+    if nesting_exceeds(bytes(data)):
+        return f"nested more than {MAX_NESTING} levels deep"
+    return None
+
+
 def decode(data: bytes) -> Msg:
-    """Decode and validate one message; :class:`WireError` says what is wrong."""
+    """Decode and validate one message; :class:`WireError` says what is wrong.
+
+    It raises nothing else, whatever ``data`` is: the bounds are checked first, and
+    any exception msgspec or a validator raises (RecursionError, MemoryError,
+    OverflowError, UnicodeDecodeError, ...) becomes a :class:`WireError`, because one
+    escaping exception would end the loop of every agent the message reaches.
+    """
+    why = _bounds_error(data)
+    if why is not None:
+        raise WireError(f"undecodable message: {why}")
     try:
         msg = _DECODER.decode(data)
     except msgspec.DecodeError as exc:
         try:
             head = _HEADER.decode(data)
-        except msgspec.DecodeError:
-            raise WireError(f"undecodable message: {exc}") from None
+        except Exception:
+            raise WireError(f"undecodable message: {_clip(exc)}") from None
         if head.v != PROTOCOL_VERSION:
-            raise WireError(f"protocol version {head.v} from {head.sender!r}; this agent speaks "
+            raise WireError(f"protocol version {_clip(head.v)} from {_clip(head.sender)!r}; this agent speaks "
                             f"{PROTOCOL_VERSION}") from None
-        raise WireError(f"invalid {head.type!r} message from {head.sender!r}: {exc}") from None
+        raise WireError(f"invalid {_clip(head.type)!r} message from {_clip(head.sender)!r}: {_clip(exc)}") from None
+    except Exception as exc:  # the last line of defence: never anything but WireError
+        raise WireError(f"undecodable message: {type(exc).__name__}: {_clip(exc)}") from None
     if msg.v != PROTOCOL_VERSION:
         raise WireError(f"protocol version {msg.v} from {msg.sender!r}; this agent speaks {PROTOCOL_VERSION}")
     return msg  # NaN and infinities already fail the range constraints
 
 
-def kind_of(data: bytes) -> tuple[str, str]:
-    """Best-effort (type, sender) of a raw message, for counting bad ones per sender and kind."""
+def _clip(value: object, n: int = 200) -> str:
+    """At most ``n`` characters of ``str(value)``: an error line stays one short line."""
     try:
+        text = str(value)
+    except Exception:
+        return "?"
+    return " ".join(text[:n].split())
+
+
+def kind_of(data: bytes) -> tuple[str, str]:
+    """Best-effort (type, sender) of a raw message, for logs; it never raises.
+
+    Both values are what the payload claims, so they are only ever shown, never used as
+    a key of anything that grows (a forger names any sender it likes).
+    """
+    try:
+        if _bounds_error(data) is not None:
+            return "?", "?"
         head = _HEADER.decode(data)
-    except msgspec.DecodeError:
+        return _clip(head.type, 32), _clip(head.sender, 64)
+    except Exception:
         return "?", "?"
-    return str(head.type)[:32], str(head.sender)[:64]

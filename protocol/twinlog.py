@@ -78,7 +78,7 @@ def read_events(path: Path) -> list[TwinEvent]:
             continue
         try:
             out.append(_EVENT.decode(line))
-        except msgspec.DecodeError as exc:
+        except (msgspec.DecodeError, RecursionError) as exc:  # deep nesting: RecursionError (issue 9)
             raise TwinLogError(f"{path}:{k + 1}: not a twin event ({exc})") from None
     return out
 

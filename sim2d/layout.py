@@ -95,6 +95,8 @@ def decode_layout(data: bytes, label: str = "layout") -> Layout:
         layout = msgspec.json.decode(data, type=Layout)
     except msgspec.DecodeError as exc:
         raise LayoutError(f"{label}: {exc}") from None
+    except RecursionError:  # deep nesting (issue 9): one line, not a traceback
+        raise LayoutError(f"{label}: nested too deeply to be a layout file") from None
     try:
         return check_layout(layout)
     except LayoutError as exc:
