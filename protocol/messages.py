@@ -269,6 +269,9 @@ class Contracts(Msg, frozen=True, tag="contracts"):
     credit: dict[Id, NonNegative] = {}  # this robot's credit per task kind, as last announced
     tendering: list[Id] = []  # orders this robot is the tenderer of
     executing: Count = 0  # 1 if the first open contract is being executed (it cannot move)
+    # bad messages this robot dropped, per key expression they arrived on (issue 9): what an
+    # operator's status shows; added with a default, so older peers read the rest as before
+    bad_in: Annotated[dict[Annotated[str, msgspec.Meta(max_length=256)], Count], msgspec.Meta(max_length=256)] = {}
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded

@@ -2,8 +2,11 @@
 
 A single thread runs everything: Zenoh callbacks enqueue events, :meth:`Agent.step`
 takes them off, hands them to the pure roles and sends what the roles return.  Nothing
-can raise out of this loop: an undecodable or invalid message is counted and logged
-once per sender and kind, and every other thing the loop runs (timers, the
+can raise out of this loop: an undecodable or invalid message is counted per key
+expression it arrived on (what a sender cannot forge, unlike the sender a payload
+names) and logged with rate limits (:mod:`tendernet.agent.runtime.badlog`); the counts
+travel in the robot's ``Contracts`` answer.  Every event is handled under a guard, and
+every other thing the loop runs (timers, the
 improvement step, a take-over, the executor, query replies, membership) is guarded
 the same way: a failure is counted in :attr:`Agent.faults` and logged once per kind,
 with its traceback, and the robot goes on.
@@ -49,11 +52,13 @@ from tendernet.agent.roles.executor import Executor
 from tendernet.agent.roles.improve import plan_transfers
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.agent.runtime.badlog import BadMessages
 from tendernet.agent.runtime.journal import Journal
 from tendernet.protocol import keys
 from tendernet.protocol.bus import Bus, BusEvent, peer_config
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import (
+    MAX_MESSAGE_BYTES,
     Award,
     Awarded,
     Bid,
@@ -98,6 +103,7 @@ ORDER_RETENTION_S = 600.0
 PRUNE_EVERY_S = 1.0  # how often the retention rules are applied
 MAX_FORGOTTEN = 10_000  # ids of forgotten orders remembered, so a late repeat of an Order is not tendered again
 MAX_SEES = 1024  # Capabilities.sees is bounded on the wire (protocol/messages.py)
+MAX_BAD_SENDERS = 256  # distinct claimed senders counted in Agent.bad; the rest under ("*", "*")
 
 Purpose = Literal["improve", "take_over"]
 
@@ -152,7 +158,11 @@ class Agent:
         self.orders: dict[str, Order] = {}
         self.claimed_by: dict[str, str] = {}  # order -> the tenderer this peer believes in
         self.tenders: dict[str, OrderTender] = {}
-        self.bad: Counter[tuple[str, str]] = Counter()  # undecodable or failing messages, per (sender, kind)
+        # undecodable or failing messages per (claimed sender, kind), as before; bounded, as the
+        # sender is whatever a payload claims.  Logging and the counts an operator sees use
+        # bad_in, keyed on the key expression a message arrived on.
+        self.bad: Counter[tuple[str, str]] = Counter()
+        self.bad_in = BadMessages(log)
         self.faults: Counter[str] = Counter()  # failures of the loop's own work, per kind (see _guard)
         self._queries: dict[str, _PendingQuery] = {}  # tag -> contracts query in flight
         self._query_n = 0
@@ -270,13 +280,14 @@ class Agent:
             event = None
         handled = 0
         while event is not None and handled < MAX_EVENTS_PER_STEP:
-            self._on_event(event, self.clock())
+            self._guard("event", self._on_event, event, self.clock())  # the last line of defence
             handled += 1
             try:
                 event = self.bus.events.get_nowait()
             except queue.Empty:
                 event = None
         now = self.clock()
+        self.bad_in.tick(now)
         for tag, q in list(self._queries.items()):
             if now >= q.deadline:  # no "reply_done": finish with what came back
                 del self._queries[tag]
@@ -293,10 +304,19 @@ class Agent:
             self._next_prune = now + PRUNE_EVERY_S
             self._guard("prune", self._prune, now)
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
-                    self.bidder.executing)
+                    self.bidder.executing, self.bad_in.total)
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
-            self._contracts_bytes = encode(self.bidder.contracts(sorted(self.tenders)))
+            self._guard("contracts", self._encode_contracts)
+
+    def _encode_contracts(self) -> None:
+        answer = msgspec.structs.replace(self.bidder.contracts(sorted(self.tenders)), bad_in=self.bad_in.by_key())
+        data = encode(answer)
+        if len(data) > MAX_MESSAGE_BYTES and self.faults["contracts.size"] == 0:
+            self.faults["contracts.size"] += 1
+            log.warning("this robot's contracts answer is %d bytes, above what peers decode (%d): "
+                        "improvement and take-over will miss it", len(data), MAX_MESSAGE_BYTES)
+        self._contracts_bytes = data
 
     def _tick_executor(self, now: float) -> None:
         assert self.executor is not None
@@ -328,16 +348,27 @@ class Agent:
         try:
             msg = decode(event.payload)
         except WireError as exc:
-            kind, sender = kind_of(event.payload)
-            self.bad[(sender, kind)] += 1
-            if self.bad[(sender, kind)] == 1:
-                log.warning("dropping bad message (%s from %s on %s): %s", kind, sender, event.key, exc)
+            self._count_bad(event.key, event.payload, exc, now)
             return
         try:
             self._dispatch(msg, now)
         except Exception:  # a role bug must not take the robot down; count and go on
-            self.bad[(msg.sender, type(msg).__name__)] += 1
-            log.exception("handler failed for %s from %s", type(msg).__name__, msg.sender)
+            kind = type(msg).__name__
+            self._count_sender(msg.sender, kind)
+            self.faults[f"handler.{kind}"] += 1
+            if self.faults[f"handler.{kind}"] == 1:  # a bug, not an attack: its traceback, once per kind
+                log.exception("handler failed for %s from %s on %s (counted in faults, logged once per kind)",
+                              kind, msg.sender, event.key)
+
+    def _count_sender(self, sender: str, kind: str) -> None:
+        slot = (sender, kind) if (sender, kind) in self.bad or len(self.bad) < MAX_BAD_SENDERS else ("*", "*")
+        self.bad[slot] += 1
+
+    def _count_bad(self, key: str, payload: bytes, why: object, now: float) -> None:
+        """One bad message: counted per key expression (logged with limits), and per claimed sender."""
+        kind, sender = kind_of(payload)
+        self._count_sender(sender, kind)
+        self.bad_in.record(key, kind, sender, why, now)
 
     def _membership(self, robot: str, alive: bool, now: float) -> None:
         if alive:
@@ -382,9 +413,8 @@ class Agent:
             return
         try:
             msg = decode(event.payload)
-        except WireError:
-            kind, sender = kind_of(event.payload)
-            self.bad[(sender, kind)] += 1
+        except WireError as exc:
+            self._count_bad(event.key, event.payload, exc, now)
             return
         if isinstance(msg, Contracts) and msg.robot in self.live and msg.robot != self.me.id:
             q.replies[msg.robot] = msg
