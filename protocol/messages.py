@@ -377,13 +377,28 @@ def nesting_exceeds(data: bytes, limit: int = MAX_NESTING) -> bool:
                 return True
 
 
+# The nesting walk runs on payloads up to this size.  Measured (tests/benchmarks/
+# bench_decode.py): the walk costs about what msgspec's decode costs per element, so on
+# a large valid message it would halve throughput (a CallForBids of 200 jobs: 0.53x);
+# up to 4 KiB it costs microseconds.  Above, msgspec's own recursion limit still stops a
+# deep payload (its RecursionError becomes a WireError): the bound there is ~1000 levels
+# and depends on the caller's stack, which is harmless, only less exact.
+SCAN_MAX_BYTES = 4096
+_MAP_STARTS = frozenset((*range(0x80, 0x90), 0xDE, 0xDF))  # fixmap, map16, map32
+
+
 def _bounds_error(data: bytes) -> str | None:
-    """Why ``data`` is refused before decoding (size, type, nesting), or None."""
+    """Why ``data`` is refused before decoding (type, size, nesting), or None.
+
+    Every message is a map (a Struct), and msgspec refuses any other value at its first
+    byte, so only a payload that starts with a map needs the nesting walk.
+    """
     if not isinstance(data, (bytes, bytearray, memoryview)):
         return f"not bytes but {type(data).__name__}"
-    if len(data) > MAX_MESSAGE_BYTES:
-        return f"message of {len(data)} bytes (at most {MAX_MESSAGE_BYTES})"
-    if nesting_exceeds(bytes(data)):
+    n = len(data)
+    if n > MAX_MESSAGE_BYTES:
+        return f"message of {n} bytes (at most {MAX_MESSAGE_BYTES})"
+    if MAX_NESTING < n <= SCAN_MAX_BYTES and data[0] in _MAP_STARTS and nesting_exceeds(bytes(data)):
         return f"nested more than {MAX_NESTING} levels deep"
     return None
 

@@ -70,12 +70,15 @@ class TcpLink:
         self._callback = callback
 
     def _read(self) -> None:
-        with self._sock.makefile("rb") as lines:
-            for raw in lines:
-                try:
-                    self._callback(json.loads(raw))
-                except ValueError:
-                    continue  # a garbled line: the bridge repeats its state
+        try:
+            with self._sock.makefile("rb") as lines:
+                for raw in lines:
+                    try:
+                        self._callback(json.loads(raw))
+                    except (ValueError, RecursionError):  # garbled or nested too deep (issue 9)
+                        continue  # the bridge repeats its state
+        except OSError:
+            return  # the connection was reset or closed: no traceback from a daemon thread
 
     def close(self) -> None:
         # shutdown first: the reader's makefile() holds the socket open past close()

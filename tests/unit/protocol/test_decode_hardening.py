@@ -55,6 +55,23 @@ DEEP = [pytest.param(f(d), id=f"{f.__name__}-{d}") for f in (deep_array, deep_ma
 
 @pytest.mark.parametrize("data", DEEP)
 def test_deep_nesting_is_a_wire_error_and_kind_of_never_raises(data):
+    with pytest.raises(WireError):
+        decode(data)
+    assert kind_of(data) == ("?", "?")
+    assert nesting_exceeds(data)
+
+
+@pytest.mark.parametrize("data", [deep_map(1000), deep_in_unknown_field(1000)])
+def test_a_one_kilobyte_deep_message_never_reaches_msgspec(data, monkeypatch):
+    import tendernet.protocol.messages as messages
+
+    class Refuse:
+        def decode(self, data):
+            raise AssertionError("msgspec was asked")
+
+    monkeypatch.setattr(messages, "_DECODER", Refuse())
+    monkeypatch.setattr(messages, "_HEADER", Refuse())
+    assert len(data) <= messages.SCAN_MAX_BYTES
     with pytest.raises(WireError, match="nested more than"):
         decode(data)
     assert kind_of(data) == ("?", "?")
