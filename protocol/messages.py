@@ -14,11 +14,13 @@ Decoding is hardened against hostile bytes (issue 9): :func:`decode` raises
 :class:`WireError` and nothing else, whatever it is given, and :func:`kind_of` never
 raises.  Two bounds are checked before msgspec sees the bytes: the size
 (:data:`MAX_MESSAGE_BYTES`) and the nesting depth of msgpack containers
-(:data:`MAX_NESTING`, by :func:`nesting_exceeds`).  The depth bound matters because
+(:data:`MAX_NESTING`, by :func:`nesting_exceeds`, on payloads up to
+:data:`SCAN_MAX_BYTES`, where the walk is cheap).  The depth bound matters because
 msgspec skips an unknown field recursively: a ~1 KB payload nested 1000 levels deep
 raised ``RecursionError``, and how deep a message could be nested before that happened
-depended on how deep the caller's stack was.  With the bound, acceptance no longer
-depends on the caller, and no Zenoh callback thread recurses more than a few dozen levels.
+depended on how deep the caller's stack was.  With the bound, such a payload never
+reaches msgspec; a larger deep one still ends in msgspec's RecursionError, mapped to
+:class:`WireError` like every other exception.
 """
 
 from __future__ import annotations
