@@ -283,7 +283,7 @@ def test_dispatch_keeps_capabilities_orders_and_its_own_credit(lone, monkeypatch
     assert agent.orders[order.order_id] == order and agent.claimed_by[order.order_id] != "r1"
     assert order.order_id not in agent.tenders
     send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
-    assert agent.bidder.credit == {} and agent.refused[("r2", "CreditUpdate")] == 1  # no contract with r2 yet
+    assert agent.bidder.credit == {} and agent.refusals.total == 1  # no contract with r2 yet
     send(peers["r2"], agent, Award(**H, order_id="o", round=1, robot="r1", job=JOB))  # r2 tenders "o"
     send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
     send(peers["r2"], agent, CreditUpdate(**H, robot="r3", kind="move", credit=1.0))  # someone else's
@@ -324,7 +324,8 @@ def test_a_message_beyond_its_sender_s_authority_is_refused_and_counted(lone, mo
     send(peers["r3"] if msg.sender == "r3" else peers["r2"], agent, msg)
     assert calls == [] and stub.calls == [] and drain(peers["r2"]) == []
     assert (list(agent.bidder.held), dict(agent.caps), dict(agent.bidder.credit)) == before
-    assert sum(agent.refused.values()) == 1 and not agent.bad
+    assert agent.refusals.total == 1 and not agent.bad
+    assert next(iter(agent.refusals.counts)) == (keys.inbox(FLEET, "r1"), type(msg).__name__)  # by key
 
 
 def test_the_rightful_tenderer_may_cancel_and_state(lone):
@@ -333,7 +334,7 @@ def test_the_rightful_tenderer_may_cancel_and_state(lone):
     send(peers["r2"], agent, OrderState(**H, order_id="o", tenderer="r2", assigned={"j": "r1"}, pool=[]))
     assert agent.bidder.holds("o", "j")
     send(peers["r2"], agent, Cancel(**H, order_id="o", job_id="j", robot="r1"))
-    assert not agent.bidder.holds("o", "j") and not agent.refused
+    assert not agent.bidder.holds("o", "j") and not agent.refusals.total
 
 
 def test_an_order_this_agent_is_elected_for_is_tendered_by_it(lone):
