@@ -22,6 +22,12 @@ Every agent listens on its own endpoint and connects to every other robot's (pee
 not forward for other peers, so the fleet is a full mesh).  Unknown keys are rejected
 with their path (:class:`FleetError`), like instance files.
 
+Limits (docs/instance-format.md, "Limits"; deploy/README.md): robots' ``start``,
+``speed`` and ``capabilities`` use the wire's bounded types (``types.Point``, ``Speed``,
+``Quantities``), so whatever a fleet file accepts a robot can announce (NaN or infinity
+used to load and then fail to decode at every peer); at most :data:`MAX_ROBOTS` robots;
+endpoints are ``proto/host:port`` with a port in 1..65535 (``types.Endpoint``).
+
 The driver that moves each robot is chosen here too: ``driver = "twin"`` (the pymunk
 twin of the ``[twin]`` section), ``"none"`` (plan but never execute), or
 ``"package.module:Class"`` for a real robot's driver, with its ``driver_options``
@@ -38,8 +44,8 @@ from typing import Annotated, Literal
 import msgspec
 
 from tendernet.protocol.errors import TendernetError
-from tendernet.protocol.instance import Credit
-from tendernet.protocol.types import Coord, Endpoint, Id
+from tendernet.protocol.instance import MAX_ROBOTS, Credit
+from tendernet.protocol.types import ENDPOINT_PATTERN, Endpoint, Id, Point, Quantities, Speed
 
 
 class FleetCredit(Credit, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -63,18 +69,19 @@ class DriverSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
 
 class RobotEntry(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     id: Id
-    start: Coord
-    speed: Annotated[float, msgspec.Meta(gt=0, le=100)] = 1.0
-    capabilities: dict[Id, Annotated[float, msgspec.Meta(ge=0)]] = {}
+    start: Point
+    speed: Speed = 1.0
+    capabilities: Quantities = {}
     listen: Endpoint
-    speed_loaded: Annotated[float, msgspec.Meta(gt=0, le=100)] | None = None  # default 2/3 of speed (Table 7)
+    speed_loaded: Speed | None = None  # default 2/3 of speed (Table 7)
     radius: Annotated[float, msgspec.Meta(gt=0, le=10)] | None = None  # footprint; default: the layout's
     driver: DriverSettings | None = None  # None: the fleet's [driver]
 
 
 class ZenohSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     lease_ms: Annotated[int, msgspec.Meta(ge=200, le=60_000)] = 2000
-    connect: list[Endpoint] = []  # extra endpoints, e.g. a router or an order source
+    # extra endpoints, e.g. a router or an order source
+    connect: Annotated[list[Endpoint], msgspec.Meta(max_length=MAX_ROBOTS)] = []
     config_file: str = ""  # a full Zenoh JSON5 config; the fields above override it
 
 
@@ -97,7 +104,7 @@ class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fie
 
 class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     name: Id
-    robots: list[RobotEntry]
+    robots: Annotated[list[RobotEntry], msgspec.Meta(max_length=MAX_ROBOTS)]
     metric: Literal["euclidean", "manhattan"] = "euclidean"
     zenoh: ZenohSettings = ZenohSettings()
     timing: TimingSettings = TimingSettings()
@@ -121,10 +128,17 @@ class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
 
 
 _UNKNOWN = re.compile(r"^Object contains unknown field `([^`]+)`(?: - at `([^`]+)`)?$")
+_NOT_ENDPOINT = f"Expected `str` matching regex {ENDPOINT_PATTERN!r}"
 
 
 def _key_path(message: str) -> str:
-    """msgspec names the object holding an unknown key; name the key itself (``$.robots[0].speeed``)."""
+    """msgspec names the object holding an unknown key; name the key itself (``$.robots[0].speeed``).
+
+    An endpoint that fails its pattern is said in words, not as the 300-character regex.
+    """
+    if message.startswith(_NOT_ENDPOINT):
+        return ("not an endpoint proto/host:port (tcp, udp, tls or quic; a host name, an IPv4 or [IPv6] "
+                "address; a port in 1..65535)" + message[len(_NOT_ENDPOINT):])
     m = _UNKNOWN.match(message)
     if m is None:
         return message

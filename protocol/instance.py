@@ -10,6 +10,14 @@ Ids (instance name, robot and task ids, kinds, capability names) are the wire's
 :data:`~tendernet.protocol.types.Id`: an instance the agents could not negotiate fails
 here, at load time, naming the path (``at `$.tasks[3].id```).
 
+Limits (docs/instance-format.md, "Limits"): at most :data:`MAX_ROBOTS` robots and
+:data:`MAX_TASKS` tasks (what one order can carry on the wire), coordinates, speeds,
+service times, capability values and counts from :mod:`~tendernet.protocol.types`,
+waves up to :data:`MAX_WAVE`.  They are msgspec constraints, so a file beyond one fails
+while it is parsed (a list too long before anything is computed from it), naming the
+JSON path; before them, ``wave = 2**63`` overflowed numpy and 10^6 tasks asked for a
+14.6 TiB distance matrix.
+
 Evolution rules: new fields get defaults; fields are never reordered or re-typed.
 Unknown fields are ignored (the format says fields may be added), so an older reader
 accepts a newer file.
@@ -24,7 +32,13 @@ from typing import Annotated, Literal
 import msgspec
 
 from tendernet.protocol.errors import TendernetError
-from tendernet.protocol.types import Coord, Id, NonNegative, Positive
+from tendernet.protocol.messages import MAX_JOBS
+from tendernet.protocol.types import Coord, Id, NonNegative, Point, Positive, Quantities, ServiceTime, Speed
+
+MAX_ROBOTS = 1000  # a fleet's robots see each other's liveliness: the wire's `sees` list holds 1024
+MAX_TASKS = MAX_JOBS  # every task of an instance can travel in one order
+MAX_WAVE = 10**6  # wave numbers (sparse is fine: the planner loops over the waves present)
+MAX_TEXT = 4096  # `source`, `layout`
 
 
 class InstanceError(TendernetError, ValueError):
@@ -46,30 +60,35 @@ class Credit(msgspec.Struct, frozen=True, kw_only=True):
 
 
 class Robot(msgspec.Struct, frozen=True, kw_only=True):
+    """A robot of the instance: the same bounds as a fleet file's robot and its announcement on the wire."""
+
     id: Id
-    start: Coord
-    speed: Positive = 1.0
-    capabilities: dict[Id, NonNegative] = {}
+    start: Point
+    speed: Speed = 1.0
+    capabilities: Quantities = {}
 
 
 class Task(msgspec.Struct, frozen=True, kw_only=True):
+    """A task: the same bounds as a job on the wire (``messages.JobSpec``), so every task can be ordered."""
+
     id: Id
-    at: Coord
+    at: Point
     kind: Id = "move"
-    requires: dict[Id, NonNegative] = {}
-    wave: Annotated[int, msgspec.Meta(ge=0)] = 0
-    service_s: NonNegative = 0.0
+    requires: Quantities = {}
+    wave: Annotated[int, msgspec.Meta(ge=0, le=MAX_WAVE)] = 0
+    service_s: ServiceTime = 0.0
 
 
 class Instance(msgspec.Struct, frozen=True, kw_only=True):
     name: Id
-    robots: list[Robot]
-    tasks: list[Task]
+    robots: Annotated[list[Robot], msgspec.Meta(max_length=MAX_ROBOTS)]
+    tasks: Annotated[list[Task], msgspec.Meta(max_length=MAX_TASKS)]
     metric: Literal["euclidean", "manhattan"] = "euclidean"
     waves_after: Literal["allocated", "completed"] = "allocated"
     credit: Credit = Credit()
-    source: str = ""
-    layout: str = ""  # a sim2d layout (name or file): travel costs are then paths around its obstacles
+    source: Annotated[str, msgspec.Meta(max_length=MAX_TEXT)] = ""
+    # a sim2d layout (name or file): travel costs are then paths around its obstacles
+    layout: Annotated[str, msgspec.Meta(max_length=MAX_TEXT)] = ""
 
 
 class Plan(msgspec.Struct, kw_only=True):

@@ -18,7 +18,7 @@ from typing import Annotated, Literal
 import msgspec
 
 from tendernet.protocol.errors import TendernetError
-from tendernet.protocol.types import Count, Finite, Id, NonNegative
+from tendernet.protocol.types import Count, Finite, Id, NonNegative, Point, Quantities, ServiceTime
 
 PROTOCOL_VERSION = 1
 MAX_JOBS = 5000  # per order / call for bids: bounds what a hostile message can make a bidder price
@@ -43,13 +43,17 @@ class Msg(msgspec.Struct, frozen=True, kw_only=True, tag_field="type", forbid_un
 
 
 class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
-    """JobDescription + JobRequirement of section 3.1: what a task is and what it needs."""
+    """JobDescription + JobRequirement of section 3.1: what a task is and what it needs.
+
+    Bounded as an instance's task is (``types``: coordinates, requirement values and
+    count, service time), so an order the instance format would refuse is refused here too.
+    """
 
     job_id: Id
     kind: Id = "move"
-    at: tuple[Finite, Finite]
-    requires: Annotated[dict[Id, NonNegative], msgspec.Meta(max_length=64)] = {}
-    service_s: NonNegative = 0.0
+    at: Point
+    requires: Quantities = {}
+    service_s: ServiceTime = 0.0
     pieces: Annotated[int, msgspec.Meta(ge=0, le=10_000)] = 1  # items the arm picks or places here
 
 

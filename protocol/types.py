@@ -5,6 +5,13 @@ An id is what can travel in a key expression and on the wire: letters, digits, `
 type, an id the wire could not carry is refused where the file is loaded, naming its
 JSON path, instead of being rejected later by every agent.  Numbers are bounded so
 that a hostile message cannot make a receiver compute with 1e300 or NaN.
+
+The physical limits below (docs/instance-format.md, "Limits") are shared by the instance
+file, the fleet file, the layout file and a job on the wire, so a value one of them
+accepts every other can carry: a fleet file's robot can always announce itself, an
+instance's task can always travel in an order.  Each is a msgspec constraint, so a value
+beyond it fails while the file is parsed, naming its JSON path, and an upper bound also
+refuses NaN and infinity.
 """
 
 from __future__ import annotations
@@ -22,4 +29,28 @@ NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
 Positive = Annotated[float, msgspec.Meta(gt=0, le=1e12)]
 Count = Annotated[int, msgspec.Meta(ge=0, le=2**31)]
 Coord = tuple[Finite, Finite]
-Endpoint = Annotated[str, msgspec.Meta(pattern=r"^(tcp|udp|tls|quic)/.+:\d+$")]
+
+# --- physical limits (one set for every file and for jobs on the wire) -------------------
+
+MAX_COORD_M = 1e6  # |x|, |y| in metres: a 2000 km square; squared distances stay far from overflow
+MIN_SPEED_M_S = 1e-3  # a robot slower than 1 mm/s is a typo, and 5e-324 made every time infinite
+MAX_SPEED_M_S = 100.0  # the wire's bound on an announced speed
+MAX_SERVICE_S = 86_400.0  # one day of dwell at one task
+MAX_QUANTITY = 1e6  # a capability or requirement value
+MAX_QUANTITIES = 64  # capabilities per robot, requirements per task (the wire's bound)
+
+Coordinate = Annotated[float, msgspec.Meta(ge=-MAX_COORD_M, le=MAX_COORD_M)]
+Point = tuple[Coordinate, Coordinate]
+Speed = Annotated[float, msgspec.Meta(gt=MIN_SPEED_M_S, le=MAX_SPEED_M_S)]
+ServiceTime = Annotated[float, msgspec.Meta(ge=0, le=MAX_SERVICE_S)]
+Quantity = Annotated[float, msgspec.Meta(ge=0, le=MAX_QUANTITY)]
+Quantities = Annotated[dict[Id, Quantity], msgspec.Meta(max_length=MAX_QUANTITIES)]
+
+PORT = r"(?:[1-9][0-9]{0,3}|[1-5][0-9]{4}|6[0-4][0-9]{3}|65[0-4][0-9]{2}|655[0-2][0-9]|6553[0-5])"
+HOST = r"(?:[A-Za-z0-9](?:[A-Za-z0-9\-]{0,61}[A-Za-z0-9])?(?:\.[A-Za-z0-9](?:[A-Za-z0-9\-]{0,61}[A-Za-z0-9])?)*" \
+       r"|\[[0-9A-Fa-f:.]{2,45}\])"
+ENDPOINT_PATTERN = rf"^(?:tcp|udp|tls|quic)/{HOST}:{PORT}$"
+# A Zenoh locator: protocol/host:port, the host a name, a dotted IPv4 or a bracketed IPv6 address,
+# the port 1..65535.  Anything else (``tcp/127.0.0.1:99999``, ``tcp/not an address:80``) fails
+# where the fleet file is read, naming its path, instead of as a Zenoh error at start-up.
+Endpoint = Annotated[str, msgspec.Meta(pattern=ENDPOINT_PATTERN, max_length=300)]

@@ -9,6 +9,15 @@ Coordinates in metres, world frame; ``origin`` is the floor's lower-left corner.
 rectangles (the paper's shelf units are); robots are discs of ``robot_radius``, so
 planning inflates every obstacle by it.  A malformed file raises :class:`LayoutError`
 naming the file and the JSON path.
+
+Limits (docs/instance-format.md, "Limits"): at most :data:`MAX_OBSTACLES` obstacles and
+:data:`MAX_ZONES` zones, a floor of at most 10 km a side, coordinates within the shared
++-1e6 m (``types.Coordinate``), a robot radius of at most 10 m.  The obstacle bound is
+the roadmap's: its visibility graph costs O(corners^2 * boxes + corners^3) time to build
+(measured on a grid of shelves, 2 cores: 25 obstacles 0.09 s, 64 0.9 s, 100 2.9 s, 128
+5.7 s, 200 26 s; memory is bounded by chunking, about 60 MiB), and a layout with 2000
+obstacles used to ask numpy for 954 GiB.  All are msgspec constraints, so the error
+names the JSON path while the file is parsed.
 """
 
 from __future__ import annotations
@@ -21,10 +30,14 @@ import msgspec
 import numpy as np
 
 from tendernet.protocol.errors import TendernetError
-from tendernet.protocol.types import Id
+from tendernet.protocol.types import Id, Point
 
-Positive = Annotated[float, msgspec.Meta(gt=0, le=10_000)]
-Coord = tuple[float, float]
+MAX_OBSTACLES = 64  # the roadmap builds in about a second (see above); 2x that takes 6 s
+MAX_ZONES = 256
+MAX_SIDE_M = 10_000.0
+
+Positive = Annotated[float, msgspec.Meta(gt=0, le=MAX_SIDE_M)]
+Coord = Point  # bounded like every coordinate of every file: +-1e6 m, finite
 
 
 class LayoutError(TendernetError, ValueError):
@@ -36,7 +49,7 @@ class Rect(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
     kind: Literal["shelf", "wall", "obstacle"] = "shelf"
     min: Coord
     max: Coord
-    category: str = ""
+    category: Annotated[str, msgspec.Meta(max_length=128)] = ""
 
 
 class Zone(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -51,8 +64,8 @@ class Layout(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=Tr
     size: tuple[Positive, Positive]
     origin: Coord = (0.0, 0.0)  # world coordinates of the floor's lower-left corner
     robot_radius: Annotated[float, msgspec.Meta(ge=0, le=10)] = 0.45
-    obstacles: list[Rect] = []
-    zones: list[Zone] = []
+    obstacles: Annotated[list[Rect], msgspec.Meta(max_length=MAX_OBSTACLES)] = []
+    zones: Annotated[list[Zone], msgspec.Meta(max_length=MAX_ZONES)] = []
 
     def boxes(self, inflate: float | None = None) -> np.ndarray:
         """Obstacles as (k, 4) [x0, y0, x1, y1], grown by ``inflate`` (default: the robot radius)."""

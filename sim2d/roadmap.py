@@ -8,6 +8,12 @@ two nodes are linked when the segment between them crosses no rectangle's interi
 All-pairs distances between corners are computed once (Floyd-Warshall, vectorised);
 any set of task points then gets its travel-cost matrix from two min-plus products.
 This is what bidders price and what the twin drives, so they agree.
+
+Memory is bounded whatever the sizes: the segment test and the min-plus products run in
+chunks of at most :data:`CHUNK_ELEMENTS` temporaries (a visibility test of every corner
+pair against every box at once asked 954 GiB of a 2000-obstacle layout).  Time is not:
+building is O(corners^2 * boxes + corners^3), which is why layouts are limited to
+``layout.MAX_OBSTACLES`` obstacles.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from tendernet.sim2d.layout import Layout, LayoutError
 
 _PUSH = 1e-6  # corners sit this far outside the grown rectangle
 _SHRINK = 1e-7  # a segment touching a rectangle's boundary does not cross it
+CHUNK_ELEMENTS = 1 << 20  # float64 temporaries per chunk (8 MiB each; the segment test keeps about six)
 
 
 def segments_blocked(p: np.ndarray, q: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -53,15 +60,24 @@ def _inside(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 
 
 def _visibility(a: np.ndarray, b: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """Straight-line distance a[i] -> b[j] where unobstructed, inf elsewhere: (len(a), len(b))."""
-    ia, ib = np.meshgrid(np.arange(len(a)), np.arange(len(b)), indexing="ij")
-    blocked = segments_blocked(a[ia.ravel()], b[ib.ravel()], boxes).reshape(ia.shape)
+    """Straight-line distance a[i] -> b[j] where unobstructed, inf elsewhere: (len(a), len(b)).
+
+    Rows of ``a`` go in chunks so that no temporary exceeds :data:`CHUNK_ELEMENTS` (segments x boxes).
+    """
     dist = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=-1))
-    return np.where(blocked, np.inf, dist)
+    rows = max(1, CHUNK_ELEMENTS // max(1, len(b) * max(1, len(boxes))))
+    for s in range(0, len(a), rows):
+        chunk = a[s : s + rows]
+        ia, ib = np.meshgrid(np.arange(len(chunk)), np.arange(len(b)), indexing="ij")
+        blocked = segments_blocked(chunk[ia.ravel()], b[ib.ravel()], boxes).reshape(ia.shape)
+        dist[s : s + rows][blocked] = np.inf
+    return dist
 
 
-def _min_plus(a: np.ndarray, b: np.ndarray, chunk: int = 64) -> np.ndarray:
+def _min_plus(a: np.ndarray, b: np.ndarray, chunk: int | None = None) -> np.ndarray:
     """(a min-plus b)[i, j] = min_k a[i, k] + b[k, j], in row chunks to bound memory."""
+    if chunk is None:
+        chunk = max(1, CHUNK_ELEMENTS // max(1, a.shape[1] * b.shape[1]))
     out = np.empty((a.shape[0], b.shape[1]))
     for s in range(0, a.shape[0], chunk):
         out[s : s + chunk] = (a[s : s + chunk, :, None] + b[None, :, :]).min(axis=1)

@@ -60,8 +60,20 @@ def speedup_range(value: float | None) -> float | None:
     return value
 
 
+def fleet_name(value: str | None) -> str | None:
+    """A fleet name becomes the folder ``.tendernet/<name>/``: only an id (no ``/``, no ``..``) may."""
+    import re
+
+    from tendernet.protocol.types import ID_MAX, ID_PATTERN
+
+    if value is not None and not (len(value) <= ID_MAX and re.match(ID_PATTERN, value) and value.strip(".")):
+        raise typer.BadParameter(f"not a fleet name (letters, digits, _ . -): {value!r}")
+    return value
+
+
 FleetName = Annotated[str | None, typer.Option(
-    "--fleet", envvar="TENDERNET_FLEET", help="Fleet name (one started with `tendernet up` in this folder).")]
+    "--fleet", envvar="TENDERNET_FLEET", help="Fleet name (one started with `tendernet up` in this folder).",
+    callback=fleet_name)]
 FleetFile = Annotated[Path | None, typer.Option(
     "--config", envvar="TENDERNET_CONFIG", help="Fleet file (TOML or JSON).")]
 Drop = Annotated[float, typer.Option(help="Fault injection: every agent drops each outgoing message with this "

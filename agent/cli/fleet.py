@@ -8,7 +8,19 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from tendernet.agent.cli.app import Drop, FleetFile, FleetName, Seed, app, err, fail, fleet_config, out, positive
+from tendernet.agent.cli.app import (
+    Drop,
+    FleetFile,
+    FleetName,
+    Seed,
+    app,
+    err,
+    fail,
+    fleet_config,
+    fleet_name,
+    out,
+    positive,
+)
 from tendernet.agent.cli.planning import print_plan_json
 
 
@@ -163,7 +175,8 @@ def status(fleet: FleetName = None, config: FleetFile = None) -> None:
 @app.command()
 def logs(
     fleet: Annotated[str, typer.Option("--fleet", envvar="TENDERNET_FLEET",
-                                       help="Fleet name (logs under .tendernet/<fleet>/logs).")],
+                                       help="Fleet name (logs under .tendernet/<fleet>/logs).",
+                                       callback=fleet_name)],
     logdir: Annotated[Path | None, typer.Option("--dir", help="Log directory, if not the default.")] = None,
     follow: Annotated[bool, typer.Option("--follow", "-f", help="Keep printing new lines.")] = False,
 ) -> None:

@@ -46,7 +46,7 @@ reals = st.floats(-1e6, 1e6, allow_nan=False)
 nonneg = st.floats(0, 1e6, allow_nan=False)
 counts = st.integers(0, 10_000)
 jobs = st.builds(JobSpec, job_id=ids, kind=ids, at=st.tuples(reals, reals),
-                 requires=st.dictionaries(ids, nonneg, max_size=3), service_s=nonneg)
+                 requires=st.dictionaries(ids, nonneg, max_size=3), service_s=st.floats(0, 86_400))
 head = {"sender": ids, "msg_id": ids}
 STRATEGIES = {
     Capabilities: st.builds(Capabilities, **head, robot=ids, capabilities=st.dictionaries(ids, nonneg, max_size=4),
