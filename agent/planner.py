@@ -37,11 +37,11 @@ from tendernet.protocol.instance import Instance, InstanceError, Plan
 PLAN_MAX_TASKS = 1000
 """The most tasks :func:`plan_instance` takes (the instance format allows ``MAX_TASKS`` = 5000).
 
-Not memory: the distance matrix of 5000 tasks is 200 MB, and a plan's peak traced memory
-stays within a few times that.  Time: aga-cnp grows about as tasks^1.6 (10 x 200 in 10 s,
-20 x 400 in 30 s, 50 x 1000 in the figure docs/instance-format.md gives), so 5000 tasks
-would plan for the better part of an hour and 10^4 never seemed to end.  At 1000 one
-plan finishes in minutes, and with a layout its travel costs stay a few seconds.
+Time first: aga-cnp grows about as tasks^1.6 (10 x 200 in 10 s, 20 x 400 in 30 s,
+50 x 1000 in 173 s), so 5000 tasks would plan for the better part of an hour and 10^4
+never seemed to end.  Memory second: building the 5000-task distance matrix alone peaks
+at 973 MiB traced, while a whole 50 x 1000 plan peaks at 42 MiB (docs/instance-format.md,
+"Limits").
 """
 
 Method = Literal["aga-cnp", "sga-cnp", "auction", "cnp"]
