@@ -32,17 +32,7 @@ from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.planning.problem import Problem, problem_from_arrays
 from tendernet.agent.planning.route import completion_time, route_cost
-from tendernet.protocol.instance import Instance, InstanceError, Plan
-
-PLAN_MAX_TASKS = 1000
-"""The most tasks :func:`plan_instance` takes (the instance format allows ``MAX_TASKS`` = 5000).
-
-Time first: aga-cnp grows about as tasks^1.6 (10 x 200 in 10 s, 20 x 400 in 30 s,
-50 x 1000 in 173 s), so 5000 tasks would plan for the better part of an hour and 10^4
-never seemed to end.  Memory second: building the 5000-task distance matrix alone peaks
-at 973 MiB traced, while a whole 50 x 1000 plan peaks at 42 MiB (docs/instance-format.md,
-"Limits").
-"""
+from tendernet.protocol.instance import Instance, Plan
 
 Method = Literal["aga-cnp", "sga-cnp", "auction", "cnp"]
 METHODS: tuple[str, ...] = ("aga-cnp", "sga-cnp", "auction", "cnp")
@@ -183,11 +173,9 @@ def plan_instance(inst: Instance, method: str = "aga-cnp", seed: int = 0,
                   options: PlanOptions = PlanOptions()) -> tuple[Plan, Allocation, Problem]:
     """Plan an instance in-process; returns the plan, the raw allocation and the problem.
 
-    Refuses more than :data:`PLAN_MAX_TASKS` tasks with an :class:`InstanceError` (one line).
+    Any instance the format accepts is planned (up to ``MAX_JOBS`` tasks); beyond about
+    1000 tasks that takes minutes (docs/instance-format.md, "Limits").
     """
-    if len(inst.tasks) > PLAN_MAX_TASKS:
-        raise InstanceError(f"instance {inst.name!r} has {len(inst.tasks)} tasks; the offline planner takes at "
-                            f"most {PLAN_MAX_TASKS} (negotiate larger ones) - at `$.tasks`")
     t0 = time.perf_counter()
     problem = problem_from_instance(inst)
     alloc = allocate(problem, inst, method, seed, options)

@@ -68,15 +68,6 @@ def test_more_tasks_than_an_order_can_carry_are_refused(capsys, tmp_path):
     assert "at `$.tasks`" in _plan_error(capsys, tmp_path, tasks=tasks)
 
 
-def test_more_tasks_than_the_offline_planner_handles_are_one_line(capsys, tmp_path):
-    """10^4 tasks ran for over 120 s; a file the format accepts but `plan` cannot finish in time is refused."""
-    from tendernet.agent.planner import PLAN_MAX_TASKS
-
-    tasks = [{"id": str(k), "at": [k % 100, k // 100]} for k in range(PLAN_MAX_TASKS + 1)]
-    line = _one_line_error(capsys, "plan", _instance(tmp_path, tasks=tasks))
-    assert "instance 't'" in line and str(PLAN_MAX_TASKS) in line and "at `$.tasks`" in line
-
-
 def test_more_robots_than_the_limit_are_refused(capsys, tmp_path):
     robots = [{**ROBOT, "id": f"R{k}"} for k in range(instance_format.MAX_ROBOTS + 1)]
     assert "at `$.robots`" in _plan_error(capsys, tmp_path, robots=robots)
