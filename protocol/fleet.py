@@ -45,7 +45,7 @@ import msgspec
 
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.instance import MAX_ROBOTS, Credit
-from tendernet.protocol.types import ENDPOINT_PATTERN, Endpoint, Id, Point, Quantities, Speed
+from tendernet.protocol.types import ENDPOINT_PATTERN, Endpoint, Id, Point, Quantities, Speed, explain
 
 
 class FleetCredit(Credit, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -158,7 +158,7 @@ def load_fleet(path: str | Path) -> FleetConfig:
         else:
             cfg = msgspec.toml.decode(data, type=FleetConfig)
     except msgspec.DecodeError as exc:
-        raise FleetError(f"{path}: {_key_path(str(exc))}") from None
+        raise FleetError(f"{path}: {explain(_key_path(str(exc)))}") from None
     except RecursionError:
         raise FleetError(f"{path}: nested too deeply to be a fleet file") from None
     if cfg.zenoh.config_file and not Path(cfg.zenoh.config_file).is_absolute():

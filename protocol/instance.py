@@ -33,7 +33,7 @@ import msgspec
 
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.messages import MAX_JOBS
-from tendernet.protocol.types import Coord, Id, NonNegative, Point, Positive, Quantities, ServiceTime, Speed
+from tendernet.protocol.types import Coord, Id, NonNegative, Point, Positive, Quantities, ServiceTime, Speed, explain
 
 MAX_ROBOTS = 1000  # a fleet's robots see each other's liveliness: the wire's `sees` list holds 1024
 MAX_TASKS = MAX_JOBS  # every task of an instance can travel in one order
@@ -168,7 +168,7 @@ def _decode(data: bytes, kind: type):
     try:
         return msgspec.json.decode(data, type=kind)
     except msgspec.ValidationError as exc:
-        raise InstanceError(str(exc)) from None
+        raise InstanceError(explain(str(exc))) from None
     except msgspec.DecodeError as exc:
         where = _non_finite_path(data)
         if where:

@@ -23,6 +23,12 @@ import msgspec
 ID_PATTERN = r"^[A-Za-z0-9_.\-]+$"
 ID_MAX = 128
 
+def explain(message: str) -> str:
+    """A msgspec error in words: the id rule instead of its regex (``"job 1"`` is not an id)."""
+    return message.replace(f"Expected `str` matching regex {ID_PATTERN!r}",
+                           "not an id (1-128 of letters, digits, '_', '.', '-'; no spaces or '/')")
+
+
 Id = Annotated[str, msgspec.Meta(min_length=1, max_length=ID_MAX, pattern=ID_PATTERN)]
 Finite = Annotated[float, msgspec.Meta(ge=-1e12, le=1e12)]
 NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]

@@ -94,3 +94,10 @@ def test_a_failed_run_is_one_line_and_status_1(capsys, monkeypatch, tmp_path):
 
 def test_bench_twin_names_the_bad_flag(capsys):
     assert "--sim-s" in _one_line_error(capsys, "bench-twin", "--sim-s", "-1")
+
+
+def test_an_id_the_wire_cannot_carry_is_explained_in_words(capsys, tmp_path):
+    path = tmp_path / "i.json"
+    path.write_text('{"name": "x", "robots": [{"id": "r", "start": [0, 0]}], "tasks": [{"id": "job 1", "at": [1, 1]}]}')
+    line = _one_line_error(capsys, "plan", str(path))
+    assert "not an id" in line and "`$.tasks[0].id`" in line and "regex" not in line
