@@ -35,7 +35,7 @@ from tendernet.protocol.types import Count, Finite, Id, NonNegative, Point, Quan
 PROTOCOL_VERSION = 1
 MAX_JOBS = 5000  # per order / call for bids: bounds what a hostile message can make a bidder price
 # The largest payload decoded at all; anything larger is refused before msgspec reads a
-# byte.  Measured (tests/unit/protocol/test_fuzz.py checks it): a CallForBids or Order of
+# byte.  Measured (tests/unit/protocol/test_decode_hardening.py checks it): a CallForBids or Order of
 # MAX_JOBS jobs with every field at its schema maximum (128-character ids, 64 requirements
 # of 128-character names per job) encodes to 46.2 MB, a Contracts answer holding MAX_JOBS
 # such contracts to 47.6 MB; realistic ones are far smaller (5000 paper-style jobs: 0.5 MB;

@@ -505,12 +505,25 @@ class Agent:
     # --- authority: who may say what ---------------------------------------------------------
 
     def _rightful(self, order_id: str) -> str:
-        """The tenderer this peer believes in for ``order_id`` (the election over its live set)."""
+        """The tenderer this peer believes in for ``order_id``.
+
+        The one it recorded when the order arrived (updated on take-over); for an order it
+        has not seen, the election over its live set *without itself*: a robot that does
+        not tender an order cannot be its tenderer, and a robot restarted from its journal
+        (which forgot its claims) must believe the peer that took its order over.
+        """
         claimed = self.claimed_by.get(order_id)
-        return claimed if claimed is not None else (tenderer_of(order_id, self.live) or "")
+        if claimed is not None:
+            return claimed
+        if order_id in self.tenders:
+            return self.me.id
+        return tenderer_of(order_id, self.live - {self.me.id}) or ""
 
     def _my_tenderers(self) -> set[str]:
-        return {h.tenderer for h in (*self.bidder.held, *self.bidder.completed)}
+        """Who may update this robot's credit: whoever awarded one of its contracts, and the
+        present tenderer of each of their orders (a take-over does not rewrite the contract)."""
+        contracts = (*self.bidder.held, *self.bidder.completed)
+        return {h.tenderer for h in contracts} | {self._rightful(o) for o in {h.order_id for h in contracts}}
 
     def _refusal(self, msg: Msg) -> str | None:
         """Why ``msg`` is beyond its sender's authority (None: it may say this).
@@ -519,7 +532,9 @@ class Agent:
         bids, confirmations, progress, results); calls for bids, cancels, order states and
         awarded notices come only from the order's elected tenderer (awards are declined by
         the bidder itself, so the tenderer hears why); credit updates only from a tenderer
-        this robot has a contract with, and within the credit's bounds (7).  Senders are
+        this robot has a contract with, and within the credit's bounds (7).  Bids are not
+        bounded below: (14)'s extra-cost term is negative when the GA re-orders the list
+        better than it stood, so a negative bid is legitimate.  Senders are
         named in the payload until keys name them (issue 9, item 2); then these checks
         bind to authenticated identities unchanged.
         """
@@ -528,8 +543,6 @@ class Agent:
                 return "announces for another robot"
             case Bid() | NoBid() | Confirm() | Decline() | Progress() | Result() if msg.sender != msg.robot:
                 return "speaks for another robot"
-            case Bid() if msg.bid < 0.0 or msg.completion_s < msg.current_s:
-                return "a bid outside (14)/(16): negative, or finishing before it starts"
             case CallForBids() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
                 return "calls for bids without being the order's tenderer"
             case OrderState() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):

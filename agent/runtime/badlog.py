@@ -49,7 +49,7 @@ class BadMessages:
 
     def _slot(self, key: str, kind: str) -> tuple[str, str]:
         slot = (key[:KEY_MAX], kind[:32])
-        if slot in self.counts or len(self.counts) < MAX_TRACKED:
+        if slot in self.counts or len(self.counts) < MAX_TRACKED - 1:  # + OTHER: MAX_TRACKED in all
             return slot
         return (OTHER, "?")
 

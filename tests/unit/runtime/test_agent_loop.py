@@ -297,8 +297,6 @@ R3 = {"sender": "r3", "msg_id": "x3"}  # r3: a live robot, but not the tenderer 
 BEYOND_AUTHORITY = [
     Capabilities(**R3, robot="r2", capabilities={}, speed=1.0, position=(0.0, 0.0)),
     Bid(**R3, order_id="o", round=1, robot="r2", job_id="j", bid=1.0, new_cost=1.0, completion_s=1.0, current_s=0.0),
-    Bid(**H, order_id="o", round=1, robot="r2", job_id="j", bid=-1e12, new_cost=1.0, completion_s=1.0,
-        current_s=0.0),
     Confirm(**R3, order_id="o", round=1, robot="r2", job_id="j"),
     Result(**R3, robot="r2", order_id="o", job_id="j", completed=False),
     Progress(**R3, robot="r2", order_id="o", job_id="j", state="started"),
@@ -502,3 +500,77 @@ def test_agents_with_drivers_execute_what_they_hold_and_each_result_counts_once(
         if n:
             assert tender.credit[(agent.me.id, "move")] == min(5.0 + 2.0 * n, 10.0)
             assert agent.bidder.credit["move"] == tender.credit[(agent.me.id, "move")]  # the news reached it
+
+
+# --- the authority checks never refuse the protocol's own messages -------------------------
+
+
+def test_after_a_take_over_the_new_tenderer_s_credit_updates_count():
+    """Contracts name the tenderer that awarded them; a take-over does not rewrite them."""
+    rig = Rig(drivers=True)
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    first, second = ranking("o1", rig.agents)[:2]
+    rig.kill(first)
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    everything = {f"j{k}" for k in range(6)}
+
+    def finish() -> bool:
+        for r, d in rig.drivers.items():
+            if r not in rig.dead and d.commands and d.last.cmd_id not in {c.cmd_id for c in d.completed}:
+                d.complete(d.last.cmd_id)
+        t = rig.agents[second].tenders.get("o1")
+        return t is not None and t.completed == everything
+
+    rig.run_until(finish, max_s=120)
+    for _ in range(50):
+        rig.sweep()
+    tender = rig.agents[second].tenders["o1"]
+    for r, a in rig.live.items():
+        assert a.bidder.credit.get("move") == tender.credit.get((r, "move")), (r, dict(a.refusals.counts))
+
+
+def test_a_former_tenderer_restarted_from_its_journal_drops_what_was_given_away():
+    rig = Rig()
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    first, second = ranking("o1", rig.agents)[:2]
+    stale = list(rig.agents[first].bidder.held)
+    assert stale
+    rig.kill(first)
+    rig.run_until(lambda: "o1" in rig.agents[second].tenders and rig.agents[second].tenders["o1"].settled(),
+                  max_s=60)
+    restarted = Agent(rig.cfg, first, seed=9, clock=rig.clock)
+    restarted.bidder.held = list(stale)  # what its journal held when it died
+    restarted.open(bus=rig.net.bus(f"{first}-again"))
+    rig.agents[first] = restarted
+    rig.dead.discard(first)
+    orders, rig.orders = rig.orders, []  # the feeder is gone: only the tenderer's state can heal it
+    for _ in range(300):
+        rig.sweep()
+    rig.orders = orders
+    assert restarted._rightful("o1") == second and not restarted.refusals.total
+    assert all(len(h) == 1 for h in rig.holders("o1").values()), rig.holders("o1")
+
+
+def test_a_negative_bid_is_legitimate_and_counts():
+    """(14): when the GA re-orders the list better than it stood, C(S+t) - C(S) < 0."""
+    import numpy as np
+
+    from tendernet.agent.roles.bidder import Bidder, RobotSpec
+
+    b = Bidder(RobotSpec("r1", (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0),
+               next_id=lambda: "m")
+    for k, x in enumerate((10.0, 1.0)):  # a list in a poor order: far first, near second
+        b.on_award(Award(sender="t", msg_id=f"a{k}", order_id="o", round=k, robot="r1",
+                         job=JobSpec(job_id=f"h{k}", at=(x, 0.0))))
+    b.held = sorted(b.held, key=lambda h: -h.job.at[0])
+    bid = b.on_cfp(CallForBids(sender="t", msg_id="c", order_id="o", round=3, tenderer="t",
+                               pool=[JobSpec(job_id="new", at=(11.0, 0.0))]))
+    assert isinstance(bid, Bid) and bid.bid < 0
+    agent = Agent(fleet_config(), "r1", clock=FakeClock(0.0))
+    assert agent._refusal(msgspec.structs.replace(bid, sender="r1", robot="r1")) is None

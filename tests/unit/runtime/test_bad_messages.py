@@ -81,9 +81,23 @@ def test_the_rate_limits_and_the_summary():
         for k in range(5000):  # 5000 distinct keys in 5 s: the global cap holds
             bad.record(f"tn/f/order/o{k}", "order", "x", "junk", now=k / 1000)
         assert len(lines) == WARN_CAP_PER_WINDOW
-        assert len(bad.counts) == MAX_TRACKED + 1 and bad.total == 5000  # invented keys do not grow memory
+        assert len(bad.counts) == MAX_TRACKED and bad.total == 5000  # invented keys do not grow memory
         bad.tick(WINDOW_S + 1)
         assert len(lines) == WARN_CAP_PER_WINDOW + 1 and "4980 more bad messages" in lines[-1]
         assert sum(bad.by_key().values()) == 5000
     finally:
         log.removeHandler(handler)
+
+
+def test_the_counts_always_fit_in_a_contracts_answer():
+    """300 junk keys: the table stays within the wire's bound on bad_in, so the answer still decodes."""
+    import logging
+
+    from tendernet.agent.runtime.badlog import BadMessages
+    from tendernet.protocol.messages import Contracts, decode, encode
+
+    bad = BadMessages(logging.getLogger("test"))
+    for k in range(300):
+        bad.record(f"tn/f/tender/o{k}/news", "?", "?", "junk", float(k))
+    answer = Contracts(sender="r1", msg_id="m", robot="r1", contracts=[], bad_in=bad.by_key())
+    assert decode(encode(answer)).bad_in == bad.by_key()
