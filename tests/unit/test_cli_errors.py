@@ -7,16 +7,7 @@ import socket
 import pytest
 
 from tendernet.agent.cli import main
-
-
-def _one_line_error(capsys, *args: str) -> str:
-    code = main(list(args))
-    err = capsys.readouterr().err
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert code == 2, err
-    assert len(lines) == 1 and lines[0].startswith("tendernet: error:"), err
-    assert "Traceback" not in err and ".rs:" not in err  # no Rust source locations either
-    return lines[0]
+from tests.cli import one_line_error as _one_line_error
 
 
 def _fleet_file(tmp_path, port: int, extra: str = "") -> str:

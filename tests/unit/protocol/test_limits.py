@@ -14,23 +14,14 @@ from pathlib import Path
 import msgspec
 import pytest
 
-from tendernet.agent.cli import main
 from tendernet.protocol import instance as instance_format
 from tendernet.protocol.fleet import FleetError, load_fleet
 from tendernet.protocol.messages import MAX_JOBS, JobSpec, Order, WireError, decode, encode
+from tests.cli import one_line_error as _one_line_error
 
 ROBOT = {"id": "R1", "start": [0, 0], "speed": 0.5, "capabilities": {"move": 1}}
 TASK = {"id": "a", "at": [1, 1], "requires": {"move": 1}}
 
-
-def _one_line_error(capsys, *args: str) -> str:
-    code = main(list(args))
-    err = capsys.readouterr().err
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert code == 2, err
-    assert len(lines) == 1 and lines[0].startswith("tendernet: error:"), err
-    assert "Traceback" not in err
-    return lines[0]
 
 
 def _instance(tmp_path: Path, robots=None, tasks=None, **extra) -> str:

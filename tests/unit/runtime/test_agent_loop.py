@@ -104,6 +104,13 @@ class Rig:
             self.sweep(dt)
         return self.clock() - t0
 
+    def allocate_six(self, max_s: float = 60.0) -> float:
+        """Let the agents see each other, submit the six-job order o1, run until it is allocated once."""
+        for _ in range(5):
+            self.sweep()
+        self.submit(six_jobs())
+        return self.run_until(lambda: self.allocated_once("o1"), max_s=max_s)
+
     def kill(self, robot: str) -> None:
         self.agents[robot].bus.kill()
         self.dead.add(robot)
@@ -424,10 +431,7 @@ def test_step_reads_time_only_through_the_clock(lone, monkeypatch):
 
 def test_three_agents_allocate_a_six_job_order_each_job_held_once():
     rig = Rig()
-    for _ in range(5):
-        rig.sweep()
-    rig.submit(six_jobs())
-    took = rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    took = rig.allocate_six()
     assert took < 30
     for _ in range(100):  # and it stays that way
         rig.sweep()
@@ -442,10 +446,7 @@ def test_three_agents_allocate_a_six_job_order_each_job_held_once():
 @pytest.mark.parametrize("seed", range(3))
 def test_with_20_percent_of_messages_lost_every_job_is_still_held_exactly_once(seed):
     rig = Rig(drop=0.2, seed=seed)
-    for _ in range(5):
-        rig.sweep()
-    rig.submit(six_jobs())
-    rig.run_until(lambda: rig.allocated_once("o1"), max_s=300)
+    rig.allocate_six(max_s=300)
     assert rig.net.lost > 0  # the loss really happened
     for _ in range(200):
         rig.sweep()
@@ -454,10 +455,7 @@ def test_with_20_percent_of_messages_lost_every_job_is_still_held_exactly_once(s
 
 def test_a_tenderer_s_death_hands_the_order_to_the_next_in_the_ranking():
     rig = Rig()
-    for _ in range(5):
-        rig.sweep()
-    rig.submit(six_jobs())
-    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    rig.allocate_six()
     first, second = ranking("o1", rig.agents)[:2]
     lost_jobs = {h.job.job_id for h in rig.agents[first].bidder.held}
     kept = {h.job.job_id: r for r, a in rig.agents.items() if r != first for h in a.bidder.held}
@@ -508,10 +506,7 @@ def test_agents_with_drivers_execute_what_they_hold_and_each_result_counts_once(
 def test_after_a_take_over_the_new_tenderer_s_credit_updates_count():
     """Contracts name the tenderer that awarded them; a take-over does not rewrite them."""
     rig = Rig(drivers=True)
-    for _ in range(5):
-        rig.sweep()
-    rig.submit(six_jobs())
-    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    rig.allocate_six()
     first, second = ranking("o1", rig.agents)[:2]
     rig.kill(first)
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
@@ -534,10 +529,7 @@ def test_after_a_take_over_the_new_tenderer_s_credit_updates_count():
 
 def test_a_former_tenderer_restarted_from_its_journal_drops_what_was_given_away():
     rig = Rig()
-    for _ in range(5):
-        rig.sweep()
-    rig.submit(six_jobs())
-    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    rig.allocate_six()
     first, second = ranking("o1", rig.agents)[:2]
     stale = list(rig.agents[first].bidder.held)
     assert stale

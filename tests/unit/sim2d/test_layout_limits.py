@@ -15,19 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tendernet.agent.cli import main
 from tendernet.sim2d.layout import MAX_OBSTACLES, LayoutError, decode_layout
 from tendernet.sim2d.roadmap import Roadmap
-
-
-def _one_line_error(capsys, *args: str) -> str:
-    code = main(list(args))
-    err = capsys.readouterr().err
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert code == 2, err
-    assert len(lines) == 1 and lines[0].startswith("tendernet: error:"), err
-    assert "Traceback" not in err
-    return lines[0]
+from tests.cli import one_line_error as _one_line_error
 
 
 def _grid(n: int) -> dict:
