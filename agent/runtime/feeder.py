@@ -27,7 +27,7 @@ from typing import Literal
 
 from tendernet.agent.planner import problem_from_instance, to_plan
 from tendernet.agent.planning.capability import capable_one
-from tendernet.agent.runtime.procs import POLL_S, NegotiationError, Supervisor
+from tendernet.agent.runtime.procs import POLL_S, NegotiationError, Supervisor, wait_until
 from tendernet.protocol import keys
 from tendernet.protocol.bus import Bus, peer_config
 from tendernet.protocol.fleet import FleetConfig
@@ -210,14 +210,7 @@ class FleetClient:
 
     def _wait(self, condition: Callable[[], bool], timeout_s: float, what: Callable[[], str],
               poll_s: float = POLL_S) -> None:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            self._check()
-            if condition():
-                return
-            if time.monotonic() >= deadline:
-                raise NegotiationError(f"{what()} after {timeout_s:.0f}s")
-            self.pump(poll_s)
+        wait_until(condition, timeout_s, what, check=self._check, idle=lambda: self.pump(poll_s))
 
     def ready(self, robots: set[str]) -> bool:
         """Every robot's token is seen here, and each one's latest announcement sees them all."""

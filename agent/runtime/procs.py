@@ -46,6 +46,22 @@ class NegotiationError(RunError):
     """The fleet did not allocate (or execute) in time, or a child process died."""
 
 
+def wait_until(condition: Callable[[], bool], timeout_s: float, what: str | Callable[[], str],
+               check: Callable[[], None] = lambda: None,
+               idle: Callable[[], None] = lambda: time.sleep(POLL_S)) -> None:
+    """THE bounded wait: ``check()`` (raises if a child died), then ``condition()``; between
+    tries ``idle()`` (a sleep, or a feeder taking messages off its bus); a
+    :class:`NegotiationError` naming ``what`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        check()
+        if condition():
+            return
+        if time.monotonic() >= deadline:
+            raise NegotiationError(f"{what() if callable(what) else what} after {timeout_s:.0f}s")
+        idle()
+
+
 def free_ports(n: int, host: str = "127.0.0.1") -> list[int]:
     """n distinct free TCP ports on ``host`` (held open together so they differ)."""
     socks = []
@@ -105,14 +121,7 @@ class Supervisor:
 
     def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str | Callable[[], str]) -> None:
         """Poll ``condition`` until it holds; fail after ``timeout_s`` or as soon as a child dies."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            self.check()
-            if condition():
-                return
-            if time.monotonic() >= deadline:
-                raise NegotiationError(f"{what() if callable(what) else what} after {timeout_s:.0f}s")
-            time.sleep(POLL_S)
+        wait_until(condition, timeout_s, what, check=self.check)
 
     def kill(self, child: str, sig: int = signal.SIGKILL) -> None:
         """Send ``sig`` to one child by PID; for SIGKILL/SIGTERM wait (bounded) until it is gone."""
