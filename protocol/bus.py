@@ -12,7 +12,11 @@ is bounded for messages (a flood is dropped and counted, like loss on the networ
 the protocol tolerates) but never drops membership events.  The session is always
 closed, also on errors (pitfall 1: a live subscriber at exit hangs the process).  Fault
 injection lives here too: with ``drop`` > 0 each outgoing message is dropped with that
-probability, from a seeded generator, so chaos runs are repeatable.  Every Zenoh
+probability, from a seeded generator, so chaos runs are repeatable; a
+:class:`~tendernet.protocol.faults.MessageFaults` spec (given, or read from the
+environment variable ``TENDERNET_FAULTS``) also delays, duplicates, reorders or drops
+messages per kind, the delayed copies leaving from one timer thread
+(:class:`~tendernet.protocol.faults.DelayLine`), never from the caller's.  Every Zenoh
 failure a user can cause (a bad endpoint, a port in use, an unreadable Zenoh config)
 is a :class:`BusError` with a one-line message.
 """
@@ -22,7 +26,9 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import os
 import queue
+import random
 import re
 import threading
 from collections.abc import Callable
@@ -33,6 +39,8 @@ import numpy as np
 import zenoh
 
 from tendernet.protocol.errors import BusError
+from tendernet.protocol.faults import ENV as FAULTS_ENV
+from tendernet.protocol.faults import DelayLine, FaultSpecError, MessageFaults, parse_faults
 
 __all__ = ["Bus", "BusError", "BusEvent", "BusEventKind", "peer_config"]
 
@@ -93,8 +101,18 @@ class Bus:
     """A Zenoh peer session feeding one event queue; use as a context manager."""
 
     def __init__(self, config: zenoh.Config, drop: float = 0.0, seed: int = 0,
-                 max_queued: int = MAX_QUEUED_MESSAGES) -> None:
+                 max_queued: int = MAX_QUEUED_MESSAGES, faults: MessageFaults | str | None = None) -> None:
+        """``faults``: message faults beyond ``drop`` (a spec or its text); None: the
+        environment's ``TENDERNET_FAULTS``, if set."""
         self._config = config
+        if faults is None:
+            faults = os.environ.get(FAULTS_ENV, "")
+        try:
+            self.faults = parse_faults(faults) if isinstance(faults, str) else faults
+        except FaultSpecError as exc:
+            raise BusError(f"{FAULTS_ENV}: {exc}") from None  # only a text can fail to parse
+        self._fault_rng = random.Random(f"tendernet-faults/{seed}")  # apart from drop's, which stays as it was
+        self._delay_line: DelayLine | None = None
         self.events: queue.Queue[BusEvent] = queue.Queue()
         self.drop = drop
         self.max_queued = max_queued
@@ -105,6 +123,8 @@ class Bus:
         self.sent = 0
         self.dropped = 0  # outgoing, by the fault injector
         self.overflow = 0  # incoming, dropped because the queue was full
+        self.delayed = 0  # outgoing copies sent late by the fault spec (delay, reorder, duplicate)
+        self.duplicated = 0  # extra copies the fault spec sent
 
     # --- lifetime ---------------------------------------------------------------------
 
@@ -122,6 +142,9 @@ class Bus:
         self.close()
 
     def close(self) -> None:
+        if self._delay_line is not None:  # first: it sends on the session
+            self._delay_line.close()
+            self._delay_line = None
         if self.session is not None:
             for entity in reversed(self._keep):
                 with contextlib.suppress(Exception):  # best effort on the way out
@@ -191,13 +214,31 @@ class Bus:
     # --- traffic ----------------------------------------------------------------------
 
     def put(self, key: str, payload: bytes) -> bool:
-        """Send one message; returns False if the fault injector dropped it."""
+        """Send one message; returns False if the fault injector dropped it.
+
+        Copies the fault spec delays go to the delay line: this never waits.
+        """
         with self._lock:
             self.sent += 1
             if self.drop and self._rng.random() < self.drop:
                 self.dropped += 1
                 return False
-        self._s.put(key, payload)
+            delays = self.faults.decide_payload(payload, self._fault_rng) if self.faults else [0.0]
+            if not delays:
+                self.dropped += 1
+                return False
+            self.duplicated += len(delays) - 1
+            late = [d for d in delays if d > 0]
+            if late and self._delay_line is None:
+                session = self._s
+                self._delay_line = DelayLine(lambda k, p: session.put(k, p))
+        for d in delays:
+            if d <= 0:
+                self._s.put(key, payload)
+            else:
+                self.delayed += 1
+                assert self._delay_line is not None
+                self._delay_line.push(d, key, payload)
         return True
 
     def query(self, selector: str, timeout_s: float = 1.0) -> list[bytes]:

@@ -54,6 +54,17 @@ def probability(value: float) -> float:
     return value
 
 
+def fault_spec(value: str) -> str:
+    """A message fault spec (``tendernet.protocol.faults``), checked before anything starts."""
+    from tendernet.protocol.faults import FaultSpecError, parse_faults
+
+    try:
+        parse_faults(value or "")
+    except FaultSpecError as exc:
+        raise typer.BadParameter(str(exc)) from None
+    return value or ""
+
+
 def speedup_range(value: float | None) -> float | None:
     if value is not None and not 0 < value <= 10_000:
         raise typer.BadParameter(f"must be in (0, 10000], got {value:g}")

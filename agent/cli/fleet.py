@@ -16,6 +16,7 @@ from tendernet.agent.cli.app import (
     app,
     err,
     fail,
+    fault_spec,
     fleet_config,
     fleet_name,
     out,
@@ -33,9 +34,14 @@ def agent(
     drop: Drop = 0.0,
     seed: Seed = 0,
     max_s: Annotated[float | None, typer.Option("--max-s", help="Stop after this many seconds.")] = None,
+    faults: Annotated[str, typer.Option(
+        envvar="TENDERNET_FAULTS", callback=fault_spec,
+        help="Message faults on what this agent sends, e.g. 'delay=0.05~0.02@award; dup=0.2; reorder=0.3@bid' "
+             "(see tendernet.protocol.faults).")] = "",
 ) -> None:
     """Run one robot's agent: a Zenoh peer that bids, and tenders the orders it is elected for."""
     import logging
+    import os
     import signal
     import threading
 
@@ -48,6 +54,8 @@ def agent(
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
     path = journal if journal is not None else Path(f".tendernet/{cfg.name}/{robot}.journal.json")
+    if faults:  # the agent's Bus reads it (protocol.faults.ENV)
+        os.environ["TENDERNET_FAULTS"] = faults
     Agent(cfg, robot, journal_path=path, drop=drop, seed=seed).run(stop, max_s)
 
 
