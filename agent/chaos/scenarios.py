@@ -65,7 +65,7 @@ SCENARIOS: tuple[Scenario, ...] = (
        "kill:contractor@settled"),
     _s("kill-tenderer", "SIGKILL the order's tenderer mid-allocation", "kill:tenderer@allocating"),
     _s("kill-tenderer-settled", "SIGKILL the order's tenderer once settled", "kill:tenderer@settled"),
-    _s("restart-contractor", "SIGKILL a contractor once settled, restart it with its journal 2 s later (10 % drops)",
+    _s("restart-contractor", "SIGKILL a contractor once settled, restart it with its journal 3 s later",
        "restart:contractor@settled/3"),
     _s("restart-tenderer", "SIGKILL the tenderer mid-allocation, restart it with its journal 2 s later (10 % drops)",
        "restart:tenderer@allocating/2", drop=0.1, known=RESUME),
