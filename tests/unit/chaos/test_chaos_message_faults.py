@@ -46,7 +46,7 @@ def test_a_later_item_overrides_an_earlier_one_for_its_kinds():
     ("dup=0.1@", "no message kind"),
 ])
 def test_a_bad_spec_names_the_item(spec, words):
-    with pytest.raises(FaultSpecError, match=None) as exc:
+    with pytest.raises(FaultSpecError) as exc:
         parse_faults(spec)
     assert words in str(exc.value)
 
@@ -204,7 +204,7 @@ def test_the_bus_reads_the_spec_from_the_environment(monkeypatch):
     assert bus.faults == parse_faults("drop=1")
     assert not bus.put("k", b"x") and bus.dropped == 1 and session.puts == []
     monkeypatch.setenv(ENV, "drop=2")
-    with pytest.raises(BusError, match="TENDERNET_FAULTS: .*not in"):
+    with pytest.raises(BusError, match=r"TENDERNET_FAULTS: .*not in"):
         Bus(peer_config([], []))
     bus2, _ = _bus(faults=MessageFaults())  # an explicit spec beats the environment
     assert not bus2.faults
