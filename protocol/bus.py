@@ -112,6 +112,8 @@ class Bus:
         except FaultSpecError as exc:
             raise BusError(f"{FAULTS_ENV}: {exc}") from None  # only a text can fail to parse
         self._fault_rng = random.Random(f"tendernet-faults/{seed}")  # apart from drop's, which stays as it was
+        if self.faults:
+            log.info("message faults on what this process sends: %s", self.faults.spec)
         self._delay_line: DelayLine | None = None
         self.events: queue.Queue[BusEvent] = queue.Queue()
         self.drop = drop
@@ -143,8 +145,10 @@ class Bus:
 
     def close(self) -> None:
         if self._delay_line is not None:  # first: it sends on the session
-            self._delay_line.close()
+            left = self._delay_line.close()
             self._delay_line = None
+            log.info("message faults: %d sent, %d dropped, %d copies delayed, %d duplicated, %d still delayed "
+                     "at close", self.sent, self.dropped, self.delayed, self.duplicated, left)
         if self.session is not None:
             for entity in reversed(self._keep):
                 with contextlib.suppress(Exception):  # best effort on the way out

@@ -59,6 +59,8 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("delay", "every message 10-60 ms late", messages="delay=0.01~0.05"),
     _s("duplicate", "30 % of messages sent twice, the copy up to 50 ms later", messages="dup=0.3/0.05"),
     _s("reorder", "30 % of messages held back 100 ms, later ones overtake them", messages="reorder=0.3/0.1"),
+    _s("messages", "delay, duplication and reordering together, 5 % drops",
+       messages="delay=0.005~0.02; dup=0.2/0.05; reorder=0.2/0.1; drop=0.05"),
     _s("kill-bidder", "SIGKILL a bidder as the order starts", "kill:bidder@start"),
     _s("kill-contractor", "SIGKILL the robot holding the most jobs, mid-allocation", "kill:contractor@allocating"),
     _s("kill-contractor-settled", "SIGKILL the robot holding the most jobs, once settled",
