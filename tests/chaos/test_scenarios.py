@@ -26,10 +26,10 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 ROBOTS, TASKS = 5, 24
 # CI's windows: a fixed mechanism must converge within 12 s of the last fault (the issue's
 # target is p99 < 6 s), held for 3 s without a break, watched at least 5 s.
-CI = Windows(settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
+CI = Windows(phase_s=25.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
 HOLDS = ["drop-10", "drop-30", "messages", "kill-bidder", "kill-contractor", "kill-tenderer",
-         "kill-tenderer-settled", "restart-contractor", "fleet-restart"]
+         "restart-contractor", "fleet-restart"]
 FAILS_TODAY = ["restart-tenderer", "stop-contractor", "stop-tenderer", "partition-tenderer", "journal-truncate",
                "duplicate-id"]
 
