@@ -74,7 +74,8 @@ class RunResult:
     robots: int
     tasks: int
     violations: dict[str, int] = field(default_factory=dict)
-    recovery_s: float | None = None  # fault -> every job held once again; None: no fault, or never
+    recovery_s: float | None = None  # fault -> every job held once again for good (the stable window's start)
+    first_recovery_s: float | None = None  # fault -> every job held once again the first time (it may break again)
     allocate_s: float | None = None  # order submitted -> every job held once (the first time)
     wall_s: float = 0.0
     verdict: str = ""
@@ -152,7 +153,8 @@ class _Run:
         self.t_submit: float | None = None
         self.t_fault: float | None = None
         self.broken = False  # the invariant broke after the fault
-        self.recovery_s: float | None = None
+        self.recovery_s: float | None = None  # the first time every job was held again
+        self.held_again_s: float | None = None  # ... and stayed so (a run that passes)
         self.allocate_s: float | None = None
         self.crashed: set[str] = set()
         self.impostor: str | None = None
@@ -351,6 +353,8 @@ class _Run:
             stable_since = (stable_since or now) if self.v.ok else None
             if stable_since is not None and now - t_end >= self.w.settle_min_s \
                     and now - stable_since >= self.w.stable_s:
+                if self.t_fault is not None:
+                    self.held_again_s = max(0.0, stable_since - self.t_fault) if self.broken else 0.0
                 return True, now - t_end
             if now - t_end >= self.w.converge_s:
                 return False, now - t_end
@@ -416,7 +420,8 @@ def _run(sc: Scenario, seed: int, robots: int, tasks: int, workdir: Path, window
                     run.say(f"{run.impostor} still running: two agents for one id")
                 else:
                     run.say(f"{run.impostor} exited (status {proc.returncode})")
-            res.recovery_s, res.allocate_s = run.recovery_s, run.allocate_s
+            res.first_recovery_s, res.allocate_s = run.recovery_s, run.allocate_s
+            res.recovery_s = run.held_again_s if held else None
     finally:
         for proc in fleet.procs.values():  # a stopped child cannot take its SIGTERM
             if proc.poll() is None:
@@ -539,6 +544,7 @@ class Summary:
     recovery_p99: str
     never_recovered: int
     allocate_p50: str
+    first_p50: str
     skip_reason: str = ""
 
 
@@ -555,12 +561,13 @@ def summarize(results: list[RunResult]) -> list[Summary]:
                 kinds[k] += 1
                 jobs[k] += n
         rec = [r.recovery_s for r in ran if r.recovery_s is not None]
+        first = [r.first_recovery_s for r in ran if r.first_recovery_s is not None]
         alloc = [r.allocate_s for r in ran if r.allocate_s is not None]
         faulted = by_name(name).faults if name in {s.name for s in _all()} else ()
         out.append(Summary(name, len(ran), sum(not r.ok for r in ran), len(rs) - len(ran), dict(kinds), dict(jobs),
                            _pct(rec, 50), _pct(rec, 99),
                            sum(1 for r in ran if r.recovery_s is None) if faulted else 0,
-                           _pct(alloc, 50), next((r.skipped or "" for r in rs if r.skipped), "")))
+                           _pct(alloc, 50), _pct(first, 50), next((r.skipped or "" for r in rs if r.skipped), "")))
     return out
 
 

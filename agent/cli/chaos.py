@@ -51,17 +51,18 @@ def results_table(results, title: str) -> Table:
     table = Table(title=title)
     for col, just in (("scenario", "left"), ("runs", "right"), ("failed", "right"),
                       ("violations: runs [jobs]", "left"), ("recovery p50 / p99 s", "right"),
-                      ("not recovered", "right"), ("allocate p50 s", "right"), ("today", "left")):
-        table.add_column(col, justify=just)  # type: ignore[arg-type]
+                      ("not recovered", "right"), ("first held again p50 s", "right"), ("allocate p50 s", "right"),
+                      ("today", "left")):
+        table.add_column(col, justify=just, overflow="fold")  # type: ignore[arg-type]
     for s in summarize(results):
         sc = by_name(s.scenario)
         if s.skipped and not s.runs:
-            table.add_row(s.scenario, "0", "-", f"skipped: {s.skip_reason}", "-", "-", "-", "")
+            table.add_row(s.scenario, "0", "-", f"skipped: {s.skip_reason}", "-", "-", "-", "-", "")
             continue
         kinds = ", ".join(f"{k}: {n} [{s.jobs[k]}]" for k, n in sorted(s.violations.items())) or "-"
         rec = f"{s.recovery_p50} / {s.recovery_p99}" if sc.faults else "-"
         table.add_row(s.scenario, str(s.runs), str(s.failed), kinds, rec,
-                      str(s.never_recovered) if sc.faults else "-", s.allocate_p50,
+                      str(s.never_recovered) if sc.faults else "-", s.first_p50 if sc.faults else "-", s.allocate_p50,
                       f"expected to fail ({sc.known})" if sc.known else "holds")
     return table
 

@@ -14,13 +14,13 @@ def test_the_summary_counts_violations_by_kind_and_recovery_percentiles():
     rs = [RunResult("kill-tenderer", 1, 5, 24, recovery_s=1.0, allocate_s=0.5),
           RunResult("kill-tenderer", 2, 5, 24, recovery_s=3.0, allocate_s=0.7),
           RunResult("kill-tenderer", 3, 5, 24, violations={"lost": 4, "duplicated": 1}),
-          RunResult("kill-tenderer", 4, 5, 24, violations={"lost": 2}, recovery_s=2.0),
+          RunResult("kill-tenderer", 4, 5, 24, violations={"lost": 2}, recovery_s=2.0, first_recovery_s=1.5),
           RunResult("partition-half", 1, 5, 24, skipped="network namespaces need root")]
     tender, part = summarize(rs)
     assert (tender.runs, tender.failed, tender.skipped) == (4, 2, 0)
     assert tender.violations == {"lost": 2, "duplicated": 1} and tender.jobs == {"lost": 6, "duplicated": 1}
     assert tender.recovery_p50 == "2.00" and tender.never_recovered == 1
-    assert tender.allocate_p50 == "0.60"
+    assert tender.allocate_p50 == "0.60" and tender.first_p50 == "1.50"
     assert (part.runs, part.skipped, part.recovery_p50) == (0, 1, "-")
     assert part.skip_reason == "network namespaces need root"
     assert rs[0].ok and not rs[2].ok and not rs[4].ok
