@@ -173,16 +173,16 @@ class _Run:
         self.snap = self.obs.snapshot()
         self.v = self.obs.verdict(self.snap)
         now = time.monotonic()
-        if self.v.ok and self.t_submit is not None and self.allocate_s is None:
+        if self.v.good and self.t_submit is not None and self.allocate_s is None:
             self.allocate_s = now - self.t_submit
             self.say(f"every job held once ({self.v.expected} jobs), {self.allocate_s:.2f} s after submitting")
         if self.t_fault is not None:
-            if not self.v.ok:
+            if not self.v.good:
                 self.broken = True
             elif self.recovery_s is None:
                 self.recovery_s = now - self.t_fault if self.broken else 0.0
                 self.say(f"recovered: every job held once again, {self.recovery_s:.2f} s after the fault")
-        if self.feeding and not self.fed and self.v.ok and self.client.settled(ORDER_ID):
+        if self.feeding and not self.fed and self.v.good and self.client.settled(ORDER_ID):
             self.fed = True
             self.say("order allocated and settled: the feeder stops resending")
         self._check_children()
@@ -350,7 +350,7 @@ class _Run:
         while True:
             self.tick()
             now = time.monotonic()
-            stable_since = (stable_since or now) if self.v.ok else None
+            stable_since = (stable_since or now) if self.v.good else None
             if stable_since is not None and now - t_end >= self.w.settle_min_s \
                     and now - stable_since >= self.w.stable_s:
                 if self.t_fault is not None:

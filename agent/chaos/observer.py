@@ -2,7 +2,9 @@
 
 For every job of every accepted order, once faults have stopped and the fleet has had
 time to converge: **exactly one live robot holds it, or it is completed exactly once, or
-it is unassignable** (no robot of the fleet file is capable of it).  The observer uses
+it is unassignable**: no robot of the fleet file is capable of it, or no *live* one is
+(the only robots that could do it are dead; counted in :attr:`Verdict.stranded`, not a
+violation).  The observer uses
 none of the agents' own logic (no election, no tender state, no order states): only the
 fleet file (robots and their capabilities), the orders it submitted, the liveliness
 tokens and the contract lists the robots answer with.  Each *answer* counts, not each
@@ -73,10 +75,16 @@ class Verdict:
     examples: list[str] = field(default_factory=list)
     expected: int = 0  # jobs that must be held (accepted orders, less the unassignable)
     held_once: int = 0  # of those, held (open or done) by exactly one answer
+    stranded: int = 0  # jobs only dead robots were capable of: unassignable now, not expected
 
     @property
     def ok(self) -> bool:
         return not self.violations
+
+    @property
+    def good(self) -> bool:
+        """The invariant holds, and not vacuously (some job is expected: the fleet is not all down)."""
+        return self.ok and self.expected > 0
 
     def note(self, kind: str, text: str, n: int = 1) -> None:
         self.violations[kind] += n
@@ -84,10 +92,11 @@ class Verdict:
             self.examples.append(f"{kind}: {text}")
 
     def summary(self) -> str:
+        stranded = f" ({self.stranded} only dead robots could do)" if self.stranded else ""
         if self.ok:
-            return f"ok: {self.held_once}/{self.expected} jobs held once"
+            return f"ok: {self.held_once}/{self.expected} jobs held once{stranded}"
         kinds = ", ".join(f"{k}={n}" for k, n in sorted(self.violations.items()))
-        return f"{kinds}; {self.held_once}/{self.expected} jobs held once"
+        return f"{kinds}; {self.held_once}/{self.expected} jobs held once{stranded}"
 
 
 def check(orders: Mapping[str, Sequence[JobSpec]], answers: Sequence[Contracts], live: Collection[str],
@@ -95,10 +104,12 @@ def check(orders: Mapping[str, Sequence[JobSpec]], answers: Sequence[Contracts],
     """The invariant over ``orders`` (order -> its jobs) given the ``answers`` of the live robots.
 
     ``unassignable_jobs``: order -> jobs nobody is capable of (default: computed from the
-    fleet file).  Answers from robots not in ``live`` are ignored (a dead robot holds nothing).
+    fleet file).  Answers from robots not in ``live`` are ignored (a dead robot holds nothing);
+    a job no live robot is capable of is not expected either (:attr:`Verdict.stranded`).
     """
     v = Verdict()
     caps = {r.id: r.capabilities for r in config.robots}
+    live_caps = [c for r, c in caps.items() if r in live]
     answers = [a for a in answers if a.robot in live]
     per_robot = Counter(a.robot for a in answers)
     for robot, n in sorted(per_robot.items()):
@@ -126,6 +137,9 @@ def check(orders: Mapping[str, Sequence[JobSpec]], answers: Sequence[Contracts],
                 if robot in caps and not capable(caps[robot], job.requires):
                     v.note("incapable", f"{order_id}/{job_id} held by {robot}, which lacks {dict(job.requires)}")
             if job_id in nobody:
+                continue
+            if not holding and not done and not any(capable(c, job.requires) for c in live_caps):
+                v.stranded += 1
                 continue
             v.expected += 1
             if len(done) > 1:

@@ -81,8 +81,10 @@ def test_an_unassignable_job_is_not_expected():
     assert unassignable(FLEET, orders["o1"]) == {"x"}
     v = check(orders, [answer("r1", "c"), answer("r2", "a"), answer("r3", "b")], LIVE, FLEET)
     assert v.ok and v.expected == 3
-    v = check(orders, [answer("r1", "c"), answer("r2", "a"), answer("r3", "b")], LIVE, FLEET, {"o1": set()})
-    assert kinds(v) == {"lost": 1}  # told nothing is unassignable: x must be held
+    v = check(ORDERS, [answer("r2", "a"), answer("r3", "b")], LIVE, FLEET, {"o1": {"c"}})
+    assert v.ok and v.expected == 2  # told c is unassignable: not waited for
+    v = check(ORDERS, [answer("r2", "a"), answer("r3", "b")], LIVE, FLEET, {"o1": set()})
+    assert kinds(v) == {"lost": 1}  # told nothing is, and r1 (live, capable) could hold c
 
 
 @pytest.mark.parametrize("caps, req, ok", [
@@ -96,3 +98,16 @@ def test_examples_are_bounded():
     many = [JobSpec(job_id=f"j{k}", at=(0, 0)) for k in range(40)]
     v = check({"o1": many}, [], LIVE, FLEET)
     assert v.violations["lost"] == 40 and len(v.examples) == 12
+
+
+def test_a_job_only_a_dead_robot_could_do_is_stranded_not_lost():
+    v = check(ORDERS, [answer("r2", "a"), answer("r3", "b")], LIVE - {"r1"}, FLEET)
+    assert v.ok and v.good and v.expected == 2 and v.stranded == 1
+    assert "only dead robots could do" in v.summary()
+    v = check(ORDERS, [answer("r2", "a", "c"), answer("r3", "b")], LIVE - {"r1"}, FLEET)
+    assert dict(v.violations) == {"incapable": 1}  # held by an incapable robot is still wrong
+
+
+def test_a_fleet_that_is_all_down_is_not_good():
+    v = check(ORDERS, [], set(), FLEET)
+    assert v.ok and not v.good and v.expected == 0
