@@ -50,20 +50,21 @@ def results_table(results, title: str) -> Table:
 
     table = Table(title=title)
     for col, just in (("scenario", "left"), ("runs", "right"), ("failed", "right"),
-                      ("violations: runs [jobs]", "left"), ("recovery p50 / p99 s", "right"),
-                      ("not recovered", "right"), ("first held again p50 s", "right"), ("allocate p50 s", "right"),
-                      ("today", "left")):
-        table.add_column(col, justify=just, overflow="fold")  # type: ignore[arg-type]
+                      ("violations: runs [jobs]", "left"), ("recovery s p50/p99", "right"),
+                      ("not rec.", "right"), ("first s p50", "right"), ("alloc s p50", "right"), ("today", "left")):
+        table.add_column(col, justify=just, overflow="fold", no_wrap=col == "scenario")  # type: ignore[arg-type]
     for s in summarize(results):
         sc = by_name(s.scenario)
         if s.skipped and not s.runs:
             table.add_row(s.scenario, "0", "-", f"skipped: {s.skip_reason}", "-", "-", "-", "-", "")
             continue
         kinds = ", ".join(f"{k}: {n} [{s.jobs[k]}]" for k, n in sorted(s.violations.items())) or "-"
-        rec = f"{s.recovery_p50} / {s.recovery_p99}" if sc.faults else "-"
+        rec = f"{s.recovery_p50}/{s.recovery_p99}" if sc.faults else "-"
         table.add_row(s.scenario, str(s.runs), str(s.failed), kinds, rec,
                       str(s.never_recovered) if sc.faults else "-", s.first_p50 if sc.faults else "-", s.allocate_p50,
-                      f"expected to fail ({sc.known})" if sc.known else "holds")
+                      "fails (issue 8)" if sc.known else "holds")
+    table.caption = "recovery: fault to every job held once again, for good; first: held again the first time " \
+                    "(a failing run may break again); alloc: order to every job held; `tendernet chaos --list` names what a failing scenario lacks"
     return table
 
 
