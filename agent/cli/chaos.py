@@ -64,7 +64,8 @@ def results_table(results, title: str) -> Table:
                       str(s.never_recovered) if sc.faults else "-", s.first_p50 if sc.faults else "-", s.allocate_p50,
                       "fails (issue 8)" if sc.known else "holds")
     table.caption = "recovery: fault to every job held once again, for good; first: held again the first time " \
-                    "(a failing run may break again); alloc: order to every job held; `tendernet chaos --list` names what a failing scenario lacks"
+                    "(a failing run may break again); alloc: order to every job held; " \
+                    "`tendernet chaos --list` names what a failing scenario lacks"
     return table
 
 
