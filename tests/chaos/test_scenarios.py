@@ -4,7 +4,7 @@ The scenarios that hold today are plain tests and must keep holding.  The ones t
 reports broken are strict xfails naming the missing mechanism: each fails today (which is
 the point: the failing-first test of its fix), and the day the mechanism makes it pass,
 strict turns the XPASS into a failure so the marker is removed.  A failing-today scenario
-is tried on two seeds, stopping at the first violation, so a lucky pass on one seed does
+is tried on three seeds, stopping at the first violation, so a lucky pass on one seed does
 not flip it.  Partition scenarios need root and ``ip`` (one network namespace per robot
 host); without them they are skipped with the reason.  Failing runs are kept under
 ``$TENDERNET_CHAOS_KEEP`` (default: pytest's tmp_path) with their replay command.
@@ -63,6 +63,6 @@ def _failing_today(name: str):
 
 @pytest.mark.parametrize("name", [_failing_today(n) for n in FAILS_TODAY])
 def test_fails_today(name, tmp_path):
-    for seed in (1, 2):
+    for seed in (1, 2, 3):
         res, detail = _run(name, seed, tmp_path)
         assert res.ok, detail
