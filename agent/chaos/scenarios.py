@@ -52,13 +52,16 @@ RESUME = "a restarted tenderer resuming as a peer, order state rebuilt from the 
 MERGE = "reconciliation of two tenderers when a partition heals"
 JOURNAL = "journal recovery (previous generation, reconcile with the fleet)"
 IDENTITY = "duplicate identity detection"
+# found by this campaign (1 run of 5): 3 jobs lost after the improvement step's transfers; not diagnosed
+REORDER = "transfers that survive reordered messages (not diagnosed yet)"
 
 SCENARIOS: tuple[Scenario, ...] = (
     _s("drop-10", "every agent drops 10 % of what it sends", drop=0.1),
     _s("drop-30", "every agent drops 30 % of what it sends", drop=0.3),
     _s("delay", "every message 10-60 ms late", messages="delay=0.01~0.05"),
     _s("duplicate", "30 % of messages sent twice, the copy up to 50 ms later", messages="dup=0.3/0.05"),
-    _s("reorder", "30 % of messages held back 100 ms, later ones overtake them", messages="reorder=0.3/0.1"),
+    _s("reorder", "30 % of messages held back 100 ms, later ones overtake them", messages="reorder=0.3/0.1",
+       known=REORDER),
     _s("messages", "delay, duplication and reordering together, 5 % drops",
        messages="delay=0.005~0.02; dup=0.2/0.05; reorder=0.2/0.1; drop=0.05"),
     _s("kill-bidder", "SIGKILL a bidder as the order starts", "kill:bidder@start"),
