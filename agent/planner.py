@@ -30,6 +30,7 @@ from tendernet.agent.planning.auction import AuctionParams
 from tendernet.agent.planning.capability import capability_matrix, capable
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.planning.objective import check_objective
 from tendernet.agent.planning.problem import Problem, problem_from_arrays
 from tendernet.agent.planning.route import completion_time, route_cost
 from tendernet.protocol.instance import Instance, Plan
@@ -49,15 +50,25 @@ class PlanOptions:
     others keep their insertion price, an upper bound); None = all of them; ``"auto"`` =
     the method's default: 8 with the improvement step (which repairs what pricing misses,
     at a fraction of the cost), all of them for the paper's procedure alone.
+
+    ``objective``: what ``aga-cnp`` / ``sga-cnp`` minimise (:mod:`~tendernet.agent.planning.objective`);
+    None = the instance's ``objective`` field, whose default is ``"makespan"``.  The
+    baselines (``auction``, ``cnp``) have one rule each and ignore it.
     """
+
+    def objective_for(self, inst: Instance) -> str:
+        return self.objective if self.objective is not None else inst.objective
 
     paper_only: bool = False
     population: int | None = None  # None = Table 6's 100
     generations: int | None = None  # None = Table 6's 50
     price_top_k: TopK = "auto"
     auction: AuctionParams = field(default_factory=AuctionParams)
+    objective: str | None = None  # "makespan" | "distance"; None = the instance's (default makespan)
 
     def __post_init__(self) -> None:
+        if self.objective is not None:
+            check_objective(self.objective)
         if self.population is not None and self.population < 2:
             raise ValueError(f"population < 2 not understood ({self.population}).")
         if self.generations is not None and self.generations < 0:
@@ -134,7 +145,7 @@ def allocate(problem: Problem, inst: Instance, method: str, seed: int,
     polish = method == "aga-cnp" and not options.paper_only
     params = replace(options.auction, price_top_k=options.top_k(polish))
     return allocate_improved(problem, np.random.default_rng(seed), ga_params(method, options),
-                             params, credit_params(inst), polish=polish)
+                             params, credit_params(inst), polish=polish, objective=options.objective_for(inst))
 
 
 def route_lengths(problem: Problem, routes: list[list[int]]) -> np.ndarray:
@@ -149,7 +160,7 @@ def route_times(problem: Problem, routes: list[list[int]]) -> np.ndarray:
 
 
 def to_plan(problem: Problem, inst: Instance, routes: list[list[int]], unassigned: list[int],
-            method: str, seed: int, wall_s: float) -> Plan:
+            method: str, seed: int, wall_s: float, objective: str = "") -> Plan:
     """The plan format; totals are recomputed from the routes, never carried over."""
     lengths = route_lengths(problem, routes)
     times = route_times(problem, routes)
@@ -166,6 +177,8 @@ def to_plan(problem: Problem, inst: Instance, routes: list[list[int]], unassigne
         wall_s=round(wall_s, 4),
         makespan_s=round(float(times.max(initial=0.0)), 6),
         per_robot_time_s={rid: round(float(v), 6) for rid, v in zip(problem.robot_ids, times, strict=True)},
+        objective=objective,
+        distance_variance=round(float(np.var(lengths)), 6),
     )
 
 
@@ -181,4 +194,5 @@ def plan_instance(inst: Instance, method: str = "aga-cnp", seed: int = 0,
     alloc = allocate(problem, inst, method, seed, options)
     wall = time.perf_counter() - t0
     label = f"{method}+paper-only" if options.paper_only and method == "aga-cnp" else method
-    return to_plan(problem, inst, alloc.routes, alloc.unassigned, label, seed, wall), alloc, problem
+    objective = options.objective_for(inst) if method in ("aga-cnp", "sga-cnp") else ""
+    return to_plan(problem, inst, alloc.routes, alloc.unassigned, label, seed, wall, objective), alloc, problem

@@ -7,6 +7,7 @@ in ``protocol/`` and imports nothing of the agent.
 ```toml
 name = "paper"              # fleet name: the key space is tn/<name>/...
 metric = "euclidean"        # how bidders price travel
+objective = "makespan"      # or "distance": what bids, scoring and improvement minimise
 [zenoh]
 lease_ms = 2000             # the same on every node (ZENOH.md: the frozen node's lease counts)
 [timing]
@@ -45,7 +46,7 @@ import msgspec
 
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.instance import MAX_ROBOTS, Credit
-from tendernet.protocol.types import ENDPOINT_PATTERN, Endpoint, Id, Point, Quantities, Speed, explain
+from tendernet.protocol.types import ENDPOINT_PATTERN, Endpoint, Id, Objective, Point, Quantities, Speed, explain
 
 
 class FleetCredit(Credit, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -111,6 +112,9 @@ class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
     credit: FleetCredit = FleetCredit()
     twin: TwinSettings = TwinSettings()
     driver: DriverSettings = DriverSettings()
+    # what the tenderers' scoring (16)-(17), the bidders' prices and the improvement step
+    # minimise: the latest completion time (ties: total distance) or the total distance
+    objective: Objective = "makespan"
 
     def driver_of(self, robot_id: str) -> DriverSettings:
         """The robot's driver settings, ``auto`` resolved: the twin if there is one, else none."""

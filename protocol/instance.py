@@ -33,7 +33,18 @@ import msgspec
 
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.messages import MAX_JOBS
-from tendernet.protocol.types import Coord, Id, NonNegative, Point, Positive, Quantities, ServiceTime, Speed, explain
+from tendernet.protocol.types import (
+    Coord,
+    Id,
+    NonNegative,
+    Objective,
+    Point,
+    Positive,
+    Quantities,
+    ServiceTime,
+    Speed,
+    explain,
+)
 
 MAX_ROBOTS = 1000  # a fleet's robots see each other's liveliness: the wire's `sees` list holds 1024
 MAX_TASKS = MAX_JOBS  # every task of an instance can travel in one order
@@ -89,6 +100,9 @@ class Instance(msgspec.Struct, frozen=True, kw_only=True):
     source: Annotated[str, msgspec.Meta(max_length=MAX_TEXT)] = ""
     # a sim2d layout (name or file): travel costs are then paths around its obstacles
     layout: Annotated[str, msgspec.Meta(max_length=MAX_TEXT)] = ""
+    # what plans of this instance minimise unless told otherwise (`--objective`):
+    # the latest completion time (ties: total distance) or the total distance alone
+    objective: Objective = "makespan"
 
 
 class Plan(msgspec.Struct, kw_only=True):
@@ -103,6 +117,8 @@ class Plan(msgspec.Struct, kw_only=True):
     wall_s: float = 0.0
     makespan_s: float = 0.0  # longest completion time: distance / speed + service
     per_robot_time_s: dict[str, float] = {}
+    objective: str = ""  # what the plan minimised: "makespan" or "distance" ("" = not said)
+    distance_variance: float = 0.0  # population variance of per_robot_distance (the paper's measure)
 
 
 def _check_coord(xy: Coord, path: str) -> None:

@@ -16,7 +16,7 @@ refuses NaN and infinity.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import msgspec
 
@@ -60,3 +60,6 @@ ENDPOINT_PATTERN = rf"^(?:tcp|udp|tls|quic)/{HOST}:{PORT}$"
 # the port 1..65535.  Anything else (``tcp/127.0.0.1:99999``, ``tcp/not an address:80``) fails
 # where the fleet file is read, naming its path, instead of as a Zenoh error at start-up.
 Endpoint = Annotated[str, msgspec.Meta(pattern=ENDPOINT_PATTERN, max_length=300)]
+
+# What plans minimise (agent/planning/objective.py): the instance's and the fleet file's `objective`.
+Objective = Literal["makespan", "distance"]

@@ -14,9 +14,10 @@ from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool,
 from tendernet.agent.planning.capability import eligible_bidders
 from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid
 from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.planning.objective import check_objective
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import Problem, TaskList
-from tendernet.agent.planning.route import completion_time
+from tendernet.agent.planning.route import completion_time, route_cost
 
 
 @dataclass
@@ -64,6 +65,17 @@ def list_time(problem: Problem, tl: TaskList, cost: float) -> float:
     return completion_time(cost, problem.speed[tl.robot], dwell) * ref
 
 
+def committed_time(problem: Problem, tl: TaskList) -> float:
+    """Time a robot has spent or committed before its re-orderable list: the completed
+    tasks of earlier waves and the executing one (travel at its speed, and their dwell)."""
+    fixed = [*tl.done, *([] if tl.executing is None else [tl.executing])]
+    if not fixed:
+        return 0.0
+    length = route_cost(problem.dist, tl.robot, fixed)
+    dwell = float(problem.service[[problem.task_of(n) for n in fixed]].sum())
+    return float(completion_time(length, problem.speed[tl.robot], dwell))
+
+
 def improved_auction_wave(
     problem: Problem,
     lists: list[TaskList],
@@ -72,8 +84,13 @@ def improved_auction_wave(
     rng: np.random.Generator,
     ga: GAParams,
     params: AuctionParams,
+    objective: str = "distance",
 ) -> int:
-    """Allocate one wave's task pool by repeated rounds of (14)-(17); returns the rounds."""
+    """Allocate one wave's task pool by repeated rounds of (14)-(17); returns the rounds.
+
+    Under ``"makespan"`` the bids (14) price completion times, not lengths (see
+    :func:`~tendernet.agent.planning.auction.price_pool`); (16)-(17) are the same.
+    """
     dist = problem.dist
     pool = [problem.node(int(t)) for t in task_pool]
     bid_pools: dict[int, BidPool] = {}
@@ -86,7 +103,12 @@ def improved_auction_wave(
                 continue
             mine = pool_arr[problem.capable[tl.robot, pool_arr - problem.n_robots]]
             kinds = [problem.task_kind[problem.task_of(n)] for n in mine]
-            bid_pools[tl.robot] = price_pool(dist, tl, mine, credit.normalised(kinds)[tl.robot], rng, ga, params)
+            timing = {} if objective == "distance" else dict(
+                objective=objective, speed=float(problem.speed[tl.robot]), ref_speed=ref,
+                dwell=float(problem.service[[problem.task_of(n) for n in tl.open_tasks()]].sum()),
+                task_dwell=problem.service[mine - problem.n_robots])
+            bid_pools[tl.robot] = price_pool(dist, tl, mine, credit.normalised(kinds)[tl.robot], rng, ga, params,
+                                             **timing)
         fleet_makespan = max(list_time(problem, tl, tl.cost(dist)) for tl in lists)
         bidders, bids, times, picks = [], [], [], []
         for tl in lists:
@@ -121,13 +143,17 @@ def allocate_improved(
     params: AuctionParams = AuctionParams(),
     credit_params: CreditParams = CreditParams(),
     polish: bool = True,
+    objective: str = "distance",
 ) -> Allocation:
     """AGA-CNP (or SGA-CNP with an SGA ``ga``): the improved auction, wave after wave.
 
     With ``polish`` each wave ends with the improvement step of :mod:`polish`
     (own-list 2-opt / or-opt, exchanges between bidders, re-tendering of clusters);
-    without it this is the paper's procedure alone.
+    without it this is the paper's procedure alone.  ``objective`` (``"distance"`` or
+    ``"makespan"``, :mod:`~tendernet.agent.planning.objective`) is what the bids (14)
+    price and what the improvement step minimises.
     """
+    objective = check_objective(objective)
     lists = [TaskList(i) for i in range(problem.n_robots)]
     credit = CreditTable(problem.n_robots, credit_params.initial, credit_params.xi, credit_params.beta)
     unassigned: list[int] = []
@@ -135,11 +161,14 @@ def allocate_improved(
     for w, tasks in enumerate(_waves(problem)):
         _release_wave(problem, lists, credit, first=w == 0)
         tasks = _drop_incapable(problem, tasks, unassigned)
-        rounds += improved_auction_wave(problem, lists, tasks, credit, rng, ga, params)
+        rounds += improved_auction_wave(problem, lists, tasks, credit, rng, ga, params, objective)
         if polish:
+            timing = {} if objective == "distance" else dict(
+                objective=objective, speed=problem.speed, service=problem.service,
+                offset=np.array([committed_time(problem, tl) for tl in lists]))
             new_pending = polish_routes(
                 problem.dist, [tl.anchor for tl in lists], [tl.pending for tl in lists],
-                problem.capable, problem.n_robots, rng)
+                problem.capable, problem.n_robots, rng, **timing)
             for tl, pend in zip(lists, new_pending, strict=True):
                 tl.pending = np.asarray(pend, dtype=np.intp)
         snapshots.append([tl.full_route() for tl in lists])

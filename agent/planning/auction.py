@@ -90,6 +90,12 @@ def price_pool(
     ga: GAParams,
     params: AuctionParams,
     stop: StopCriterion | None = None,
+    *,
+    objective: str = "distance",
+    speed: float = 1.0,
+    ref_speed: float = 1.0,
+    dwell: float = 0.0,
+    task_dwell: np.ndarray | None = None,
 ) -> BidPool:
     """A bidder prices every task of the pool (section 3.2.3, step 2, first bullet).
 
@@ -105,6 +111,12 @@ def price_pool(
     GA starts, no task is GA-priced and every task keeps its insertion price; if it hits
     during the run, a GA-priced task keeps the better of the GA's best order so far and
     its insertion, so the insertion price stays the upper bound.
+
+    ``objective``: under ``"distance"`` the costs C(i, S) of (14) are route lengths (8);
+    under ``"makespan"`` they are completion times in distance-equivalent units,
+    ``ref_speed * (C / speed + dwell)``, ``dwell`` the service time of the open list and
+    ``task_dwell`` (T,) that of each pooled task (``ref_speed`` = 1: seconds).  The GA
+    orders by length either way: one robot's completion time grows with its route length.
     """
     anchor, committed = tl.anchor, tl.committed(dist)
     pending = np.asarray(tl.pending, dtype=np.intp)
@@ -117,7 +129,16 @@ def price_pool(
     pos, extra = cheapest_insertion(dist, anchor, pending, tasks)
     new_costs = old_cost + extra
     orders = np.stack([insert_at(pending, int(p), int(t)) for p, t in zip(pos, tasks, strict=True)])
-    bids = bid_value(new_costs, old_cost, n_open + 1, credit_norm, params)
+    if objective == "makespan":
+        extra_dwell = np.zeros(tasks.size) if task_dwell is None else np.asarray(task_dwell, dtype=np.float64)
+
+        def price(costs: np.ndarray) -> np.ndarray:
+            new_t = ref_speed * (costs / speed + dwell + extra_dwell)
+            return bid_value(new_t, ref_speed * (old_cost / speed + dwell), n_open + 1, credit_norm, params)
+    else:
+        def price(costs: np.ndarray) -> np.ndarray:
+            return bid_value(costs, old_cost, n_open + 1, credit_norm, params)
+    bids = price(new_costs)
     if length >= 3 and ga.generations > 0 and (stop is None or not stop(0, np.zeros(tasks.size, dtype=np.intp))):
         k = tasks.size if params.price_top_k is None else min(params.price_top_k, tasks.size)
         pick = np.argsort(bids, kind="stable")[:k]
@@ -130,7 +151,7 @@ def price_pool(
         better = np.ones(k, dtype=bool) if stop is None else ga_costs < new_costs[pick]
         orders[pick[better]] = res.orders[better]
         new_costs[pick[better]] = ga_costs[better]
-        bids = bid_value(new_costs, old_cost, n_open + 1, credit_norm, params)
+        bids = price(new_costs)
     return BidPool(tasks, bids, new_costs, orders)
 
 

@@ -12,13 +12,29 @@ within what the protocol lets robots do with the contracts they hold:
   cheapest insertion, kept only if the fleet's total distance (9) falls.
 
 Moves are evaluated vectorised over granular neighbourhoods (each task's nearest
-nodes), best improvement first.  The objective is the total distance (9).
+nodes), best improvement first.  The objective is the caller's
+(:mod:`~tendernet.agent.planning.objective`):
+
+* ``"distance"``: the total distance (9), as before the objective existed (same moves,
+  same random draws, the same plans);
+* ``"makespan"``: the latest completion time (travel at each robot's speed plus the
+  service time of its tasks plus what it has committed to), ties broken by the total
+  distance.  A move is taken if it lowers the makespan, or leaves it unchanged and
+  shortens the total; so a move out of the critical (longest) route is taken even when
+  the total grows.  Besides the granular neighbourhoods, every task of the critical route
+  may be relocated anywhere in the fleet or swapped with any task, and re-tendering
+  often releases the critical route's tasks; released tasks are re-inserted where they
+  raise the running makespan least, then as cheaply as possible.  Nothing ever raises
+  the makespan: a trial plan is kept only if its (makespan, total) key is better.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from tendernet.agent.planning.objective import TIE, better, check_objective, plan_key, route_times
 from tendernet.agent.planning.route import route_cost
 
 _K_NEIGHBOURS = 24
@@ -239,25 +255,357 @@ def polish_routes(
     n_robots: int,
     rng: np.random.Generator,
     retender_rounds: int | None = None,
+    *,
+    objective: str = "distance",
+    speed: np.ndarray | None = None,
+    service: np.ndarray | None = None,
+    offset: np.ndarray | None = None,
 ) -> list[list[int]]:
-    """Improve the pending lists (after each anchor) for total distance; returns new lists.
+    """Improve the pending lists (after each anchor) for ``objective``; returns new lists.
 
     ``capable_tasks`` is the (n, m) mask of (4); task node = n_robots + task index.
     ``retender_rounds`` defaults to a budget that grows with the number of tasks.
+    For ``"makespan"``: ``speed`` (n,) per robot (default 1), ``service`` (m,) dwell per
+    task (default 0) and ``offset`` (n,) time each robot has already committed to before
+    its anchor's list starts (default 0: e.g. the executing task's leg and dwell).
     """
+    objective = check_objective(objective)
     size = dist.shape[0]
     d = _extended(dist)
     cap_n = np.zeros((capable_tasks.shape[0], size + 1), dtype=bool)
     cap_n[:, n_robots:size] = capable_tasks
-    routes = local_search(d, anchors, [[int(t) for t in p] for p in pending], cap_n)
+    routes = [[int(t) for t in p] for p in pending]
     n_tasks = sum(len(r) for r in routes)
+    rounds = retender_rounds if retender_rounds is not None else int(min(400, 40 + 2 * n_tasks))
+    if objective == "makespan":
+        n = len(anchors)
+        fleet = _Fleet(
+            speed=np.ones(n) if speed is None else np.asarray(speed, dtype=np.float64),
+            svc=_node_service(service, n_robots, size),
+            offset=np.zeros(n) if offset is None else np.asarray(offset, dtype=np.float64))
+        return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet)
+    routes = local_search(d, anchors, routes, cap_n)
     if n_tasks < 3:
         return routes
-    rounds = retender_rounds if retender_rounds is not None else int(min(400, 40 + 2 * n_tasks))
     best, best_cost = routes, _total(d, anchors, routes)
     for _ in range(rounds):
         trial = local_search(d, anchors, _retender(d, anchors, best, cap_n, rng, size), cap_n)
         cost = _total(d, anchors, trial)
         if cost < best_cost - _IMPROVE:
             best, best_cost = trial, cost
+    return best
+
+
+# --- the makespan objective -------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Fleet:
+    """What completion times need besides distances: per robot and per node (extended)."""
+
+    speed: np.ndarray  # (n,)
+    svc: np.ndarray  # (size + 1,) service time per node; 0 for start nodes and the virtual end
+    offset: np.ndarray  # (n,) time committed before the anchor's list
+
+
+def _node_service(service: np.ndarray | None, n_robots: int, size: int) -> np.ndarray:
+    svc = np.zeros(size + 1)
+    if service is not None:
+        svc[n_robots:size] = np.asarray(service, dtype=np.float64)
+    return svc
+
+
+def _lengths(d: np.ndarray, anchors: list[int], routes: list[list[int]]) -> np.ndarray:
+    return np.array([route_cost(d, a, r) for a, r in zip(anchors, routes, strict=True)])
+
+
+def _times(d: np.ndarray, anchors: list[int], routes: list[list[int]], fleet: _Fleet) -> np.ndarray:
+    dwell = np.array([fleet.svc[r].sum() if r else 0.0 for r in routes])
+    return route_times(_lengths(d, anchors, routes), fleet.speed, dwell, fleet.offset)
+
+
+def _key(d: np.ndarray, anchors: list[int], routes: list[list[int]], fleet: _Fleet) -> tuple[float, float]:
+    return plan_key("makespan", _times(d, anchors, routes, fleet), _lengths(d, anchors, routes))
+
+
+class _Span:
+    """The fleet's completion times during a descent, and the makespan without one or two routes."""
+
+    def __init__(self, times: np.ndarray) -> None:
+        self.t = times
+        self.m = float(times.max())
+        order = np.argsort(-times, kind="stable")
+        pad = np.full(3, -1, dtype=np.intp)
+        pad[: min(3, times.size)] = order[:3]
+        self.top = pad
+        self.top_t = np.where(pad >= 0, times[np.maximum(pad, 0)], -np.inf)
+        self.critical = int(order[0])
+
+    def without(self, ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
+        """max over the routes other than ``ra`` and ``rb`` (elementwise; -inf if none)."""
+        out = np.full(np.broadcast(ra, rb).shape, -np.inf)
+        for k in (2, 1, 0):  # the first of the top three that is neither wins
+            r = self.top[k]
+            if r >= 0:
+                out = np.where((ra != r) & (rb != r), self.top_t[k], out)
+        return out
+
+
+def _pick(span: _Span, ok: np.ndarray, new_a: np.ndarray, new_b: np.ndarray, ra: np.ndarray, rb: np.ndarray,
+          d_dist: np.ndarray) -> tuple[float, float, tuple] | None:
+    """Best improving candidate of one neighbourhood by (makespan, distance change), or None."""
+    new_m = np.maximum(np.maximum(new_a, new_b), span.without(ra, rb))
+    tol = TIE * max(span.m, 1e-12)
+    lower = ok & (new_m < span.m - tol)
+    if lower.any():
+        m_best = new_m[lower].min()
+        cand = lower & (new_m <= m_best + tol)
+    else:
+        cand = ok & (new_m <= span.m) & (d_dist < -_IMPROVE)
+        if not cand.any():
+            return None
+    score = np.where(cand, d_dist, np.inf)
+    i = np.unravel_index(np.argmin(score), score.shape)
+    return float(new_m[i]), float(d_dist[i]), i
+
+
+def _better_move(a: tuple[float, float] | None, b: tuple[float, float] | None, tol: float) -> bool:
+    if a is None:
+        return False
+    if b is None:
+        return True
+    return a[0] < b[0] - tol or (a[0] <= b[0] + tol and a[1] < b[1])
+
+
+def _suffixes(d: np.ndarray, anchors: list[int], routes: list[list[int]], svc: np.ndarray,
+              size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per node: distance from it to the end of its route, and service of it and what follows."""
+    suf_d = np.zeros(size + 1)
+    suf_s = np.zeros(size + 1)
+    for a, route in zip(anchors, routes, strict=True):
+        if not route:
+            continue
+        chain = np.array([a, *route], dtype=np.intp)
+        legs = d[chain[:-1], chain[1:]]
+        suf_d[chain[:-1]] = np.cumsum(legs[::-1])[::-1]
+        s = svc[chain[1:]]
+        suf_s[chain[1:]] = np.cumsum(s[::-1])[::-1]
+        suf_s[chain[0]] = suf_s[chain[1]]
+    return suf_d, suf_s
+
+
+def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarray, cand: np.ndarray, best):
+    """Relocate stretches of 1-3 tasks starting at ``tasks`` after the nodes ``cand`` (rows)."""
+    end, succ, pred, rid = st.end, st.succ, st.pred, st.rid
+    t, s, svc = span.t, fleet.speed, fleet.svc
+    u = tasks[:, None]
+    valid_v = (cand >= 0) & (cand != end)
+    cand_safe = np.where(valid_v, cand, 0)
+    sv, rv = succ[cand_safe], rid[cand_safe]
+    ru = rid[u]
+    p = pred[u]
+    seg_ok = np.ones_like(u, dtype=bool)
+    w = u
+    in_seg = cand_safe == u
+    cap_ok = cap_n[rv, u]
+    seg_d = np.zeros(u.shape)
+    seg_s = svc[u].astype(np.float64)
+    same = ru == rv
+    rvs = np.maximum(rv, 0)
+    for k in (1, 2, 3):
+        if k > 1:
+            nxt = succ[w]
+            seg_ok = seg_ok & (nxt != end)
+            seg_d = seg_d + np.where(seg_ok, d[w, nxt], 0.0)
+            seg_s = seg_s + np.where(seg_ok, svc[nxt], 0.0)
+            w = np.where(seg_ok, nxt, u)
+            in_seg = in_seg | (cand_safe == w)
+            cap_ok = cap_ok & cap_n[rv, w]
+        s_w = succ[w]
+        rem = d[p, u] + d[w, s_w] - d[p, s_w]
+        ok = valid_v & seg_ok & ~in_seg & (cand_safe != p) & cap_ok
+        out_a = t[ru] - (rem + seg_d) / s[ru] - seg_s
+        for rev in (False, True):
+            ins = (d[cand_safe, w] + d[u, sv] if rev else d[cand_safe, u] + d[w, sv]) - d[cand_safe, sv]
+            in_b = t[rvs] + (ins + seg_d) / s[rvs] + seg_s
+            in_same = t[ru] + (ins - rem) / s[ru]
+            new_a = np.where(same, in_same, out_a)
+            new_b = np.where(same, in_same, in_b)
+            got = _pick(span, ok, new_a, new_b, np.broadcast_to(ru, ok.shape), rv, ins - rem)
+            if got is not None and _better_move(got[:2], best[0], TIE * span.m):
+                i = got[2]
+                best = (got[:2], ("relocate", int(tasks[i[0]]), k, int(cand_safe[i]), rev))
+    return best
+
+
+def _swap_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarray, x: np.ndarray, best):
+    succ, pred, rid = st.succ, st.pred, st.rid
+    t, s, svc = span.t, fleet.speed, fleet.svc
+    u = tasks[:, None]
+    is_task = (rid[x] >= 0) & (st.pos[x] >= 0)
+    xs = np.where(is_task, x, 0)
+    su, pu, sx, px = succ[u], pred[u], succ[xs], pred[xs]
+    ru, rx = rid[u], rid[xs]
+    ok = is_task & (xs != u) & (su != xs) & (sx != u) & cap_n[rx, u] & cap_n[ru, xs]
+    du = d[pu, xs] + d[xs, su] - d[pu, u] - d[u, su]
+    dx = d[px, u] + d[u, sx] - d[px, xs] - d[xs, sx]
+    same = ru == rx
+    rxs = np.maximum(rx, 0)
+    new_a = np.where(same, t[ru] + (du + dx) / s[ru], t[ru] + du / s[ru] + svc[xs] - svc[u])
+    new_b = np.where(same, new_a, t[rxs] + dx / s[rxs] + svc[u] - svc[xs])
+    got = _pick(span, ok, new_a, new_b, np.broadcast_to(ru, ok.shape), rx, du + dx)
+    if got is not None and _better_move(got[:2], best[0], TIE * span.m):
+        i = got[2]
+        best = (got[:2], ("swap", int(tasks[i[0]]), int(xs[i])))
+    return best
+
+
+def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, cap_n, tail, suf):
+    """Best move for (makespan, total distance) over every neighbourhood, or None."""
+    end, succ, pred, rid = st.end, st.succ, st.pred, st.rid
+    t, s = span.t, fleet.speed
+    best: tuple = (None, None)
+    n_anchor = play.size - tasks.size
+    nb_t = nb[n_anchor:]
+    best = _relocate_ms(d, st, span, fleet, cap_n, tasks, np.concatenate([nb_t, pred[nb_t]], axis=1), best)
+    best = _swap_ms(d, st, span, fleet, cap_n, tasks, nb_t, best)
+    # the critical route's tasks: anywhere in the fleet, swapped with any task
+    crit = tasks[rid[tasks] == span.critical]
+    if crit.size:
+        best = _relocate_ms(d, st, span, fleet, cap_n, crit, np.broadcast_to(play, (crit.size, play.size)), best)
+        best = _swap_ms(d, st, span, fleet, cap_n, crit, np.broadcast_to(tasks, (crit.size, tasks.size)), best)
+
+    q = play[:, None]
+    rq = rid[q]
+    sq = succ[q]
+    # 2-opt inside a list
+    y = nb
+    sy = succ[y]
+    same = (rid[y] == rq) & (y != q) & (y != sq) & (y != pred[q])
+    delta = d[q, y] + d[sq, sy] - d[q, sq] - d[y, sy]
+    new = t[rq] + delta / s[rq]
+    got = _pick(span, same, new, new, np.broadcast_to(rq, same.shape), np.broadcast_to(rq, same.shape), delta)
+    if got is not None and _better_move(got[:2], best[0], TIE * span.m):
+        i = got[2]
+        best = (got[:2], ("two_opt", int(play[i[0]]), int(y[i])))
+
+    # 2-opt* between two lists: q keeps its head and takes the tail from xs on
+    suf_d, suf_s = suf
+    x_is_task = st.pos[y] >= 0
+    xs = np.where(x_is_task, y, 0)
+    py = pred[xs]
+    rx = rid[xs]
+    other = x_is_task & (rx != rq) & (rx >= 0)
+    cap_ok = tail[xs, np.maximum(rq, 0)] & tail[sq, np.maximum(rx, 0)]
+    rxs = np.maximum(rx, 0)
+    new_q = t[rq] + (d[q, xs] - d[q, sq] + suf_d[xs] - np.where(sq == end, 0.0, suf_d[sq])) / s[rq] \
+        + suf_s[xs] - np.where(sq == end, 0.0, suf_s[sq])
+    new_x = t[rxs] + (d[py, sq] - d[py, xs] + np.where(sq == end, 0.0, suf_d[sq]) - suf_d[xs]) / s[rxs] \
+        + np.where(sq == end, 0.0, suf_s[sq]) - suf_s[xs]
+    delta = d[q, xs] + d[py, sq] - d[q, sq] - d[py, xs]
+    got = _pick(span, other & cap_ok, new_q, new_x, np.broadcast_to(rq, other.shape), rx, delta)
+    if got is not None and _better_move(got[:2], best[0], TIE * span.m):
+        i = got[2]
+        best = (got[:2], ("two_opt_star", int(play[i[0]]), int(xs[i])))
+    return best[1]
+
+
+def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
+                          fleet: _Fleet, max_moves: int = 100_000) -> list[list[int]]:
+    """Best-improvement descent to a local optimum of (makespan, total distance); ``d`` is extended."""
+    routes = [list(r) for r in routes]
+    tasks = np.array(sorted(t for r in routes for t in r), dtype=np.intp)
+    if tasks.size == 0:
+        return routes
+    size = d.shape[0] - 1
+    play = np.concatenate([np.array(anchors, dtype=np.intp), tasks])
+    k = min(_K_NEIGHBOURS, play.size - 1)
+    sub = d[np.ix_(play, play)].copy()
+    np.fill_diagonal(sub, np.inf)
+    sub[:, : len(anchors)] = np.inf
+    nb = play[np.argsort(sub, axis=1)[:, :k]] if k > 0 else np.zeros((play.size, 0), np.intp)
+    for _ in range(max_moves):
+        st = _Routes(anchors, routes, size)
+        span = _Span(_times(d, anchors, routes, fleet))
+        suf = _suffixes(d, anchors, routes, fleet.svc, size)
+        move = _best_move_ms(d, st, span, fleet, tasks, play, nb, cap_n, _tail_capable(cap_n, routes, size), suf)
+        if move is None:
+            break
+        _apply(move, st, routes)
+    return routes
+
+
+def _release(d: np.ndarray, routes: list[list[int]], rng: np.random.Generator, critical: int) -> list[int]:
+    """Which contracts go back to the pool: the critical route's often, else as for the distance."""
+    tasks = [t for r in routes for t in r]
+    crit = routes[critical]
+    mode = rng.random()
+    if mode < 0.25 and crit:
+        # part of the critical route: what makes the fleet finish late is re-split
+        n_out = int(rng.integers(1, len(crit) + 1))
+        return [crit[i] for i in rng.choice(len(crit), n_out, replace=False)]
+    if mode < 0.45 and crit:
+        # a cluster around one of the critical route's tasks (its neighbours in other routes too)
+        cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
+        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
+        seed = crit[int(rng.integers(len(crit)))]
+        order = np.argsort(d[seed, np.array(tasks)])
+        return [tasks[i] for i in order[:n_out]]
+    if mode < 0.6 and sum(1 for r in routes if r) > 1:
+        busy = [k for k, r in enumerate(routes) if r]
+        return list(routes[int(busy[rng.integers(len(busy))])])
+    if mode < 0.75:
+        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, len(tasks) // 5) + 1)))
+        return [tasks[i] for i in rng.choice(len(tasks), n_out, replace=False)]
+    cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
+    n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
+    seed = tasks[int(rng.integers(len(tasks)))]
+    order = np.argsort(d[seed, np.array(tasks)])
+    return [tasks[i] for i in order[:n_out]]
+
+
+def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
+                       rng: np.random.Generator, size: int, fleet: _Fleet) -> list[list[int]]:
+    """Release contracts and re-award each where it raises the running makespan least, then cheapest."""
+    times = _times(d, anchors, routes, fleet)
+    released = _release(d, routes, rng, int(np.argmax(times)))
+    out = set(released)
+    routes = [[t for t in r if t not in out] for r in routes]
+    times = _times(d, anchors, routes, fleet)
+    span = float(times.max())
+    for t in rng.permutation(released):
+        best = (np.inf, np.inf, 0, 0)
+        for r, (a, route) in enumerate(zip(anchors, routes, strict=True)):
+            if not cap_n[r, t]:
+                continue
+            prev = np.array([a, *route], dtype=np.intp)
+            nxt = np.array([*route, size], dtype=np.intp)
+            delta = d[prev, t] + d[t, nxt] - d[prev, nxt]
+            p = int(np.argmin(delta))
+            finish = max(span, times[r] + delta[p] / fleet.speed[r] + fleet.svc[t])
+            if finish < best[0] - TIE * span or (finish <= best[0] + TIE * span and delta[p] < best[1]):
+                best = (finish, delta[p], r, p)
+        _, extra, r, p = best
+        routes[r].insert(p, int(t))
+        times[r] += extra / fleet.speed[r] + fleet.svc[t]
+        span = max(span, float(times[r]))
+    return routes
+
+
+def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
+                     rng: np.random.Generator, rounds: int, fleet: _Fleet) -> list[list[int]]:
+    size = d.shape[0] - 1
+    best, best_key = [list(r) for r in routes], _key(d, anchors, routes, fleet)
+    routes = local_search_makespan(d, anchors, routes, cap_n, fleet)
+    key = _key(d, anchors, routes, fleet)
+    if not better(best_key, key, 0.0):  # a descent never is worse than what came in; be sure
+        best, best_key = routes, key
+    if sum(len(r) for r in routes) < 3:
+        return best
+    for _ in range(rounds):
+        trial = local_search_makespan(d, anchors, _retender_makespan(d, anchors, best, cap_n, rng, size, fleet),
+                                      cap_n, fleet)
+        key = _key(d, anchors, trial, fleet)
+        if better(key, best_key):
+            best, best_key = trial, key
     return best
