@@ -1,7 +1,10 @@
 """Reference solutions from OR-Tools routing, for the quality gap in ``tendernet bench``.
 
 Open paths from each robot's start (a free dummy end node), capability (4) as allowed
-vehicles per task, total distance (9) minimised with guided local search for a fixed time.
+vehicles per task, guided local search for a fixed time.  ``objective="distance"``
+minimises the total distance (9); ``"makespan"`` adds a time dimension (travel at each
+robot's own speed plus each task's service time) with a global span cost that dominates
+the arc costs, so the latest completion time is minimised and the distance breaks ties.
 OR-Tools is optional (``pip install -e .[bench]``); :func:`available` says whether it is.
 """
 
@@ -12,6 +15,7 @@ import numpy as np
 from tendernet.agent.planning.problem import Problem
 
 _SCALE = 1000.0
+_SPAN_WEIGHT = 100  # per time unit (ms) of makespan, against 1 per mm of distance
 
 
 def available() -> bool:
@@ -22,8 +26,8 @@ def available() -> bool:
     return True
 
 
-def solve(problem: Problem, time_limit_s: float = 5.0) -> list[list[int]] | None:
-    """Routes (node ids per robot) minimising total distance, or None if no solution."""
+def solve(problem: Problem, time_limit_s: float = 5.0, objective: str = "distance") -> list[list[int]] | None:
+    """Routes (node ids per robot) minimising ``objective``, or None if no solution."""
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     n, m = problem.n_robots, problem.n_tasks
@@ -42,6 +46,27 @@ def solve(problem: Problem, time_limit_s: float = 5.0) -> list[list[int]] | None
 
     cb = routing.RegisterTransitCallback(arc)
     routing.SetArcCostEvaluatorOfAllVehicles(cb)
+    if objective == "makespan":
+        # time in ms: leg / speed of the vehicle, plus the service at the node left
+        svc = np.zeros(size)
+        svc[n : n + m] = problem.service
+        dist = np.zeros((size, size))
+        dist[: n + m, : n + m] = problem.dist
+        dist[:, end] = 0.0
+        dist[end, :] = 0.0
+        transits = []
+        for r in range(n):
+            t = np.rint((dist / problem.speed[r] + svc[:, None]) * _SCALE).astype(np.int64)
+            t[:, end] = np.rint(svc * _SCALE).astype(np.int64)  # the last task's dwell counts
+            t_table = t.tolist()
+
+            def transit(i: int, j: int, t_table=t_table) -> int:
+                return t_table[manager.IndexToNode(i)][manager.IndexToNode(j)]
+
+            transits.append(routing.RegisterTransitCallback(transit))
+        horizon = int(np.rint((dist.sum() / problem.speed.min() + svc.sum()) * _SCALE)) + 1
+        routing.AddDimensionWithVehicleTransits(transits, 0, horizon, True, "time")
+        routing.GetDimensionOrDie("time").SetGlobalSpanCostCoefficient(_SPAN_WEIGHT)
     for j in range(m):
         allowed = [int(r) for r in np.flatnonzero(problem.capable[:, j])]
         idx = manager.NodeToIndex(n + j)

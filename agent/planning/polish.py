@@ -334,21 +334,21 @@ class _Span:
     def __init__(self, times: np.ndarray) -> None:
         self.t = times
         self.m = float(times.max())
-        order = np.argsort(-times, kind="stable")
-        pad = np.full(3, -1, dtype=np.intp)
-        pad[: min(3, times.size)] = order[:3]
-        self.top = pad
-        self.top_t = np.where(pad >= 0, times[np.maximum(pad, 0)], -np.inf)
-        self.critical = int(order[0])
+        self.critical = int(np.argmax(times))
+        n = times.size
+        order = np.argsort(-times, kind="stable")[:3]
+        r = np.arange(n)
+        # excl[a, b]: the latest completion time among the routes other than a and b
+        excl = np.full((n, n), -np.inf)
+        for k in range(order.size - 1, -1, -1):  # the first of the top three that is neither wins
+            top = int(order[k])
+            keep = (r[:, None] != top) & (r[None, :] != top)
+            excl[keep] = times[top]
+        self.excl = excl
 
     def without(self, ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
         """max over the routes other than ``ra`` and ``rb`` (elementwise; -inf if none)."""
-        out = np.full(np.broadcast(ra, rb).shape, -np.inf)
-        for k in (2, 1, 0):  # the first of the top three that is neither wins
-            r = self.top[k]
-            if r >= 0:
-                out = np.where((ra != r) & (rb != r), self.top_t[k], out)
-        return out
+        return self.excl[ra, rb]
 
 
 def _pick(span: _Span, ok: np.ndarray, new_a: np.ndarray, new_b: np.ndarray, ra: np.ndarray, rb: np.ndarray,
@@ -394,8 +394,9 @@ def _suffixes(d: np.ndarray, anchors: list[int], routes: list[list[int]], svc: n
     return suf_d, suf_s
 
 
-def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarray, cand: np.ndarray, best):
-    """Relocate stretches of 1-3 tasks starting at ``tasks`` after the nodes ``cand`` (rows)."""
+def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarray, cand: np.ndarray, best,
+                 max_k: int = 3):
+    """Relocate stretches of 1-``max_k`` tasks starting at ``tasks`` after the nodes ``cand`` (rows)."""
     end, succ, pred, rid = st.end, st.succ, st.pred, st.rid
     t, s, svc = span.t, fleet.speed, fleet.svc
     u = tasks[:, None]
@@ -412,7 +413,8 @@ def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.nd
     seg_s = svc[u].astype(np.float64)
     same = ru == rv
     rvs = np.maximum(rv, 0)
-    for k in (1, 2, 3):
+    ru_b = np.broadcast_to(ru, cand.shape)
+    for k in range(1, max_k + 1):
         if k > 1:
             nxt = succ[w]
             seg_ok = seg_ok & (nxt != end)
@@ -425,13 +427,13 @@ def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.nd
         rem = d[p, u] + d[w, s_w] - d[p, s_w]
         ok = valid_v & seg_ok & ~in_seg & (cand_safe != p) & cap_ok
         out_a = t[ru] - (rem + seg_d) / s[ru] - seg_s
-        for rev in (False, True):
+        for rev in (False, True) if k > 1 else (False,):  # one task reversed is the same task
             ins = (d[cand_safe, w] + d[u, sv] if rev else d[cand_safe, u] + d[w, sv]) - d[cand_safe, sv]
             in_b = t[rvs] + (ins + seg_d) / s[rvs] + seg_s
             in_same = t[ru] + (ins - rem) / s[ru]
             new_a = np.where(same, in_same, out_a)
             new_b = np.where(same, in_same, in_b)
-            got = _pick(span, ok, new_a, new_b, np.broadcast_to(ru, ok.shape), rv, ins - rem)
+            got = _pick(span, ok, new_a, new_b, ru_b, rvs, ins - rem)
             if got is not None and _better_move(got[:2], best[0], TIE * span.m):
                 i = got[2]
                 best = (got[:2], ("relocate", int(tasks[i[0]]), k, int(cand_safe[i]), rev))
@@ -460,20 +462,34 @@ def _swap_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarra
     return best
 
 
-def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, cap_n, tail, suf):
-    """Best move for (makespan, total distance) over every neighbourhood, or None."""
+def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, cap_n, tail, suf,
+                  active: np.ndarray):
+    """Best move for (makespan, total distance) over every neighbourhood, or None.
+
+    Moves start from the tasks of the ``active`` routes (n,) only (a re-tender disturbs a
+    few routes; the rest were at a local optimum already); the critical route is always active.
+    """
     end, succ, pred, rid = st.end, st.succ, st.pred, st.rid
     t, s = span.t, fleet.speed
     best: tuple = (None, None)
     n_anchor = play.size - tasks.size
-    nb_t = nb[n_anchor:]
-    best = _relocate_ms(d, st, span, fleet, cap_n, tasks, np.concatenate([nb_t, pred[nb_t]], axis=1), best)
-    best = _swap_ms(d, st, span, fleet, cap_n, tasks, nb_t, best)
+    on_t = active[rid[tasks]]
+    all_tasks = tasks
+    tasks, nb_t = tasks[on_t], nb[n_anchor:][on_t]
+    if tasks.size:
+        best = _relocate_ms(d, st, span, fleet, cap_n, tasks, np.concatenate([nb_t, pred[nb_t]], axis=1), best)
+        best = _swap_ms(d, st, span, fleet, cap_n, tasks, nb_t, best)
     # the critical route's tasks: anywhere in the fleet, swapped with any task
-    crit = tasks[rid[tasks] == span.critical]
+    crit = all_tasks[rid[all_tasks] == span.critical]
     if crit.size:
-        best = _relocate_ms(d, st, span, fleet, cap_n, crit, np.broadcast_to(play, (crit.size, play.size)), best)
-        best = _swap_ms(d, st, span, fleet, cap_n, crit, np.broadcast_to(tasks, (crit.size, tasks.size)), best)
+        best = _relocate_ms(d, st, span, fleet, cap_n, crit, np.broadcast_to(play, (crit.size, play.size)), best,
+                            max_k=1)
+        best = _swap_ms(d, st, span, fleet, cap_n, crit, np.broadcast_to(all_tasks, (crit.size, all_tasks.size)),
+                        best)
+    on_p = active[rid[play]]
+    play, nb = play[on_p], nb[on_p]
+    if play.size == 0:
+        return best[1]
 
     q = play[:, None]
     rq = rid[q]
@@ -511,8 +527,14 @@ def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, c
 
 
 def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
-                          fleet: _Fleet, max_moves: int = 100_000) -> list[list[int]]:
-    """Best-improvement descent to a local optimum of (makespan, total distance); ``d`` is extended."""
+                          fleet: _Fleet, max_moves: int = 100_000,
+                          active: np.ndarray | None = None) -> list[list[int]]:
+    """Best-improvement descent to a local optimum of (makespan, total distance); ``d`` is extended.
+
+    ``active`` (n,): the routes whose tasks moves start from (None = all); a route a move
+    changes becomes active.
+    """
+    active = np.ones(len(anchors), dtype=bool) if active is None else active.copy()
     routes = [list(r) for r in routes]
     tasks = np.array(sorted(t for r in routes for t in r), dtype=np.intp)
     if tasks.size == 0:
@@ -528,10 +550,13 @@ def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[i
         st = _Routes(anchors, routes, size)
         span = _Span(_times(d, anchors, routes, fleet))
         suf = _suffixes(d, anchors, routes, fleet.svc, size)
-        move = _best_move_ms(d, st, span, fleet, tasks, play, nb, cap_n, _tail_capable(cap_n, routes, size), suf)
+        move = _best_move_ms(d, st, span, fleet, tasks, play, nb, cap_n, _tail_capable(cap_n, routes, size), suf,
+                             active | (np.arange(len(anchors)) == span.critical))
         if move is None:
             break
+        before = [r[:] for r in routes]
         _apply(move, st, routes)
+        active |= np.array([a != b for a, b in zip(before, routes, strict=True)])
     return routes
 
 
@@ -565,11 +590,12 @@ def _release(d: np.ndarray, routes: list[list[int]], rng: np.random.Generator, c
 
 
 def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
-                       rng: np.random.Generator, size: int, fleet: _Fleet) -> list[list[int]]:
+                       rng: np.random.Generator, size: int, fleet: _Fleet) -> tuple[list[list[int]], np.ndarray]:
     """Release contracts and re-award each where it raises the running makespan least, then cheapest."""
     times = _times(d, anchors, routes, fleet)
     released = _release(d, routes, rng, int(np.argmax(times)))
     out = set(released)
+    touched = np.array([any(t in out for t in r) for r in routes])
     routes = [[t for t in r if t not in out] for r in routes]
     times = _times(d, anchors, routes, fleet)
     span = float(times.max())
@@ -587,9 +613,10 @@ def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]
                 best = (finish, delta[p], r, p)
         _, extra, r, p = best
         routes[r].insert(p, int(t))
+        touched[r] = True
         times[r] += extra / fleet.speed[r] + fleet.svc[t]
         span = max(span, float(times[r]))
-    return routes
+    return routes, touched
 
 
 def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
@@ -603,8 +630,8 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
     if sum(len(r) for r in routes) < 3:
         return best
     for _ in range(rounds):
-        trial = local_search_makespan(d, anchors, _retender_makespan(d, anchors, best, cap_n, rng, size, fleet),
-                                      cap_n, fleet)
+        trial, touched = _retender_makespan(d, anchors, best, cap_n, rng, size, fleet)
+        trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched)
         key = _key(d, anchors, trial, fleet)
         if better(key, best_key):
             best, best_key = trial, key
