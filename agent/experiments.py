@@ -5,8 +5,9 @@
 ``fig10``  traditional auction vs the improved auction on ``paper-fig10``;
 ``fig11``  three dynamic waves on ``paper-fig11``, one map per wave.
 
-They run the paper's procedure (``paper_only``), since they reproduce its figures; the
-JSON also gives the default (polished) aga-cnp where it is comparable.
+They run the paper's procedure (``paper_only``) for the paper's objective, the total
+distance (``objective="distance"``), since they reproduce its figures; the JSON also
+gives the polished aga-cnp (for the distance too) where it is comparable.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from tendernet.agent.planning.ga import order_tasks
 
 FIG7_POPULATIONS = [5, 10, 20, 30, 40, 50, 60, 100, 200, 250, 300]
 FIG7_INSTANCE_SEED = 7
-PAPER = PlanOptions(paper_only=True)
+PAPER = PlanOptions(paper_only=True, objective="distance")  # the paper's objective (2): total distance
 
 
 def parse_populations(text: str) -> list[int]:
@@ -92,7 +93,7 @@ def fig7(out: Path, seeds: int = 5, populations: list[int] | None = None, quiet:
         for k, pop in enumerate(pops):
             for s in range(seeds):
                 for name, method in names:
-                    opts = PlanOptions(paper_only=True, population=pop)
+                    opts = PlanOptions(paper_only=True, population=pop, objective="distance")
                     plan, _, _ = plan_instance(inst, method, seed=s, options=opts)
                     auction[name][s, k] = plan.total_distance
                     res = order_tasks(dist, starts, genes, np.random.default_rng(s), ga_params(method, opts))
@@ -127,7 +128,7 @@ def fig8_9(out: Path, seed: int = 0, quiet: bool = False) -> dict:
             panels, entry = [], {}
             for label, method in (("(a) SGA-CNP", "sga-cnp"), ("(b) AGA-CNP", "aga-cnp")):
                 plan, alloc, problem = plan_instance(
-                    inst, method, seed, PlanOptions(paper_only=True, population=pop))
+                    inst, method, seed, PlanOptions(paper_only=True, population=pop, objective="distance"))
                 panels.append((problem, alloc.routes, f"{label}, population {pop}"))
                 entry[method] = {"total_distance": plan.total_distance, "makespan": plan.makespan,
                                  "per_robot_distance": plan.per_robot_distance}
@@ -152,7 +153,7 @@ def fig10(out: Path, seeds: int = 10, quiet: bool = False) -> dict:
             if best is None or plan.total_distance < best[0].total_distance:
                 best = (plan, alloc)
             step()
-            polished.append(plan_instance(inst, "aga-cnp", s)[0])
+            polished.append(plan_instance(inst, "aga-cnp", s, PlanOptions(objective="distance"))[0])
             step()
     assert best is not None
     best_len = route_lengths(problem, best[1].routes)

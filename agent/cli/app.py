@@ -8,6 +8,7 @@ left in ``.tendernet/<fleet>/``.
 
 from __future__ import annotations
 
+import enum
 import os
 from pathlib import Path
 from typing import Annotated, NoReturn
@@ -79,6 +80,16 @@ FleetFile = Annotated[Path | None, typer.Option(
 Drop = Annotated[float, typer.Option(help="Fault injection: every agent drops each outgoing message with this "
                                           "probability.", callback=probability)]
 Seed = Annotated[int, typer.Option(help="Seed of the GAs and fault injectors.")]
+
+
+class ObjectiveName(enum.StrEnum):
+    makespan = "makespan"
+    distance = "distance"
+
+
+Objective = Annotated[ObjectiveName | None, typer.Option(
+    "--objective", help="What the plan minimises: the latest completion time (ties: total distance) or the "
+                        "total distance alone (the paper's section 4.2). Default: the instance's, else makespan.")]
 
 
 def fleet_config(fleet: str | None, config: Path | None):

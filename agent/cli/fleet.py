@@ -12,6 +12,7 @@ from tendernet.agent.cli.app import (
     Drop,
     FleetFile,
     FleetName,
+    Objective,
     Seed,
     app,
     err,
@@ -21,7 +22,7 @@ from tendernet.agent.cli.app import (
     out,
     positive,
 )
-from tendernet.agent.cli.planning import print_plan_json
+from tendernet.agent.cli.planning import plan_summary, print_plan_json
 
 
 @app.command()
@@ -58,6 +59,7 @@ def negotiate(
     drop: Drop = 0.0,
     seed: Seed = 0,
     timeout_s: Annotated[float, typer.Option("--timeout-s", help="Give up on a wave after this long.")] = 120.0,
+    objective: Objective = None,
 ) -> None:
     """Start one agent process per robot on loopback, negotiate the instance over Zenoh, print the plan."""
     from tendernet.agent.catalog import load_instance
@@ -67,7 +69,8 @@ def negotiate(
     inst = load_instance(instance)  # every id checked against the wire's before a process starts
     try:
         plan = run_negotiation(inst, drop=drop, seed=seed, timeout_s=timeout_s,
-                               progress=lambda w, n: err.print(f"wave {w}: {n} jobs allocated"))
+                               progress=lambda w, n: err.print(f"wave {w}: {n} jobs allocated"),
+                               objective=None if objective is None else objective.value)
     except NegotiationError as exc:
         fail(f"negotiation: {exc}")
     if as_json:
@@ -75,7 +78,7 @@ def negotiate(
         return
     for rid, route in plan.routes.items():
         out.print(f"{rid:10s} {plan.per_robot_distance[rid]:8.3f}  {' '.join(route)}")
-    out.print(f"total distance {plan.total_distance:.3f}   makespan {plan.makespan:.3f}   wall {plan.wall_s:.1f} s")
+    out.print(plan_summary(plan))
 
 
 @app.command("bench-fleet")

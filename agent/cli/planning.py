@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from tendernet.agent.cli.app import app, err, out, positive
+from tendernet.agent.cli.app import Objective, ObjectiveName, app, err, out, positive
 
 
 class MethodName(enum.StrEnum):
@@ -38,6 +38,14 @@ def plan_table(result, title: str) -> Table:
     return table
 
 
+def plan_summary(plan) -> str:
+    """The totals line under a plan: both objectives, the paper's variance, the objective used."""
+    used = f"   objective {plan.objective}" if plan.objective else ""
+    return (f"total distance {plan.total_distance:.3f}   makespan {plan.makespan_s:.1f} s "
+            f"(longest route {plan.makespan:.3f})   variance {plan.distance_variance:.3f}{used}   "
+            f"wall {plan.wall_s:.2f} s")
+
+
 def print_plan_json(plan) -> None:
     from tendernet.protocol.instance import encode
 
@@ -58,13 +66,15 @@ def plan(
         help="GA population (default 100, Table 6).", callback=positive)] = None,
     generations: Annotated[int | None, typer.Option(
         help="GA generations (default 50, Table 6).", callback=positive)] = None,
+    objective: Objective = None,
 ) -> None:
     """Allocate an instance in-process and print the plan."""
     from tendernet.agent.catalog import load_instance
     from tendernet.agent.planner import PlanOptions, plan_instance
 
     inst = load_instance(instance)
-    opts = PlanOptions(paper_only=paper_only, population=population, generations=generations)
+    opts = PlanOptions(paper_only=paper_only, population=population, generations=generations,
+                       objective=None if objective is None else objective.value)
     result, alloc, problem = plan_instance(inst, method.value, seed, opts)
     if plot is not None:
         from tendernet.agent import plots
@@ -74,8 +84,7 @@ def plan(
         print_plan_json(result)
         return
     out.print(plan_table(result, f"{inst.name} - {result.method}, seed {seed}"))
-    out.print(f"total distance {result.total_distance:.3f}   makespan {result.makespan:.3f}   "
-              f"({result.makespan_s:.1f} s)   wall {result.wall_s:.2f} s")
+    out.print(plan_summary(result))
     if result.unassigned:
         out.print(f"unassigned (no capable robot): {', '.join(result.unassigned)}")
     if plot is not None:
@@ -127,11 +136,14 @@ def bench(
     no_ortools: Annotated[bool, typer.Option("--no-ortools", help="Skip the OR-Tools reference.")] = False,
     full: Annotated[bool, typer.Option(help="Also run the un-pruned paper procedure beyond 200 tasks.")] = False,
     json_out: Annotated[Path | None, typer.Option("--json", help="Also write the figures as JSON here.")] = None,
+    objective: Annotated[ObjectiveName | None, typer.Option(
+        "--objective", help="Run aga-cnp (and OR-Tools) for this objective only (default: both).")] = None,
 ) -> None:
     """Total distance, makespan and wall time of every method; the gap to OR-Tools if installed."""
     from tendernet.agent.bench import ortools_ref
-    from tendernet.agent.bench.run import METRICS, SIZES, VARIANTS, parse_sizes, rows_as_dicts, run_bench, summary
+    from tendernet.agent.bench.run import METRICS, SIZES, parse_sizes, rows_as_dicts, run_bench, steps, summary
     from tendernet.agent.experiments import progress_bar
+    from tendernet.agent.planning.objective import OBJECTIVES
 
     try:
         size_list = parse_sizes(sizes) if sizes else SIZES
@@ -145,19 +157,22 @@ def bench(
         raise typer.BadParameter("must be > 0", param_hint="--ortools-s")
     if not no_ortools and not ortools_ref.available():
         err.print("OR-Tools not installed (pip install -e '.[bench]'): no gap column.")
-    steps = len(size_list) * len(metrics) * (len(VARIANTS) + 1)
-    with progress_bar("bench", steps) as step:
-        rows, memory = run_bench(size_list, metrics, seed, ortools_s, full, step, not no_ortools)
+    objectives = OBJECTIVES if objective is None else (objective.value,)
+    use_ortools = not no_ortools and ortools_ref.available()
+    with progress_bar("bench", steps(size_list, metrics, objectives, use_ortools)) as step:
+        rows, memory = run_bench(size_list, metrics, seed, ortools_s, full, step, use_ortools, objectives)
     table = Table(title=f"tendernet bench (seed {seed})")
-    for col in ("instance", "method", "total", "makespan", "wall s", "gap vs OR-Tools"):
-        table.add_column(col, justify="left" if col in ("instance", "method") else "right")
+    for col in ("instance", "method", "objective", "total", "makespan s", "wall s", "distance gap",
+                "makespan gap"):
+        table.add_column(col, justify="left" if col in ("instance", "method", "objective") else "right")
 
     def fmt(v: float | None, f: str) -> str:
         return "-" if v is None else f.format(v)
 
     for r in rows:
-        table.add_row(r.instance, r.method, fmt(r.total_distance, "{:.2f}"), fmt(r.makespan, "{:.2f}"),
-                      fmt(r.wall_s, "{:.2f}"), r.note or fmt(r.gap_to_ortools, "{:+.2%}"))
+        table.add_row(r.instance, r.method, r.objective or "-", fmt(r.total_distance, "{:.2f}"),
+                      fmt(r.makespan_s, "{:.2f}"), fmt(r.wall_s, "{:.2f}"),
+                      r.note or fmt(r.gap_to_ortools, "{:+.2%}"), fmt(r.makespan_gap, "{:+.2%}"))
     out.print(table)
     for line in summary(rows, memory):
         out.print(line)

@@ -14,6 +14,7 @@ from tendernet.agent.cli.app import (
     Drop,
     FleetFile,
     FleetName,
+    Objective,
     Seed,
     app,
     fail,
@@ -86,6 +87,7 @@ def run(
     drop: Drop = 0.0,
     seed: Seed = 0,
     keep: Annotated[Path | None, typer.Option(help="Keep logs, the event log and the twin record here.")] = None,
+    objective: Objective = None,
 ) -> None:
     """Negotiate over Zenoh, execute in the twin (a separate process), print plan and simulated times."""
     from tendernet.agent.catalog import load_instance
@@ -98,7 +100,8 @@ def run(
         keep.mkdir(parents=True, exist_ok=True)
     try:
         report = run_instance(inst, layout, speedup, drop, seed, workdir=keep,
-                              say=lambda m: out.print(m, highlight=False) if not as_json else None)
+                              say=lambda m: out.print(m, highlight=False) if not as_json else None,
+                              objective=None if objective is None else objective.value)
     except NegotiationError as exc:
         fail(f"run: {exc}")
     data = report.as_dict()

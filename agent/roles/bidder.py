@@ -79,6 +79,9 @@ class Bidder:
     # deadline: a bid that arrives after the round closed is wasted work.
     pricing_budget_s: float | None = None
     clock: Callable[[], float] = time.monotonic
+    # "distance": bids (14) price route lengths; "makespan": completion times in seconds
+    # (travel at this robot's speed plus service), which the tenderer scales to distance units
+    objective: str = "distance"
     held: list[HeldContract] = field(default_factory=list)
     completed: list[HeldContract] = field(default_factory=list)  # done, in order; the last COMPLETED_KEPT
     executing: int = 0  # 1 while the first held job is being executed (stays first)
@@ -134,8 +137,11 @@ class Bidder:
         tasks = np.arange(base, base + len(mine))
         cp = self.credit_params
         credit = np.array([self.credit.get(j.kind, cp.initial) for j in mine]) / cp.beta
+        timing = {} if self.objective == "distance" else dict(
+            objective=self.objective, speed=self.robot.speed, ref_speed=1.0,
+            dwell=float(sum(h.job.service_s for h in self.held)), task_dwell=np.array([j.service_s for j in mine]))
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
-                            stop=self._pricing_stop())
+                            stop=self._pricing_stop(), **timing)
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
         self._pools[order_id] = entry
         return entry

@@ -16,6 +16,8 @@ import numpy as np
 
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.distance import Metric, distance_matrix
+from tendernet.agent.planning.objective import better as improves
+from tendernet.agent.planning.objective import plan_key, route_times
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import problem_from_arrays
 from tendernet.agent.planning.route import route_cost
@@ -27,11 +29,17 @@ Transfer = tuple[str, str, str]  # (job, from robot, to robot)
 def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
                    metric: Metric, rng: np.random.Generator, min_gain: float = 1e-3,
                    rounds: int | None = None,
-                   cost_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Transfer]:
-    """Transfers (job, from, to) that shorten the fleet's open lists of ``order_id`` by > ``min_gain``.
+                   cost_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                   objective: str = "distance") -> list[Transfer]:
+    """Transfers (job, from, to) that improve the fleet's open lists of ``order_id`` by > ``min_gain``.
 
-    Travel costs come from ``cost_fn``, the bidders' own (the agent builds it with
-    ``tendernet.agent.costs.travel_costs``); None = the fleet's metric.  Empty when there is nothing safe to move.
+    ``objective`` "distance": the open lists' total length must fall by more than
+    ``min_gain`` (relative); "makespan": their latest completion time (each robot's speed,
+    the jobs' service times, the executing job's leg and dwell counted) must fall by more
+    than ``min_gain``, or stay and the total length fall by more than it.  Travel costs
+    come from ``cost_fn``, the bidders' own (the agent builds it with
+    ``tendernet.agent.costs.travel_costs``); None = the fleet's metric.  Empty when there
+    is nothing safe to move.
     """
     robots = sorted(r for r in contracts if r in caps)
     if len(robots) < 2:
@@ -58,12 +66,28 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     anchors = [nodes[r][0] if fixed[r] else i for i, r in enumerate(robots)]
     current = [nodes[r][fixed[r]:] for r in robots]
     committed = sum(float(prob.dist[i, nodes[r][0]]) for i, r in enumerate(robots) if fixed[r])
-    before = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, current, strict=True))
-    better = polish_routes(prob.dist, anchors, [np.array(c, dtype=np.intp) for c in current], mask, n,
-                           rng, retender_rounds=rounds)
-    after = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, better, strict=True))
-    if after > before * (1.0 - min_gain):
-        return []
+    pending = [np.array(c, dtype=np.intp) for c in current]
+    if objective == "makespan":
+        speed = np.array([caps[r].speed for r in robots], dtype=np.float64)
+        service = np.array([j.service_s for j in jobs], dtype=np.float64)
+        offset = np.array([prob.dist[i, nodes[r][0]] / speed[i] + service[nodes[r][0] - n] if fixed[r] else 0.0
+                           for i, r in enumerate(robots)])
+
+        def key(routes: list[list[int]]) -> tuple[float, float]:
+            lengths = np.array([route_cost(prob.dist, a, c) for a, c in zip(anchors, routes, strict=True)])
+            dwell = np.array([service[np.array(c, dtype=np.intp) - n].sum() if c else 0.0 for c in routes])
+            return plan_key(objective, route_times(lengths, speed, dwell, offset), lengths)
+
+        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=rounds,
+                               objective=objective, speed=speed, service=service, offset=offset)
+        if not improves(key(better), key(current), min_gain):
+            return []
+    else:
+        before = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, current, strict=True))
+        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=rounds)
+        after = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, better, strict=True))
+        if after > before * (1.0 - min_gain):
+            return []
     holder = {node: robots[i] for i, c in enumerate(current) for node in c}  # movable jobs only
     job_of = {v: k for k, v in node_of.items()}
     return [(job_of[node], holder[node], robots[i]) for i, c in enumerate(better) for node in c

@@ -77,6 +77,10 @@ class OrderTender:
     timing: Timing = field(default_factory=Timing)
     auction: AuctionParams = field(default_factory=AuctionParams)
     credit_params: CreditParams = field(default_factory=CreditParams)  # (7): xi, beta, the initial credit
+    # what the fleet minimises (its fleet file's `objective`): under "makespan" the bidders'
+    # bids (14) are completion times in seconds, scaled here to distance units as (16) is,
+    # and the improvement step minimises the latest completion time (roles/improve.py)
+    objective: str = "distance"
     pool: dict[str, JobSpec] = field(default_factory=dict)
     assigned: dict[str, str] = field(default_factory=dict)  # job -> robot (confirmed)
     completed: set[str] = field(default_factory=set)
@@ -185,8 +189,8 @@ class OrderTender:
         speeds = np.array([c.speed for c in live.values()])
         ref = float(speeds.mean())  # completion times in distance-equivalent units, as in-process
         fleet_makespan = max([a.current_s for a in self.answers.values()] + [0.0]) * ref
-        scores = score_bids(np.array([b.bid for b in bids]), np.array([b.completion_s * ref for b in bids]),
-                            fleet_makespan, self.auction)
+        prices = np.array([b.bid for b in bids]) * (ref if self.objective == "makespan" else 1.0)
+        scores = score_bids(prices, np.array([b.completion_s * ref for b in bids]), fleet_makespan, self.auction)
         win = bids[int(np.argmin(scores))]
         self.pending, self.tries = (win.job_id, win.robot), 0
         return self._send_award(now)

@@ -142,7 +142,7 @@ class Agent:
         self.bidder = Bidder(RobotSpec(me.id, tuple(me.start), me.speed, dict(me.capabilities)), self.fleet.metric,
                              np.random.default_rng(self.seed), GAParams(), next_id=self.next_id,
                              credit_params=self.credit_params,
-                             on_change=self.journal.save)
+                             on_change=self.journal.save, objective=self.fleet.objective)
         self.bidder.held = self.journal.load()
         self.cost_fn = None
         if self.fleet.twin.listen is not None and self.fleet.twin.price_by_layout:
@@ -456,7 +456,7 @@ class Agent:
         log.info("taking over order %s (%d jobs held by live robots, %d done)", order_id,
                  sum(1 for j in order.jobs if j.job_id in held), len(done))
         tender = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
-                                       credit_params=self.credit_params)
+                                       credit_params=self.credit_params, objective=self.fleet.objective)
         tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
         self.tenders[order_id] = tender
 
@@ -471,7 +471,7 @@ class Agent:
             return
         t0 = self.clock()
         transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng,
-                                   cost_fn=self.cost_fn)
+                                   cost_fn=self.cost_fn, objective=tender.objective)
         log.info("order %s: improvement step proposes %d transfers (%.2f s)", order_id, len(transfers),
                  self.clock() - t0)
         tender.start_transfers(transfers, self.clock())
@@ -624,7 +624,8 @@ class Agent:
         if tenderer == self.me.id:
             log.info("tendering order %s (%d jobs)", order.order_id, len(order.jobs))
             self.tenders[order.order_id] = OrderTender(order=order, me=self.me.id, next_id=self.next_id,
-                                                       timing=self.timing, credit_params=self.credit_params)
+                                                       timing=self.timing, credit_params=self.credit_params,
+                                                       objective=self.fleet.objective)
 
     def run(self, stop: object | None = None, max_s: float | None = None) -> None:
         """Run until ``stop.is_set()`` (a threading/multiprocessing Event) or ``max_s``."""

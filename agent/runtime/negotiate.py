@@ -23,14 +23,25 @@ from tendernet.agent.runtime.procs import LOOPBACK_TIMING, Fleet, NegotiationErr
 from tendernet.protocol.fleet import TimingSettings
 from tendernet.protocol.instance import Instance, Plan
 
+
+def with_objective(plan: Plan, objective: str) -> Plan:
+    """The plan's objective and the variance of its per-robot distance, filled in."""
+    lengths = list(plan.per_robot_distance.values())
+    mean = sum(lengths) / len(lengths) if lengths else 0.0
+    plan.objective = objective
+    plan.distance_variance = round(sum((v - mean) ** 2 for v in lengths) / max(len(lengths), 1), 6)
+    return plan
+
 __all__ = ["Fleet", "FleetClient", "NegotiationError", "fleet_for", "free_ports", "holders", "jobs_of",
            "negotiate", "plan_from_contracts"]
 
 
 def negotiate(inst: Instance, drop: float = 0.0, seed: int = 0, timeout_s: float = 120.0,
               workdir: Path | None = None, timing: TimingSettings | None = None,
-              progress=lambda wave, n: None, on_wave=lambda wave: None) -> Plan:
+              progress=lambda wave, n: None, on_wave=lambda wave: None, objective: str | None = None) -> Plan:
     """Allocate ``inst`` with one agent process per robot over Zenoh on loopback.
+
+    ``objective``: what the fleet minimises (its fleet file's ``objective``); None = the instance's.
 
     ``progress(wave, n_jobs)`` after each wave; ``on_wave`` gets the feeder's :class:`Wave`
     record (its unassignable jobs included).
@@ -39,7 +50,8 @@ def negotiate(inst: Instance, drop: float = 0.0, seed: int = 0, timeout_s: float
     with contextlib.ExitStack() as stack:
         if workdir is None:
             workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="tendernet-")))
-        config = fleet_for(inst, f"neg{os.getpid()}", free_ports(len(inst.robots)), timing or LOOPBACK_TIMING)
+        config = fleet_for(inst, f"neg{os.getpid()}", free_ports(len(inst.robots)), timing or LOOPBACK_TIMING,
+                           objective=objective)
         fleet = Fleet(config, workdir, drop=drop, seed=seed)
         stack.callback(fleet.stop)
         fleet.start()
@@ -52,5 +64,6 @@ def negotiate(inst: Instance, drop: float = 0.0, seed: int = 0, timeout_s: float
 
         waves = client.submit_waves(inst, timeout_s=timeout_s, on_wave=done)
         contracts = waves[-1].contracts if waves else {}
-        return plan_from_contracts(inst, contracts, "runtime-aga-cnp", seed, time.monotonic() - t0,
+        plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp", seed, time.monotonic() - t0,
                                    order_ids={w.order.order_id for w in waves})
+        return with_objective(plan, config.objective)

@@ -77,12 +77,15 @@ def free_ports(n: int, host: str = "127.0.0.1") -> list[int]:
 
 
 def fleet_for(inst: Instance, name: str, ports: list[int], timing: TimingSettings = LOOPBACK_TIMING,
-              twin: TwinSettings | None = None) -> FleetConfig:
-    """The fleet file for an instance's robots on loopback, one port each (plus an optional twin)."""
+              twin: TwinSettings | None = None, objective: str | None = None) -> FleetConfig:
+    """The fleet file for an instance's robots on loopback, one port each (plus an optional twin).
+
+    ``objective``: what the fleet minimises; None = the instance's."""
     robots = [RobotEntry(id=r.id, start=r.start, speed=r.speed, capabilities=dict(r.capabilities),
                          listen=f"tcp/127.0.0.1:{p}") for r, p in zip(inst.robots, ports, strict=True)]
     return FleetConfig(name=name, robots=robots, metric=inst.metric, zenoh=ZenohSettings(lease_ms=LOOPBACK_LEASE_MS),
-                       timing=timing, twin=twin or TwinSettings())
+                       timing=timing, twin=twin or TwinSettings(),
+                       objective=objective or inst.objective)
 
 
 class Supervisor:

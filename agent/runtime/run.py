@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from tendernet.agent.runtime.feeder import FleetClient, Wave, plan_from_contracts
+from tendernet.agent.runtime.negotiate import with_objective
 from tendernet.agent.runtime.procs import LOOPBACK_TIMING, Fleet, fleet_for, free_ports
 from tendernet.protocol.fleet import FleetConfig, TwinSettings
 from tendernet.protocol.instance import Instance, Plan
@@ -46,10 +47,11 @@ class RunReport:
                               "robot_contacts": self.contacts, "events": self.events, "driven_m": self.driven_m}}
 
 
-def run_fleet_config(inst: Instance, layout: str, speedup: float, name: str) -> FleetConfig:
+def run_fleet_config(inst: Instance, layout: str, speedup: float, name: str,
+                     objective: str | None = None) -> FleetConfig:
     ports = free_ports(len(inst.robots) + 1)
     twin = TwinSettings(listen=f"tcp/127.0.0.1:{ports[-1]}", layout=layout, speedup=speedup)
-    return fleet_for(inst, name, ports[:-1], LOOPBACK_TIMING, twin=twin)
+    return fleet_for(inst, name, ports[:-1], LOOPBACK_TIMING, twin=twin, objective=objective)
 
 
 def _lower_bounds(events: list[TwinEvent], config: FleetConfig) -> tuple[dict[str, float], dict[str, float], int]:
@@ -76,11 +78,12 @@ def _lower_bounds(events: list[TwinEvent], config: FleetConfig) -> tuple[dict[st
 
 
 def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, drop: float = 0.0, seed: int = 0,
-                 timeout_s: float = 300.0, workdir: Path | None = None, say=lambda m: None) -> RunReport:
+                 timeout_s: float = 300.0, workdir: Path | None = None, say=lambda m: None,
+                 objective: str | None = None) -> RunReport:
     with contextlib.ExitStack() as stack:
         if workdir is None:
             workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="tendernet-run-")))
-        config = run_fleet_config(inst, layout, speedup, f"run{os.getpid()}")
+        config = run_fleet_config(inst, layout, speedup, f"run{os.getpid()}", objective)
         events_path, record_path = workdir / "events.jsonl", workdir / "record.json"
         fleet = Fleet(config, workdir, drop=drop, seed=seed)
         stack.callback(fleet.stop)
@@ -100,6 +103,7 @@ def run_instance(inst: Instance, layout: str = "open", speedup: float = 20.0, dr
         contracts = client.wait_done({w.order.order_id: w.expected for w in waves}, timeout_s)
         plan = plan_from_contracts(inst, contracts, "runtime-aga-cnp+twin", seed, 0.0,
                                    order_ids={w.order.order_id for w in waves})
+        plan = with_objective(plan, config.objective)
         fleet.stop()  # the twin writes its event log and record as it stops
         events = read_events(events_path)
         last, bound, contacts = _lower_bounds(events, config)
