@@ -105,6 +105,10 @@ def test_the_makespan_polish_never_raises_the_makespan_and_keeps_every_task(tria
     assert sorted(t for r in routes for t in r) == list(range(n, n + m))
     assert after[0] <= before[0] + 1e-9
     assert all(cap[r, t - n] for r, route in enumerate(routes) for t in route)  # capability (4)
+    # from a good plan too: a second pass with another seed never gives back a worse one
+    again = polish_routes(d, list(range(n)), [np.array(r, dtype=np.intp) for r in routes], cap, n,
+                          np.random.default_rng(trial + 50), objective="makespan", speed=speed, service=service)
+    assert not better(after, key(d, list(range(n)), again, speed, service, n), 0.0)
 
 
 def test_the_makespan_polish_leaves_executing_tasks_and_counts_their_time():
