@@ -75,7 +75,12 @@ def solve(problem: Problem, time_limit_s: float = 5.0, objective: str = "distanc
         elif len(allowed) < n:
             routing.VehicleVar(idx).SetValues(allowed)
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    # for the makespan, a first solution over all vehicles at once: from PATH_CHEAPEST_ARC's
+    # (everything on a few vehicles) guided local search does not recover in seconds
+    # (10 x 100: makespan 96.9 vs 28.0 with parallel cheapest insertion, 5 s each)
+    first = routing_enums_pb2.FirstSolutionStrategy
+    params.first_solution_strategy = first.PARALLEL_CHEAPEST_INSERTION if objective == "makespan" \
+        else first.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     params.time_limit.FromMilliseconds(int(time_limit_s * 1000))
     sol = routing.SolveWithParameters(params)
