@@ -264,7 +264,8 @@ def polish_routes(
     """Improve the pending lists (after each anchor) for ``objective``; returns new lists.
 
     ``capable_tasks`` is the (n, m) mask of (4); task node = n_robots + task index.
-    ``retender_rounds`` defaults to a budget that grows with the number of tasks.
+    ``retender_rounds`` defaults to a budget that grows with the number of tasks (for the
+    makespan at least 16000 / tasks, at most 1000: 3 x 24 takes about 2 s).
     For ``"makespan"``: ``speed`` (n,) per robot (default 1), ``service`` (m,) dwell per
     task (default 0) and ``offset`` (n,) time each robot has already committed to before
     its anchor's list starts (default 0: e.g. the executing task's leg and dwell).
@@ -278,6 +279,8 @@ def polish_routes(
     n_tasks = sum(len(r) for r in routes)
     rounds = retender_rounds if retender_rounds is not None else int(min(400, 40 + 2 * n_tasks))
     if objective == "makespan":
+        if retender_rounds is None:  # min-max plateaus need more re-tenders; small lists are cheap
+            rounds = max(rounds, min(1000, 16_000 // max(n_tasks, 1)))
         n = len(anchors)
         fleet = _Fleet(
             speed=np.ones(n) if speed is None else np.asarray(speed, dtype=np.float64),
