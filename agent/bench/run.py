@@ -133,9 +133,9 @@ def summary(rows: list[Row], memory: dict[str, float]) -> list[str]:
         return sum(xs) / len(xs)
 
     for label, method, objective, field in (
-            ("aga-cnp [makespan]: makespan gap to OR-Tools [makespan]", "aga-cnp", "makespan", "makespan_gap"),
-            ("aga-cnp [distance]: distance gap to OR-Tools [distance]", "aga-cnp", "distance", "gap_to_ortools"),
-            ("aga-cnp --paper-only: distance gap to OR-Tools [distance]", "aga-cnp+paper-only", "distance",
+            ("aga-cnp (makespan): makespan gap to OR-Tools (makespan)", "aga-cnp", "makespan", "makespan_gap"),
+            ("aga-cnp (distance): distance gap to OR-Tools (distance)", "aga-cnp", "distance", "gap_to_ortools"),
+            ("aga-cnp --paper-only: distance gap to OR-Tools (distance)", "aga-cnp+paper-only", "distance",
              "gap_to_ortools")):
         gaps = [getattr(r, field) for r in rows if r.method == method and r.objective == objective
                 and getattr(r, field) is not None]
@@ -146,11 +146,11 @@ def summary(rows: list[Row], memory: dict[str, float]) -> list[str]:
     if pairs:
         extra = [a.total_distance / b.total_distance - 1.0 for a, b in pairs]
         sooner = [b.makespan_s / a.makespan_s for a, b in pairs if a.makespan_s]
-        lines.append(f"aga-cnp [makespan] vs [distance]: {mean(extra):+.2%} total distance (worst {max(extra):+.2%}),"
+        lines.append(f"aga-cnp (makespan) vs (distance): {mean(extra):+.2%} total distance (worst {max(extra):+.2%}),"
                      f" finishes {mean(sooner):.2f}x sooner on average")
         for objective in ("makespan", "distance"):
             walls = [r.wall_s for r in by.values() if r.objective == objective and r.wall_s is not None]
             if walls:
-                lines.append(f"aga-cnp [{objective}] wall: mean {mean(walls):.2f} s, max {max(walls):.2f} s")
+                lines.append(f"aga-cnp ({objective}) wall: mean {mean(walls):.2f} s, max {max(walls):.2f} s")
     lines += [f"peak traced memory, aga-cnp on {name}: {mib:.1f} MiB" for name, mib in memory.items()]
     return lines

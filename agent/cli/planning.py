@@ -173,7 +173,9 @@ def bench(
         table.add_row(r.instance, r.method, r.objective or "-", fmt(r.total_distance, "{:.2f}"),
                       fmt(r.makespan_s, "{:.2f}"), fmt(r.wall_s, "{:.2f}"),
                       r.note or fmt(r.gap_to_ortools, "{:+.2%}"), fmt(r.makespan_gap, "{:+.2%}"))
-    out.print(table)
+    from rich.console import Console
+
+    Console(width=max(out.width, 150), file=out.file).print(table)  # eight columns: not squeezed into 80
     for line in summary(rows, memory):
         out.print(line)
     if json_out is not None:

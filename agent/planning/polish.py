@@ -265,7 +265,8 @@ def polish_routes(
 
     ``capable_tasks`` is the (n, m) mask of (4); task node = n_robots + task index.
     ``retender_rounds`` defaults to a budget that grows with the number of tasks (for the
-    makespan at least 16000 / tasks, at most 1000: 3 x 24 takes about 2 s).
+    makespan at least 16000 / tasks, at most 1000, but beyond the distance's budget only
+    while re-tenders keep finding better plans).
     For ``"makespan"``: ``speed`` (n,) per robot (default 1), ``service`` (m,) dwell per
     task (default 0) and ``offset`` (n,) time each robot has already committed to before
     its anchor's list starts (default 0: e.g. the executing task's leg and dwell).
@@ -279,6 +280,7 @@ def polish_routes(
     n_tasks = sum(len(r) for r in routes)
     rounds = retender_rounds if retender_rounds is not None else int(min(400, 40 + 2 * n_tasks))
     if objective == "makespan":
+        patience = max(rounds, 300)
         if retender_rounds is None:  # min-max plateaus need more re-tenders; small lists are cheap
             rounds = max(rounds, min(1000, 16_000 // max(n_tasks, 1)))
         n = len(anchors)
@@ -286,7 +288,7 @@ def polish_routes(
             speed=np.ones(n) if speed is None else np.asarray(speed, dtype=np.float64),
             svc=_node_service(service, n_robots, size),
             offset=np.zeros(n) if offset is None else np.asarray(offset, dtype=np.float64))
-        return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet)
+        return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet, patience)
     routes = local_search(d, anchors, routes, cap_n)
     if n_tasks < 3:
         return routes
@@ -623,7 +625,9 @@ def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]
 
 
 def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
-                     rng: np.random.Generator, rounds: int, fleet: _Fleet) -> list[list[int]]:
+                     rng: np.random.Generator, rounds: int, fleet: _Fleet, patience: int) -> list[list[int]]:
+    """Descent, then ``rounds`` re-tenders from the best plan so far; past ``patience``
+    rounds, it stops once ``patience`` rounds in a row found nothing better."""
     size = d.shape[0] - 1
     best, best_key = [list(r) for r in routes], _key(d, anchors, routes, fleet)
     routes = local_search_makespan(d, anchors, routes, cap_n, fleet)
@@ -632,10 +636,13 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
         best, best_key = routes, key
     if sum(len(r) for r in routes) < 3:
         return best
-    for _ in range(rounds):
+    last = 0
+    for k in range(rounds):
+        if k >= patience and k - last >= patience:
+            break
         trial, touched = _retender_makespan(d, anchors, best, cap_n, rng, size, fleet)
         trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched)
         key = _key(d, anchors, trial, fleet)
         if better(key, best_key):
-            best, best_key = trial, key
+            best, best_key, last = trial, key, k
     return best
