@@ -132,7 +132,7 @@ def test_completed_waves_stay_first_under_the_makespan():
     tasks = [msgspec.structs.replace(t, wave=0 if k < 9 else 1, service_s=float(k % 3))
              for k, t in enumerate(inst.tasks)]
     inst = msgspec.structs.replace(inst, tasks=tasks, waves_after="completed")
-    _, alloc, problem = plan_instance(inst, "aga-cnp", 0, PlanOptions(objective="makespan"))
+    _, alloc, _ = plan_instance(inst, "aga-cnp", 0, PlanOptions(objective="makespan"))
     first = alloc.waves[0]
     for before, after in zip(first, alloc.routes, strict=True):
         assert after[: len(before)] == before  # wave 0 was executed: it stays where it was
