@@ -356,10 +356,13 @@ class _Span:
         return self.excl[ra, rb]
 
 
-def _pick(span: _Span, ok: np.ndarray, new_a: np.ndarray, new_b: np.ndarray, ra: np.ndarray, rb: np.ndarray,
+def _pick(span: _Span, ok: np.ndarray, new_a: np.ndarray, new_b: np.ndarray, floor: np.ndarray,
           d_dist: np.ndarray) -> tuple[float, float, tuple] | None:
-    """Best improving candidate of one neighbourhood by (makespan, distance change), or None."""
-    new_m = np.maximum(np.maximum(new_a, new_b), span.without(ra, rb))
+    """Best improving candidate of one neighbourhood by (makespan, distance change), or None.
+
+    ``floor``: the makespan of the routes a candidate leaves alone (:meth:`_Span.without`).
+    """
+    new_m = np.maximum(np.maximum(new_a, new_b), floor)
     tol = TIE * max(span.m, 1e-12)
     lower = ok & (new_m < span.m - tol)
     if lower.any():
@@ -418,7 +421,9 @@ def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.nd
     seg_s = svc[u].astype(np.float64)
     same = ru == rv
     rvs = np.maximum(rv, 0)
-    ru_b = np.broadcast_to(ru, cand.shape)
+    floor = span.without(ru, rvs)
+    t_u, s_u, t_v, s_v = t[ru], s[ru], t[rvs], s[rvs]
+    d_vs = d[cand_safe, sv]
     for k in range(1, max_k + 1):
         if k > 1:
             nxt = succ[w]
@@ -431,14 +436,15 @@ def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.nd
         s_w = succ[w]
         rem = d[p, u] + d[w, s_w] - d[p, s_w]
         ok = valid_v & seg_ok & ~in_seg & (cand_safe != p) & cap_ok
-        out_a = t[ru] - (rem + seg_d) / s[ru] - seg_s
+        if not ok.any():
+            continue
+        out_a = t_u - (rem + seg_d) / s_u - seg_s
         for rev in (False, True) if k > 1 else (False,):  # one task reversed is the same task
-            ins = (d[cand_safe, w] + d[u, sv] if rev else d[cand_safe, u] + d[w, sv]) - d[cand_safe, sv]
-            in_b = t[rvs] + (ins + seg_d) / s[rvs] + seg_s
-            in_same = t[ru] + (ins - rem) / s[ru]
+            ins = (d[cand_safe, w] + d[u, sv] if rev else d[cand_safe, u] + d[w, sv]) - d_vs
+            in_same = t_u + (ins - rem) / s_u
             new_a = np.where(same, in_same, out_a)
-            new_b = np.where(same, in_same, in_b)
-            got = _pick(span, ok, new_a, new_b, ru_b, rvs, ins - rem)
+            new_b = np.where(same, in_same, t_v + (ins + seg_d) / s_v + seg_s)
+            got = _pick(span, ok, new_a, new_b, floor, ins - rem)
             if got is not None and _better_move(got[:2], best[0], TIE * span.m):
                 i = got[2]
                 best = (got[:2], ("relocate", int(tasks[i[0]]), k, int(cand_safe[i]), rev))
@@ -460,7 +466,7 @@ def _swap_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarra
     rxs = np.maximum(rx, 0)
     new_a = np.where(same, t[ru] + (du + dx) / s[ru], t[ru] + du / s[ru] + svc[xs] - svc[u])
     new_b = np.where(same, new_a, t[rxs] + dx / s[rxs] + svc[u] - svc[xs])
-    got = _pick(span, ok, new_a, new_b, np.broadcast_to(ru, ok.shape), rx, du + dx)
+    got = _pick(span, ok, new_a, new_b, span.without(ru, rx), du + dx)
     if got is not None and _better_move(got[:2], best[0], TIE * span.m):
         i = got[2]
         best = (got[:2], ("swap", int(tasks[i[0]]), int(xs[i])))
@@ -505,7 +511,7 @@ def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, c
     same = (rid[y] == rq) & (y != q) & (y != sq) & (y != pred[q])
     delta = d[q, y] + d[sq, sy] - d[q, sq] - d[y, sy]
     new = t[rq] + delta / s[rq]
-    got = _pick(span, same, new, new, np.broadcast_to(rq, same.shape), np.broadcast_to(rq, same.shape), delta)
+    got = _pick(span, same, new, new, span.without(rq, rq), delta)
     if got is not None and _better_move(got[:2], best[0], TIE * span.m):
         i = got[2]
         best = (got[:2], ("two_opt", int(play[i[0]]), int(y[i])))
@@ -524,7 +530,7 @@ def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, c
     new_x = t[rxs] + (d[py, sq] - d[py, xs] + np.where(sq == end, 0.0, suf_d[sq]) - suf_d[xs]) / s[rxs] \
         + np.where(sq == end, 0.0, suf_s[sq]) - suf_s[xs]
     delta = d[q, xs] + d[py, sq] - d[q, sq] - d[py, xs]
-    got = _pick(span, other & cap_ok, new_q, new_x, np.broadcast_to(rq, other.shape), rx, delta)
+    got = _pick(span, other & cap_ok, new_q, new_x, span.without(rq, rx), delta)
     if got is not None and _better_move(got[:2], best[0], TIE * span.m):
         i = got[2]
         best = (got[:2], ("two_opt_star", int(play[i[0]]), int(xs[i])))
@@ -533,11 +539,13 @@ def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, c
 
 def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
                           fleet: _Fleet, max_moves: int = 100_000,
-                          active: np.ndarray | None = None) -> list[list[int]]:
+                          active: np.ndarray | None = None,
+                          cache: dict | None = None) -> list[list[int]]:
     """Best-improvement descent to a local optimum of (makespan, total distance); ``d`` is extended.
 
     ``active`` (n,): the routes whose tasks moves start from (None = all); a route a move
-    changes becomes active.
+    changes becomes active.  ``cache``: a dict kept across calls on the same tasks (their
+    neighbour lists are computed once).
     """
     active = np.ones(len(anchors), dtype=bool) if active is None else active.copy()
     routes = [list(r) for r in routes]
@@ -546,11 +554,15 @@ def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[i
         return routes
     size = d.shape[0] - 1
     play = np.concatenate([np.array(anchors, dtype=np.intp), tasks])
-    k = min(_K_NEIGHBOURS, play.size - 1)
-    sub = d[np.ix_(play, play)].copy()
-    np.fill_diagonal(sub, np.inf)
-    sub[:, : len(anchors)] = np.inf
-    nb = play[np.argsort(sub, axis=1)[:, :k]] if k > 0 else np.zeros((play.size, 0), np.intp)
+    cache = {} if cache is None else cache
+    if "nb" not in cache or not np.array_equal(cache["play"], play):
+        k = min(_K_NEIGHBOURS, play.size - 1)
+        sub = d[np.ix_(play, play)].copy()
+        np.fill_diagonal(sub, np.inf)
+        sub[:, : len(anchors)] = np.inf
+        cache["play"] = play
+        cache["nb"] = play[np.argsort(sub, axis=1)[:, :k]] if k > 0 else np.zeros((play.size, 0), np.intp)
+    nb = cache["nb"]
     for _ in range(max_moves):
         st = _Routes(anchors, routes, size)
         span = _Span(_times(d, anchors, routes, fleet))
@@ -604,22 +616,25 @@ def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]
     routes = [[t for t in r if t not in out] for r in routes]
     times = _times(d, anchors, routes, fleet)
     span = float(times.max())
+    n = len(anchors)
     for t in rng.permutation(released):
-        best = (np.inf, np.inf, 0, 0)
-        for r, (a, route) in enumerate(zip(anchors, routes, strict=True)):
-            if not cap_n[r, t]:
-                continue
-            prev = np.array([a, *route], dtype=np.intp)
-            nxt = np.array([*route, size], dtype=np.intp)
-            delta = d[prev, t] + d[t, nxt] - d[prev, nxt]
-            p = int(np.argmin(delta))
-            finish = max(span, times[r] + delta[p] / fleet.speed[r] + fleet.svc[t])
-            if finish < best[0] - TIE * span or (finish <= best[0] + TIE * span and delta[p] < best[1]):
-                best = (finish, delta[p], r, p)
-        _, extra, r, p = best
-        routes[r].insert(p, int(t))
+        # every gap of every route at once: prev -> next, the route it is in, its position
+        prev = np.concatenate([np.array([a, *r], dtype=np.intp) for a, r in zip(anchors, routes, strict=True)])
+        nxt = np.concatenate([np.array([*r, size], dtype=np.intp) for r in routes])
+        lens = np.array([len(r) + 1 for r in routes])
+        starts = np.concatenate(([0], np.cumsum(lens)[:-1]))
+        delta = d[prev, t] + d[t, nxt] - d[prev, nxt]
+        rid = np.repeat(np.arange(n), lens)
+        delta = np.where(cap_n[rid, t], delta, np.inf)
+        best_p = np.array([int(np.argmin(delta[a:a + k])) for a, k in zip(starts, lens, strict=True)])
+        extra = delta[starts + best_p]
+        finish = np.maximum(span, times + extra / fleet.speed + fleet.svc[t])
+        low = finish.min()
+        cand = np.flatnonzero(finish <= low + TIE * span)
+        r = int(cand[np.argmin(extra[cand])])
+        routes[r].insert(int(best_p[r]), int(t))
         touched[r] = True
-        times[r] += extra / fleet.speed[r] + fleet.svc[t]
+        times[r] += extra[r] / fleet.speed[r] + fleet.svc[t]
         span = max(span, float(times[r]))
     return routes, touched
 
@@ -630,7 +645,8 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
     rounds, it stops once ``patience`` rounds in a row found nothing better."""
     size = d.shape[0] - 1
     best, best_key = [list(r) for r in routes], _key(d, anchors, routes, fleet)
-    routes = local_search_makespan(d, anchors, routes, cap_n, fleet)
+    cache: dict = {}
+    routes = local_search_makespan(d, anchors, routes, cap_n, fleet, cache=cache)
     key = _key(d, anchors, routes, fleet)
     if not better(best_key, key, 0.0):  # a descent never is worse than what came in; be sure
         best, best_key = routes, key
@@ -641,7 +657,7 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
         if k >= patience and k - last >= patience:
             break
         trial, touched = _retender_makespan(d, anchors, best, cap_n, rng, size, fleet)
-        trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched)
+        trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched, cache=cache)
         key = _key(d, anchors, trial, fleet)
         if better(key, best_key):
             best, best_key, last = trial, key, k
