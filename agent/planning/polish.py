@@ -608,7 +608,8 @@ def _release(d: np.ndarray, routes: list[list[int]], rng: np.random.Generator, c
 
 def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
                        rng: np.random.Generator, size: int, fleet: _Fleet) -> tuple[list[list[int]], np.ndarray]:
-    """Release contracts and re-award each where it raises the running makespan least, then cheapest."""
+    """Release contracts and re-award each where it raises the running makespan least, then
+    cheapest (three times in ten: where its robot then finishes earliest, then cheapest)."""
     times = _times(d, anchors, routes, fleet)
     released = _release(d, routes, rng, int(np.argmax(times)))
     out = set(released)
@@ -617,6 +618,9 @@ def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]
     times = _times(d, anchors, routes, fleet)
     span = float(times.max())
     n = len(anchors)
+    # now and then re-insert for balance (each where its robot finishes earliest) instead:
+    # another kind of plan to descend from
+    balance = rng.random() < 0.3
     for t in rng.permutation(released):
         # every gap of every route at once: prev -> next, the route it is in, its position
         prev = np.concatenate([np.array([a, *r], dtype=np.intp) for a, r in zip(anchors, routes, strict=True)])
@@ -628,7 +632,8 @@ def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]
         delta = np.where(cap_n[rid, t], delta, np.inf)
         best_p = np.array([int(np.argmin(delta[a:a + k])) for a, k in zip(starts, lens, strict=True)])
         extra = delta[starts + best_p]
-        finish = np.maximum(span, times + extra / fleet.speed + fleet.svc[t])
+        own = times + extra / fleet.speed + fleet.svc[t]
+        finish = own if balance else np.maximum(span, own)
         low = finish.min()
         cand = np.flatnonzero(finish <= low + TIE * span)
         r = int(cand[np.argmin(extra[cand])])
