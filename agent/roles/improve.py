@@ -78,7 +78,11 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
             dwell = np.array([service[np.array(c, dtype=np.intp) - n].sum() if c else 0.0 for c in routes])
             return plan_key(objective, route_times(lengths, speed, dwell, offset), lengths)
 
-        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=rounds,
+        # the planner's extended makespan budget (up to 1000 re-tenders on short lists) would
+        # block the tenderer's loop for seconds while its own robot executes: the distance's
+        # budget here, until the step runs off the loop (issue 10, part 3)
+        budget = rounds if rounds is not None else int(min(400, 40 + 2 * len(jobs)))
+        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=budget,
                                objective=objective, speed=speed, service=service, offset=offset)
         if not improves(key(better), key(current), min_gain):
             return []
