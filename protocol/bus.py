@@ -200,14 +200,15 @@ class Bus:
         self._s.put(key, payload)
         return True
 
-    def query(self, selector: str, timeout_s: float = 1.0) -> list[bytes]:
-        """All replies to a query (blocking, bounded by ``timeout_s``): for feeders and tools."""
+    def query(self, selector: str, timeout_s: float = 1.0) -> list[tuple[str, bytes]]:
+        """All replies to a query as (key, payload), blocking, bounded by ``timeout_s``: for
+        feeders and tools.  The key says who answered (protocol/keys.py: it names its sender)."""
         out = []
         replies = self._s.get(selector, timeout=timeout_s, target=zenoh.QueryTarget.ALL,
                               consolidation=zenoh.QueryConsolidation(zenoh.ConsolidationMode.NONE))
         for reply in replies:
             if reply.ok is not None:
-                out.append(reply.ok.payload.to_bytes())
+                out.append((str(reply.ok.key_expr), reply.ok.payload.to_bytes()))
         return out
 
     def query_async(self, selector: str, tag: str, timeout_s: float = 1.0) -> None:

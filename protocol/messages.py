@@ -66,6 +66,9 @@ class Msg(msgspec.Struct, frozen=True, kw_only=True, tag_field="type", forbid_un
     v: int = PROTOCOL_VERSION
     sender: Id
     msg_id: Id
+    # per-sender sequence number, stamped when the message is sent (protocol/replay.py):
+    # a receiver drops a replay or a duplicate of a message it already had; 0 = unstamped
+    seq: Annotated[int, msgspec.Meta(ge=0, le=2**63 - 1)] = 0
 
 
 class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
@@ -278,6 +281,9 @@ class Contracts(Msg, frozen=True, tag="contracts"):
     # bad messages this robot dropped, per key expression they arrived on (issue 9): what an
     # operator's status shows; added with a default, so older peers read the rest as before
     bad_in: Annotated[dict[Annotated[str, msgspec.Meta(max_length=256)], Count], msgspec.Meta(max_length=256)] = {}
+    # well-formed messages it refused as beyond their sender's authority, per key expression
+    refused: Annotated[dict[Annotated[str, msgspec.Meta(max_length=256)], Count], msgspec.Meta(max_length=256)] = {}
+    isolated: bool = False  # it reaches none of the peers its fleet file lists (it tenders nothing alone)
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded

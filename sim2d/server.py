@@ -16,9 +16,10 @@ from collections import OrderedDict
 from pathlib import Path
 
 from tendernet.protocol import keys
+from tendernet.protocol.badlog import BadMessages
 from tendernet.protocol.bus import Bus, peer_config
 from tendernet.protocol.fleet import FleetConfig
-from tendernet.protocol.messages import Clock, DriveCommand, DriveEvent, DriveState, WireError, decode, encode
+from tendernet.protocol.messages import Clock, DriveCommand, DriveEvent, DriveState, WireError, decode, encode, kind_of
 from tendernet.protocol.twinlog import RobotRecord, TwinEvent, TwinRecord, write_events
 from tendernet.protocol.twinlog import write_record as write_twin_record
 from tendernet.sim2d.layout import load_layout
@@ -53,6 +54,7 @@ class TwinServer:
         self.applied: OrderedDict[tuple[str, str], None] = OrderedDict()
         self._next_trail = 0.0
         self.trails: dict[str, list[list[float]]] = {rid: [] for rid in world.robots}
+        self.bad = BadMessages(log, what="dropping bad drive command")  # counted per key, rate-limited
         self._n = 0
         self._written = 0
 
@@ -90,7 +92,7 @@ class TwinServer:
 
     def _finish(self, ev: TwinEvent, tr: Bus) -> None:
         kind = {"arrived": "arrived", "done": "done", "cancelled": "cancelled", "rejected": "rejected"}[ev.kind]
-        msg = DriveEvent(sender="twin", msg_id=self._id(), robot=ev.robot, cmd_id=ev.cmd_id or "none", kind=kind,
+        msg = DriveEvent(sender=keys.TWIN, msg_id=self._id(), robot=ev.robot, cmd_id=ev.cmd_id or "none", kind=kind,
                          t=ev.t, detail=ev.reason)
         self.done_cmds[(ev.robot, ev.cmd_id)] = msg
         if len(self.done_cmds) > REMEMBERED_COMMANDS:
@@ -102,9 +104,9 @@ class TwinServer:
         for rid in self.world.robots:
             s = self.world.state(rid)
             tr.put(keys.twin_state(f, rid), encode(DriveState(
-                sender="twin", msg_id=self._id(), robot=rid, t=s.t, x=s.x, y=s.y, vx=s.vx, vy=s.vy,
+                sender=keys.TWIN, msg_id=self._id(), robot=rid, t=s.t, x=s.x, y=s.y, vx=s.vx, vy=s.vy,
                 mode=s.mode, cmd_id=s.cmd_id, load=s.load)))
-        tr.put(keys.twin_clock(f), encode(Clock(sender="twin", msg_id=self._id(), t=self.world.time,
+        tr.put(keys.twin_clock(f), encode(Clock(sender=keys.TWIN, msg_id=self._id(), t=self.world.time,
                                                 speedup=self.speedup)))
 
     def _flush_events(self) -> None:
@@ -124,10 +126,16 @@ class TwinServer:
             try:
                 msg = decode(ev.payload)
             except WireError as exc:
-                log.warning("bad command on %s: %s", ev.key, exc)
+                kind, claimed = kind_of(ev.payload)
+                self.bad.record(ev.key, kind, claimed, exc, time.monotonic())
                 continue
-            if isinstance(msg, DriveCommand):
-                self._apply(msg, tr)
+            if not isinstance(msg, DriveCommand):
+                continue
+            if not (keys.sender_of(ev.key) == msg.sender == msg.robot):  # a robot drives only its own body
+                self.bad.record(ev.key, "DriveCommand", msg.sender, f"command for {msg.robot[:64]} on a key of "
+                                f"{keys.sender_of(ev.key)}", time.monotonic())
+                continue
+            self._apply(msg, tr)
 
     def _advance(self, target: float, tr: Bus) -> None:
         """Step the physics up to simulated time ``target`` (bounded per call: the loop stays responsive)."""

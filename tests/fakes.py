@@ -230,9 +230,9 @@ class FakeBus:
         self.network._deliver(key, payload)
         return True
 
-    def query(self, selector: str, timeout_s: float = 1.0) -> list[bytes]:
+    def query(self, selector: str, timeout_s: float = 1.0) -> list[tuple[str, bytes]]:
         self._open()
-        return [payload for _key, payload in self.network._answers(selector)]
+        return list(self.network._answers(selector))
 
     def query_async(self, selector: str, tag: str, timeout_s: float = 1.0) -> None:
         self._open()

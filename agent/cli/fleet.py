@@ -146,17 +146,27 @@ def order(
 
 def status_table(cfg, contracts) -> Table:
     table = Table(title=f"fleet {cfg.name}: {len(contracts)} of {len(cfg.robots)} robots live")
-    for col in ("robot", "tenders", "credit", "task list"):
+    for col in ("robot", "tenders", "credit", "bad in", "refused", "task list"):
         table.add_column(col)
     for r in cfg.robots:
         c = contracts.get(r.id)
         if c is None:
-            table.add_row(r.id, "-", "-", "(not live)")
+            table.add_row(r.id, "-", "-", "-", "-", "(not live)")
             continue
         credit = " ".join(f"{k}={v:g}" for k, v in sorted(c.credit.items())) or "initial"
-        table.add_row(r.id, " ".join(c.tendering) or "-", credit,
-                      " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-")
+        held = " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-"
+        if c.isolated:  # it reaches none of its configured peers: say it where the operator looks
+            held = f"[bold red]ISOLATED: reaches no peer[/] {held}"
+        table.add_row(r.id, " ".join(c.tendering) or "-", credit, _counts(c.bad_in), _counts(c.refused), held)
     return table
+
+
+def _counts(per_key: dict[str, int]) -> str:
+    """Bad or refused messages: the total, and the key with most (it names its sender)."""
+    if not per_key:
+        return "0"
+    key, n = max(per_key.items(), key=lambda kv: kv[1])
+    return f"{sum(per_key.values())} (most: {n} on {key})"
 
 
 @app.command()

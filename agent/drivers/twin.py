@@ -40,13 +40,13 @@ class TwinDriver:
 
     def _on_state(self, key: str, payload: bytes) -> None:
         msg = _decode(payload)
-        if isinstance(msg, DriveState) and msg.robot == self.robot:
+        if isinstance(msg, DriveState) and msg.robot == self.robot and msg.sender == keys.TWIN:
             with self._lock:
                 self._state = DriverState(msg.x, msg.y, msg.mode, msg.t, msg.load)
 
     def _on_event(self, key: str, payload: bytes) -> None:
         msg = _decode(payload)
-        if not isinstance(msg, DriveEvent) or msg.robot != self.robot:
+        if not isinstance(msg, DriveEvent) or msg.robot != self.robot or msg.sender != keys.TWIN:
             return
         done = Completion(msg.cmd_id, msg.kind, msg.t, msg.detail)
         with self._lock:

@@ -4,7 +4,7 @@ A single thread runs everything: Zenoh callbacks enqueue events, :meth:`Agent.st
 takes them off, hands them to the pure roles and sends what the roles return.  Nothing
 can raise out of this loop: an undecodable or invalid message is counted per key
 expression it arrived on (what a sender cannot forge, unlike the sender a payload
-names) and logged with rate limits (:mod:`tendernet.agent.runtime.badlog`); the counts
+names) and logged with rate limits (:mod:`tendernet.protocol.badlog`); the counts
 travel in the robot's ``Contracts`` answer.  Every event is handled under a guard, and
 every other thing the loop runs (timers, the
 improvement step, a take-over, the executor, query replies, membership) is guarded
@@ -52,9 +52,9 @@ from tendernet.agent.roles.executor import Executor
 from tendernet.agent.roles.improve import plan_transfers
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.tenderer import OrderTender, Timing
-from tendernet.agent.runtime.badlog import BadMessages
 from tendernet.agent.runtime.journal import Journal
 from tendernet.protocol import keys
+from tendernet.protocol.badlog import BadMessages
 from tendernet.protocol.bus import Bus, BusEvent, peer_config
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import (
@@ -80,6 +80,7 @@ from tendernet.protocol.messages import (
     encode,
     kind_of,
 )
+from tendernet.protocol.replay import ReplayWindow, Sequencer
 
 log = logging.getLogger("tendernet.agent")
 
@@ -104,6 +105,11 @@ PRUNE_EVERY_S = 1.0  # how often the retention rules are applied
 MAX_FORGOTTEN = 10_000  # ids of forgotten orders remembered, so a late repeat of an Order is not tendered again
 MAX_SEES = 1024  # Capabilities.sees is bounded on the wire (protocol/messages.py)
 MAX_BAD_SENDERS = 256  # distinct claimed senders counted in Agent.bad; the rest under ("*", "*")
+# An agent whose fleet file names other robots and that has seen none of them this long
+# after joining is misconfigured or cut off (wrong endpoints, a certificate whose
+# subjectAltName is not the dialled address, an ACL that filters it): it says so and does
+# not tender alone (issue 9: the secure setup used to fail silently, as split brain).
+ISOLATION_WARN_S = 10.0
 
 Purpose = Literal["improve", "take_over"]
 
@@ -166,6 +172,11 @@ class Agent:
         # well-formed messages beyond their sender's authority, per (key expression, kind), rate-limited
         self.refusals = BadMessages(log, what="refusing a message beyond its sender's authority")
         self._event_key = ""  # the key the message being dispatched arrived on
+        self.sequencer = Sequencer()  # stamps what this robot sends (protocol/replay.py)
+        self.replays = ReplayWindow()  # drops replays and duplicates of what others sent
+        self.met_peer = False  # has this robot ever seen another robot's token?
+        self.isolated = False  # ... and has it said it cannot reach any (see ISOLATION_WARN_S)
+        self._opened_at: float | None = None
         self.faults: Counter[str] = Counter()  # failures of the loop's own work, per kind (see _guard)
         self._queries: dict[str, _PendingQuery] = {}  # tag -> contracts query in flight
         self._query_n = 0
@@ -200,7 +211,7 @@ class Agent:
         self.bus = bus
         f, me = self.fleet.name, self.me.id
         try:
-            for key in (keys.inbox(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
+            for key in (keys.inbox_of(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
                 bus.subscribe(key)
             bus.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
             bus.declare_token(keys.alive(f, me))
@@ -214,6 +225,7 @@ class Agent:
             raise
         self.live.add(me)
         self.caps[me] = self._my_caps()
+        self._opened_at = self.clock()
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
                  me, f, self.me.listen, len(others), len(self.bidder.held))
         return bus
@@ -245,10 +257,10 @@ class Agent:
 
     def _send(self, out: list[Send]) -> None:
         assert self.bus is not None
-        f = self.fleet.name
+        f, me = self.fleet.name, self.me.id
         for item in out:
-            key = {"inbox": keys.inbox, "news": keys.news, "reply": keys.reply}[item.dest](f, item.target)
-            self.bus.put(key, encode(item.msg))
+            key = {"inbox": keys.inbox, "news": keys.news, "reply": keys.reply}[item.dest](f, me, item.target)
+            self.bus.put(key, encode(self.sequencer.stamp(item.msg)))
 
     # --- the loop -----------------------------------------------------------------------
 
@@ -265,7 +277,7 @@ class Agent:
     def _announce(self) -> None:
         assert self.bus is not None
         self.caps[self.me.id] = self._my_caps()
-        self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self.caps[self.me.id]))
+        self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self.sequencer.stamp(self.caps[self.me.id])))
 
     def step(self, timeout: float = STEP_TIMEOUT_S) -> None:
         """Handle what arrived (up to a bounded batch), then advance every timer.
@@ -291,6 +303,9 @@ class Agent:
                 event = None
         now = self.clock()
         self.bad_in.tick(now)
+        self.refusals.tick(now)
+        if not self.met_peer and not self.isolated:
+            self._check_isolation(now)
         for tag, q in list(self._queries.items()):
             if now >= q.deadline:  # no "reply_done": finish with what came back
                 del self._queries[tag]
@@ -307,13 +322,14 @@ class Agent:
             self._next_prune = now + PRUNE_EVERY_S
             self._guard("prune", self._prune, now)
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
-                    self.bidder.executing, self.bad_in.total)
+                    self.bidder.executing, self.bad_in.total, self.refusals.total, self.isolated)
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
             self._guard("contracts", self._encode_contracts)
 
     def _encode_contracts(self) -> None:
-        answer = msgspec.structs.replace(self.bidder.contracts(sorted(self.tenders)), bad_in=self.bad_in.by_key())
+        answer = msgspec.structs.replace(self.bidder.contracts(sorted(self.tenders)), bad_in=self.bad_in.by_key(),
+                                         refused=self.refusals.by_key(), isolated=self.isolated)
         data = encode(answer)
         if len(data) > MAX_MESSAGE_BYTES and self.faults["contracts.size"] == 0:
             self.faults["contracts.size"] += 1
@@ -354,6 +370,11 @@ class Agent:
             self._count_bad(event.key, event.payload, exc, now)
             return
         self._event_key = event.key
+        if keys.sender_of(event.key) != msg.sender:  # the payload claims more than its key (issue 9)
+            self._refuse(msg, f"claims to be from {msg.sender[:64]} on a key of {keys.sender_of(event.key)}")
+            return
+        if not self.replays.accept(msg.sender, msg.seq):
+            return  # a duplicate or a replay: already handled once (counted in replays.dropped)
         try:
             self._dispatch(msg, now)
         except Exception:  # a role bug must not take the robot down; count and go on
@@ -374,13 +395,30 @@ class Agent:
         self._count_sender(sender, kind)
         self.bad_in.record(key, kind, sender, why, now)
 
+    def _check_isolation(self, now: float) -> None:
+        others = [r.id for r in self.fleet.robots if r.id != self.me.id]
+        if others and self._opened_at is not None and now - self._opened_at >= ISOLATION_WARN_S:
+            self.isolated = True
+            log.error("ISOLATED: reaches none of the %d peers its fleet file lists (%s) after %.0f s: check their "
+                      "endpoints, that each certificate's subjectAltName is the address dialled, the CA and the "
+                      "ACL; not tendering orders alone until a peer is seen", len(others),
+                      ", ".join(others[:8]) + (" ..." if len(others) > 8 else ""), now - self._opened_at)
+
     def _membership(self, robot: str, alive: bool, now: float) -> None:
         if alive:
             if robot not in self.live:
+                self.replays.restarted(robot)  # a new life may be numbered below the old one
                 self.live.add(robot)
                 self._next_announce = 0.0  # let the newcomer learn our capabilities (and feeders what we see)
                 for tender in self.tenders.values():  # and the truth about our orders: a
                     tender.changed_at = now  # restarted robot drops what is no longer its own
+            if robot != self.me.id and not self.met_peer:
+                self.met_peer = True
+                if self.isolated:
+                    self.isolated = False
+                    log.warning("no longer isolated: %s reached; tendering the orders held back", robot)
+                for order_id in sorted(o for o in self.orders if o not in self.claimed_by):
+                    self._elect(self.orders[order_id])  # orders held back while alone
             return
         if robot == self.me.id or robot not in self.live:
             return
@@ -420,7 +458,11 @@ class Agent:
         except WireError as exc:
             self._count_bad(event.key, event.payload, exc, now)
             return
-        if isinstance(msg, Contracts) and msg.robot in self.live and msg.robot != self.me.id:
+        self._event_key = event.key
+        if keys.sender_of(event.key) != msg.sender:  # the answer claims more than its key
+            self._refuse(msg, f"answers for {msg.sender[:64]} on a key of {keys.sender_of(event.key)}")
+            return
+        if isinstance(msg, Contracts) and msg.robot == msg.sender in self.live and msg.robot != self.me.id:
             q.replies[msg.robot] = msg
 
     def _finish_query(self, q: _PendingQuery, now: float) -> None:
@@ -619,6 +661,14 @@ class Agent:
             return  # duplicate (the feeder repeats until the order is taken), or finished and forgotten
         self.orders[order.order_id] = order
         self._heard[order.order_id] = now
+        if not self.met_peer and any(r.id != self.me.id for r in self.fleet.robots):
+            # alone since start although the fleet file lists peers: a misconfiguration or a
+            # cut, not a fleet of one; tendering now would be split brain (see _check_isolation)
+            log.info("order %s held back: no peer reached yet", order.order_id)
+            return
+        self._elect(order)
+
+    def _elect(self, order: Order) -> None:
         tenderer = tenderer_of(order.order_id, self.live)
         self.claimed_by[order.order_id] = tenderer or ""
         if tenderer == self.me.id:

@@ -42,6 +42,7 @@ from tendernet.protocol.messages import (
     decode,
     encode,
 )
+from tendernet.protocol.replay import Sequencer
 
 ORDER_RESEND_S = 1.0  # an order is repeated this often until taken (a dropped order is not lost)
 CONTRACTS_POLL_S = 0.1  # how often the robots' contract lists are pulled while waiting
@@ -128,6 +129,7 @@ class FleetClient:
         dial = [r.listen for r in config.robots] + ([config.twin.listen] if config.twin.listen else [])
         self.bus = Bus(peer_config([], dial + config.zenoh.connect, config.zenoh.lease_ms, config.zenoh.config_file))
         self._n = 0
+        self._sequencer = Sequencer()
         self.states: dict[str, OrderState] = {}  # order -> its tenderer's latest state
         self.caps: dict[str, Capabilities] = {}  # robot -> its latest announcement
 
@@ -167,6 +169,8 @@ class FleetClient:
                 msg = decode(event.payload)
             except WireError:
                 continue
+            if keys.sender_of(event.key) != msg.sender:
+                continue  # claims more than its key: not what that robot said
             if isinstance(msg, OrderState):
                 self.states[msg.order_id] = msg
             elif isinstance(msg, Capabilities):
@@ -193,12 +197,12 @@ class FleetClient:
         """robot -> its contract list, from the contracts queryable of every live robot."""
         live = self.live()
         out: dict[str, Contracts] = {}
-        for raw in self.bus.query(keys.contracts_all(self.config.name), timeout_s=QUERY_TIMEOUT_S):
+        for key, raw in self.bus.query(keys.contracts_all(self.config.name), timeout_s=QUERY_TIMEOUT_S):
             try:
                 msg = decode(raw)
             except WireError:
                 continue
-            if isinstance(msg, Contracts) and msg.robot in live:
+            if isinstance(msg, Contracts) and msg.robot in live and keys.sender_of(key) == msg.robot == msg.sender:
                 out[msg.robot] = msg
         return out
 
@@ -246,7 +250,7 @@ class FleetClient:
         return Order(sender=self.sender, msg_id=self.next_id(), order_id=order_id, jobs=jobs)
 
     def submit(self, order: Order) -> None:
-        self.bus.put(keys.order(self.config.name, order.order_id), encode(order))
+        self.bus.put(keys.order(self.config.name, self.sender, order.order_id), encode(self._sequencer.stamp(order)))
 
     def wait_allocated(self, order: Order, timeout_s: float, expected: Collection[str] | None = None,
                        settled: bool = True, resend_s: float = ORDER_RESEND_S) -> dict[str, Contracts]:

@@ -44,10 +44,11 @@ def test_deep_nesting_on_every_key_kills_no_agent_and_the_fleet_still_allocates(
         answer = iter(HOSTILE * 1000)  # bounded: at most this many answers to contracts queries
         attacker.serve(keys.contracts(f, "evil"), lambda: next(answer, HOSTILE[0]))
         time.sleep(1.0)  # the attacker's session joins the peers
-        targets = [keys.order(f, "wave0"), keys.order(f, "evil"), keys.news(f, "wave0"), keys.news(f, "evil"),
-                   keys.reply(f, "wave0"), keys.reply(f, "evil"), keys.caps(f, "evil")]
-        for r in robots:
-            targets += [keys.inbox(f, r), keys.caps(f, r)]
+        targets = [keys.order(f, "evil", "wave0"), keys.order(f, "evil", "evil"), keys.news(f, "evil", "wave0"),
+                   keys.news(f, "evil", "evil"), keys.reply(f, "evil", "wave0"), keys.reply(f, "evil", "evil"),
+                   keys.caps(f, "evil")]
+        for r in robots:  # on every robot's keys too: without an ACL anyone can put there
+            targets += [keys.inbox(f, "evil", r), keys.caps(f, r), keys.reply(f, r, "wave0"), keys.news(f, r, "wave0")]
         for _ in range(3):
             for key in targets:
                 for payload in HOSTILE:

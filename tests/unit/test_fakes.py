@@ -68,9 +68,9 @@ def test_the_network_delivers_by_key_expression_to_the_sender_too():
     assert seen == [("tn/f/order/o1", b"x")]  # the callback, on the sender's own bus
     b.put("tn/f/robot/r/caps", b"y")
     assert a.events.empty() and len(seen) == 2
-    a.serve("tn/f/robot/a/contracts", lambda: b"A")
-    b.serve("tn/f/robot/b/contracts", lambda: b"B")
-    assert sorted(a.query(keys.contracts_all("f"))) == [b"A", b"B"]
+    a.serve(keys.contracts("f", "a"), lambda: b"A")
+    b.serve(keys.contracts("f", "b"), lambda: b"B")
+    assert sorted(p for _k, p in a.query(keys.contracts_all("f"))) == [b"A", b"B"]
     b.query_async(keys.contracts_all("f"), tag="t")
     kinds = [b.events.get_nowait() for _ in range(3)]
     assert [e.kind for e in kinds] == ["reply", "reply", "reply_done"] and {e.tag for e in kinds} == {"t"}
@@ -83,12 +83,12 @@ def test_liveliness_alive_then_gone_on_close_or_kill():
     b.watch_liveliness(keys.alive_all("f"))  # history: the present token first
     c.watch_liveliness(keys.alive_all("f"))
     c.declare_token(keys.alive("f", "c"))
-    assert [(e.kind, e.key) for e in drain(b)] == [("alive", "tn/f/robot/a/alive"), ("alive", "tn/f/robot/c/alive")]
-    assert [e.key for e in drain(c)] == ["tn/f/robot/a/alive", "tn/f/robot/c/alive"]  # its own too, as in Zenoh
-    assert sorted(b.live_tokens(keys.alive_all("f"))) == ["tn/f/robot/a/alive", "tn/f/robot/c/alive"]
+    assert [(e.kind, e.key) for e in drain(b)] == [("alive", keys.alive("f", "a")), ("alive", keys.alive("f", "c"))]
+    assert [e.key for e in drain(c)] == [keys.alive("f", "a"), keys.alive("f", "c")]  # its own too, as in Zenoh
+    assert sorted(b.live_tokens(keys.alive_all("f"))) == [keys.alive("f", "a"), keys.alive("f", "c")]
     a.kill()
     c.close()
-    assert [(e.kind, e.key) for e in drain(b)] == [("gone", "tn/f/robot/a/alive"), ("gone", "tn/f/robot/c/alive")]
+    assert [(e.kind, e.key) for e in drain(b)] == [("gone", keys.alive("f", "a")), ("gone", keys.alive("f", "c"))]
     assert b.live_tokens(keys.alive_all("f")) == []
     with pytest.raises(BusError):
         a.put("tn/f/order/o", b"")

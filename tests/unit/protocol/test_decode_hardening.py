@@ -167,9 +167,11 @@ class _QueueBus:
 
 
 def test_the_twin_server_drops_deep_commands_and_goes_on(caplog):
+    from tendernet.protocol.badlog import BadMessages
     from tendernet.sim2d.server import TwinServer
 
     server = TwinServer.__new__(TwinServer)
+    server.bad = BadMessages(logging.getLogger("tendernet.twin"), what="dropping bad drive command")
     applied = []
     server._apply = lambda cmd, tr: applied.append(cmd)  # type: ignore[method-assign]
     bus = _QueueBus([deep_array(d) for d in DEPTHS] + [deep_map(d) for d in DEPTHS] + [b"\xc1"])

@@ -83,7 +83,7 @@ class Rig:
 
     def submit(self, order: Order) -> None:
         self.orders.append(order)
-        self.feeder.put(keys.order(FLEET, order.order_id), encode(order))
+        self.feeder.put(keys.order(FLEET, order.sender, order.order_id), encode(order))
 
     def sweep(self, dt: float = 0.05) -> None:
         for agent in self.live.values():
@@ -93,7 +93,7 @@ class Rig:
         if self.steps % 20 == 0:  # the feeder repeats an order until every agent has it
             for order in self.orders:
                 if any(order.order_id not in a.orders for a in self.live.values()):
-                    self.feeder.put(keys.order(FLEET, order.order_id), encode(order))
+                    self.feeder.put(keys.order(FLEET, order.sender, order.order_id), encode(order))
 
     def run_until(self, done, max_s: float = 120.0, dt: float = 0.05) -> float:
         """Sweep until ``done()``; fails (never hangs) after ``max_s`` of fake time."""
@@ -163,7 +163,7 @@ def lone():
         peers[r] = net.bus(r)
         peers[r].declare_token(keys.alive(FLEET, r))
         peers[r].subscribe(keys.reply_all(FLEET))
-        peers[r].subscribe(keys.inbox(FLEET, r))
+        peers[r].subscribe(keys.inbox_of(FLEET, r))
     agent.step(0)
     assert agent.live == {"r1", "r2", "r3"}
     return agent, peers, clock
@@ -175,7 +175,7 @@ def foreign_order(agent: Agent) -> str:
 
 
 def send(peer: FakeBus, agent: Agent, msg, key: str | None = None) -> None:
-    peer.put(key or keys.inbox(FLEET, agent.me.id), encode(msg))
+    peer.put(key or keys.inbox(FLEET, msg.sender, agent.me.id), encode(msg))
     agent.step(0)
 
 
@@ -286,7 +286,7 @@ def test_dispatch_keeps_capabilities_orders_and_its_own_credit(lone, monkeypatch
     send(peers["r2"], agent, caps, keys.caps(FLEET, "r2"))
     assert agent.caps["r2"] == caps
     order = six_jobs(foreign_order(agent))
-    send(peers["r2"], agent, order, keys.order(FLEET, order.order_id))
+    send(peers["r2"], agent, order, keys.order(FLEET, order.sender, order.order_id))
     assert agent.orders[order.order_id] == order and agent.claimed_by[order.order_id] != "r1"
     assert order.order_id not in agent.tenders
     send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
@@ -330,7 +330,7 @@ def test_a_message_beyond_its_sender_s_authority_is_refused_and_counted(lone, mo
     assert calls == [] and stub.calls == [] and drain(peers["r2"]) == []
     assert (list(agent.bidder.held), dict(agent.caps), dict(agent.bidder.credit)) == before
     assert agent.refusals.total == 1 and not agent.bad
-    assert next(iter(agent.refusals.counts)) == (keys.inbox(FLEET, "r1"), type(msg).__name__)  # by key
+    assert next(iter(agent.refusals.counts)) == (keys.inbox(FLEET, msg.sender, "r1"), type(msg).__name__)  # by key
 
 
 def test_the_rightful_tenderer_may_cancel_and_state(lone):
@@ -345,11 +345,12 @@ def test_the_rightful_tenderer_may_cancel_and_state(lone):
 def test_an_order_this_agent_is_elected_for_is_tendered_by_it(lone):
     agent, peers, _ = lone
     mine = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) == "r1")
-    send(peers["r2"], agent, six_jobs(mine), keys.order(FLEET, mine))
+    send(peers["r2"], agent, six_jobs(mine), keys.order(FLEET, "feeder", mine))
     assert mine in agent.tenders and agent.claimed_by[mine] == "r1"
     agent.step(0)  # the first round opens: a call to every live robot whose capabilities it knows (itself)
     calls = [(k, decode(p)) for k, p in agent.bus.puts if isinstance(decode(p), CallForBids)]
-    assert [(k, m.tenderer, m.order_id, len(m.pool)) for k, m in calls] == [(keys.inbox(FLEET, "r1"), "r1", mine, 6)]
+    expected = [(keys.inbox(FLEET, "r1", "r1"), "r1", mine, 6)]
+    assert [(k, m.tenderer, m.order_id, len(m.pool)) for k, m in calls] == expected
 
 
 def test_an_award_from_a_peer_that_is_not_the_elected_tenderer_is_declined(lone):
@@ -357,7 +358,7 @@ def test_an_award_from_a_peer_that_is_not_the_elected_tenderer_is_declined(lone)
     order_id = foreign_order(agent)
     rightful = tenderer_of(order_id, agent.live)
     impostor = next(r for r in ("r2", "r3") if r != rightful)
-    send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, order_id))
+    send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, "feeder", order_id))
     drain(peers[rightful])
     job = six_jobs(order_id).jobs[0]
     send(peers[impostor], agent, Award(sender=impostor, msg_id="a1", order_id=order_id, round=1, robot="r1",
@@ -375,7 +376,7 @@ def test_a_call_for_bids_from_a_peer_that_is_not_the_elected_tenderer_is_ignored
     order_id = foreign_order(agent)
     rightful = tenderer_of(order_id, agent.live)
     impostor = next(r for r in ("r2", "r3") if r != rightful)
-    send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, order_id))
+    send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, "feeder", order_id))
     drain(peers[rightful])
     pool = list(six_jobs(order_id).jobs)
     send(peers[impostor], agent, CallForBids(sender=impostor, msg_id="c1", order_id=order_id, round=1,
@@ -389,7 +390,7 @@ def test_a_call_for_bids_from_a_peer_that_is_not_the_elected_tenderer_is_ignored
 
 def test_garbled_and_failing_input_is_counted_never_raised(lone, monkeypatch):
     agent, peers, _ = lone
-    inbox = keys.inbox(FLEET, "r1")
+    inbox = keys.inbox(FLEET, "r2", "r1")
     peers["r2"].put(inbox, b"\xc1\x00 not msgpack")
     peers["r2"].put(inbox, msgspec.msgpack.encode({"type": "confirm", "v": 1, "sender": "r/../x", "msg_id": "m",
                                                     "order_id": "o", "round": 0, "robot": "r", "job_id": "j"}))
@@ -416,7 +417,7 @@ def test_step_reads_time_only_through_the_clock(lone, monkeypatch):
 
     monkeypatch.setattr(agent_mod.time, "monotonic", no_wall_clock)
     order_id = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) == "r1")
-    send(peers["r2"], agent, six_jobs(order_id), keys.order(FLEET, order_id))
+    send(peers["r2"], agent, six_jobs(order_id), keys.order(FLEET, "feeder", order_id))
     announced = []
     peers["r3"].subscribe(keys.caps_all(FLEET), callback=lambda k, p: announced.append(clock()))
     for _ in range(100):

@@ -12,8 +12,8 @@ import logging
 
 import msgspec
 
-from tendernet.agent.runtime.badlog import MAX_TRACKED, WARN_CAP_PER_WINDOW, WINDOW_S, BadMessages
 from tendernet.protocol import keys
+from tendernet.protocol.badlog import MAX_TRACKED, WARN_CAP_PER_WINDOW, WINDOW_S, BadMessages
 from tendernet.protocol.bus import BusEvent
 from tendernet.protocol.messages import Contracts, decode
 from tests.unit.runtime.test_agent_loop import FLEET, Rig, six_jobs
@@ -23,8 +23,8 @@ HOSTILE = [b"\x91" * 1000 + b"\xc0", b"\x81\xa1a" * 1000 + b"\xc0", b"\x91" * 10
 
 
 def every_key(robot: str) -> list[str]:
-    return [keys.inbox(FLEET, robot), keys.order(FLEET, "o1"), keys.news(FLEET, "o1"), keys.caps(FLEET, "r9"),
-            keys.reply(FLEET, "o1")]
+    return [keys.inbox(FLEET, "attacker", robot), keys.order(FLEET, "attacker", "o1"),
+            keys.news(FLEET, "attacker", "o1"), keys.caps(FLEET, "r9"), keys.reply(FLEET, "attacker", "o1")]
 
 
 def test_hostile_payloads_on_every_key_kill_nothing_and_the_fleet_still_allocates():
@@ -48,7 +48,7 @@ def test_ten_thousand_forged_senders_write_a_few_lines_and_the_counts_reach_the_
     rig = Rig()
     attacker = rig.net.bus("attacker")
     agent = rig.agents["r1"]
-    inbox = keys.inbox(FLEET, "r1")
+    inbox = keys.inbox(FLEET, "attacker", "r1")
     with caplog.at_level(logging.WARNING, "tendernet.agent"):
         for k in range(10_000):
             attacker.put(inbox, msgspec.msgpack.encode({"type": "confirm", "v": 1, "sender": f"forged{k}",
@@ -61,7 +61,7 @@ def test_ten_thousand_forged_senders_write_a_few_lines_and_the_counts_reach_the_
     assert agent.bad_in.counts[(inbox, "confirm")] == 10_000  # one key, however many senders
     assert 1 <= len(lines) <= 3, [r.getMessage() for r in lines]  # one per key per 10 s
     assert len(agent.bad) <= 257  # the claimed-sender counter is bounded too
-    (raw,) = [r for r in rig.feeder.query(keys.contracts(FLEET, "r1"))]
+    (raw,) = [r for _k, r in rig.feeder.query(keys.contracts(FLEET, "r1"))]
     answer = decode(raw)
     assert isinstance(answer, Contracts) and answer.bad_in == {inbox: 10_000}
 
@@ -93,7 +93,7 @@ def test_the_counts_always_fit_in_a_contracts_answer():
     """300 junk keys: the table stays within the wire's bound on bad_in, so the answer still decodes."""
     import logging
 
-    from tendernet.agent.runtime.badlog import BadMessages
+    from tendernet.protocol.badlog import BadMessages
     from tendernet.protocol.messages import Contracts, decode, encode
 
     bad = BadMessages(logging.getLogger("test"))

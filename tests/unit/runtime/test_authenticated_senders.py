@@ -1,0 +1,205 @@
+"""Keys name their sender (issue 9, item 2): a payload claiming another sender than its key
+is refused; replays and duplicates change nothing; an agent that reaches no peer says so
+and tenders nothing alone.  All on the FakeNetwork, time from a FakeClock."""
+
+from __future__ import annotations
+
+import logging
+
+import msgspec
+import pytest
+
+from tendernet.agent.roles.election import tenderer_of
+from tendernet.agent.runtime.agent import ISOLATION_WARN_S, Agent
+from tendernet.protocol import keys
+from tendernet.protocol.messages import Award, Cancel, Capabilities, Contracts, JobSpec, OrderState, decode, encode
+from tendernet.protocol.replay import WINDOW, ReplayWindow, Sequencer
+from tests.fakes import FakeClock, FakeNetwork
+from tests.unit.runtime.test_agent_loop import FLEET, Rig, drain, fleet_config, lone, send, six_jobs  # noqa: F401
+
+JOB = JobSpec(job_id="j", at=(1.0, 1.0))
+
+
+def _tendered_by(agent: Agent, robot: str) -> str:
+    return next(o for o in (f"o{k}" for k in range(200)) if tenderer_of(o, agent.live) == robot)
+
+
+# --- the key names the sender -----------------------------------------------------------------
+
+
+def test_a_message_claiming_another_sender_than_its_key_is_refused(lone):
+    """Before keys named senders, r3 could put an OrderState naming r2 (its order's tenderer)
+    on a shared key and drop r1's job; now the key says r3 spoke, whatever the payload says."""
+    agent, peers, _ = lone
+    order_id = _tendered_by(agent, "r2")
+    h = {"sender": "r2", "msg_id": "m"}
+    send(peers["r2"], agent, Award(**h, order_id=order_id, round=1, robot="r1", job=JOB))
+    assert agent.bidder.holds(order_id, "j")
+    forged = OrderState(**h, order_id=order_id, tenderer="r2", assigned={}, pool=["j"], settled=True)
+    send(peers["r3"], agent, forged, keys.news(FLEET, "r3", order_id))  # r3's key, r2's name
+    send(peers["r3"], agent, Cancel(**h, order_id=order_id, job_id="j", robot="r1"), keys.inbox(FLEET, "r3", "r1"))
+    assert agent.bidder.holds(order_id, "j")
+    assert agent.refusals.total == 2
+    assert {k for k, _kind in agent.refusals.counts} == {keys.news(FLEET, "r3", order_id),
+                                                          keys.inbox(FLEET, "r3", "r1")}
+    # the rightful tenderer, on its own key, still can
+    send(peers["r2"], agent, Cancel(**h, order_id=order_id, job_id="j", robot="r1"))
+    assert not agent.bidder.holds(order_id, "j")
+
+
+def test_a_forged_capability_announcement_on_another_robot_s_key_is_refused(lone):
+    agent, peers, _ = lone
+    before = agent.caps["r2"] if "r2" in agent.caps else None
+    ghost = Capabilities(sender="r3", msg_id="c", robot="r3", capabilities={}, speed=1.0, position=(0.0, 0.0))
+    send(peers["r3"], agent, ghost, keys.caps(FLEET, "r2"))
+    assert agent.caps.get("r2") == before and "r3" not in agent.caps and agent.refusals.total == 1
+
+
+def test_a_contracts_answer_for_another_robot_is_not_believed(lone):
+    agent, peers, _ = lone
+    lie = Contracts(sender="r2", msg_id="x", robot="r2", contracts=[])
+    peers["r3"].serve(keys.contracts(FLEET, "r3"), lambda: encode(lie))  # r3 answers as r2
+    peers["r2"].serve(keys.contracts(FLEET, "r2"), lambda: encode(Contracts(sender="r2", msg_id="y", robot="r2",
+                                                                              contracts=[])))
+    order_id = "o1"
+    agent._start_query("improve", order_id, agent.clock())
+    q = next(iter(agent._queries.values()))
+    agent.step(0)
+    assert "r3" not in q.replies and agent.refusals.total == 1
+
+
+# --- replays and duplicates -------------------------------------------------------------------
+
+
+def test_the_replay_window_drops_duplicates_and_old_numbers_and_tolerates_reordering():
+    w = ReplayWindow(window=8)
+    assert [w.accept("a", s) for s in (100, 102, 101, 102, 100)] == [True, True, True, False, False]
+    assert w.accept("a", 200) and not w.accept("a", 150)  # more than the window below the highest
+    assert w.accept("a", 195) and not w.accept("a", 195)  # inside the window, once
+    assert w.accept("b", 1) and w.accept("a", 0) and w.accept("a", 0)  # per sender; unstamped passes
+    assert w.dropped == 4
+
+
+def test_a_sender_restarted_with_a_clock_gone_back_is_readmitted_once_it_rejoined():
+    w = ReplayWindow(window=8)
+    assert w.accept("a", 1000) and w.accept("a", 1001)
+    assert not w.accept("a", 10)  # looks like an old message ...
+    w.restarted("a")  # ... until its liveliness token came back: a new life
+    assert not w.accept("a", 1001)  # a replay of the old life is still a duplicate
+    assert w.accept("a", 10) and w.accept("a", 11) and not w.accept("a", 10)
+
+
+def test_the_window_stays_bounded():
+    w = ReplayWindow(window=16, max_senders=10)
+    for s in range(1, 5000):
+        w.accept("a", s)
+    for k in range(50):
+        w.accept(f"s{k}", 1)
+    assert len(w._seen) == 10 and len(w._seen.get("a", w._seen["s49"]).recent) <= 33
+
+
+def test_sequencers_number_upwards_and_a_new_life_continues_above_the_old():
+    first = Sequencer()
+    a, b = (first.stamp(Cancel(sender="r", msg_id=str(k), order_id="o", job_id="j", robot="r")) for k in "ab")
+    assert 0 < a.seq < b.seq
+    later = Sequencer().stamp(a)
+    assert later.seq > b.seq
+    assert WINDOW >= 1024  # reordering tolerance: far more than one round's messages per sender
+
+
+def test_a_replayed_cancel_after_the_job_was_awarded_again_changes_nothing(lone):
+    """A recorded cancel played back once the tenderer awarded the job to this robot again
+    used to cancel the new contract (a Cancel names only the order, job and robot)."""
+    agent, peers, _ = lone
+    order_id = _tendered_by(agent, "r2")
+    tenderer = Sequencer()
+    h = {"sender": "r2", "msg_id": "m"}
+
+    def put(msg, key=None):
+        peers["r2"].put(key or keys.inbox(FLEET, "r2", "r1"), encode(msg))
+        agent.step(0)
+
+    put(tenderer.stamp(Award(**h, order_id=order_id, round=1, robot="r1", job=JOB)))
+    cancel = tenderer.stamp(Cancel(**h, order_id=order_id, job_id="j", robot="r1"))
+    put(cancel)
+    assert not agent.bidder.holds(order_id, "j")
+    put(tenderer.stamp(Award(**h, order_id=order_id, round=2, robot="r1", job=JOB)))
+    assert agent.bidder.holds(order_id, "j")
+    put(cancel)  # the replay
+    put(cancel)
+    assert agent.bidder.holds(order_id, "j") and agent.replays.dropped == 2
+
+
+def test_what_an_agent_sends_is_stamped_in_increasing_order(lone):
+    agent, peers, clock = lone
+    drain(peers["r2"])
+    send(peers["r2"], agent, Award(sender="r2", msg_id="m", order_id=_tendered_by(agent, "r2"), round=1,
+                                   robot="r1", job=JOB))
+    clock.advance(60.0)
+    agent.step(0)  # an announcement too
+    seqs = [decode(p).seq for _k, p in agent.bus.puts]
+    assert seqs and all(s > 0 for s in seqs) and seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+
+
+# --- an agent that reaches nobody says so ------------------------------------------------------
+
+
+def test_an_agent_that_reaches_no_configured_peer_says_so_and_tenders_nothing_alone(caplog):
+    """Split brain, as the CN-only certificates produced it: each agent alone, each tendering
+    the order itself.  Now the lone agent holds the order back, says ISOLATED in its log and
+    in its contracts answer, and tenders it once a peer appears."""
+    clock = FakeClock(100.0)
+    net = FakeNetwork()
+    agent = Agent(fleet_config(), "r1", clock=clock)
+    agent.open(bus=net.bus("r1"))
+    feeder = net.bus("feeder")
+    order = six_jobs("o1")
+    with caplog.at_level(logging.INFO, "tendernet.agent"):
+        for _ in range(int(ISOLATION_WARN_S / 0.5) + 4):
+            feeder.put(keys.order(FLEET, "feeder", "o1"), encode(order))
+            agent.step(0)
+            clock.advance(0.5)
+    assert agent.isolated and not agent.tenders
+    assert any("ISOLATED" in r.getMessage() and r.levelno == logging.ERROR for r in caplog.records)
+    assert decode(agent._contracts_bytes).isolated
+    assert not [p for k, p in agent.bus.puts if "/to/" in k]  # no call for bids went out
+    peer = net.bus("r2")
+    peer.declare_token(keys.alive(FLEET, "r2"))
+    agent.step(0)
+    assert not agent.isolated and "o1" in agent.claimed_by
+    assert ("o1" in agent.tenders) == (tenderer_of("o1", {"r1", "r2"}) == "r1")
+
+
+def test_a_fleet_of_one_is_not_isolated():
+    clock = FakeClock(100.0)
+    agent = Agent(fleet_config({"r1": (0.0, 0.0)}), "r1", clock=clock)
+    agent.open(bus=FakeNetwork().bus("r1"))
+    for _ in range(30):
+        agent.step(0)
+        clock.advance(1.0)
+    assert not agent.isolated
+
+
+def test_a_robot_whose_peers_died_later_goes_on_alone():
+    rig = Rig()
+    rig.allocate_six()
+    rig.kill("r2")
+    rig.kill("r3")
+    for _ in range(int(ISOLATION_WARN_S / 0.05) + 20):
+        rig.sweep()
+    assert not rig.agents["r1"].isolated
+    rig.submit(six_jobs("o2"))
+    rig.run_until(lambda: rig.allocated_once("o2"), max_s=60)
+
+
+@pytest.mark.parametrize("field", ["refused", "bad_in"])
+def test_the_contracts_answer_carries_the_refusal_and_bad_message_counts(lone, field):
+    agent, peers, _ = lone
+    if field == "refused":
+        send(peers["r3"], agent, Cancel(sender="r2", msg_id="m", order_id="o", job_id="j", robot="r1"),
+             keys.inbox(FLEET, "r3", "r1"))
+    else:
+        peers["r3"].put(keys.inbox(FLEET, "r3", "r1"), b"\xc1")
+    agent.step(0)
+    answer = msgspec.msgpack.decode(agent._contracts_bytes)
+    assert answer[field] == {keys.inbox(FLEET, "r3", "r1"): 1}
