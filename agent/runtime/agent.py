@@ -53,6 +53,7 @@ from tendernet.agent.roles.improve import plan_transfers
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.tenderer import OrderTender, Timing
 from tendernet.agent.runtime.journal import Journal
+from tendernet.agent.runtime.limits import TokenBuckets
 from tendernet.protocol import keys
 from tendernet.protocol.badlog import BadMessages
 from tendernet.protocol.bus import Bus, BusEvent, peer_config
@@ -110,6 +111,16 @@ MAX_BAD_SENDERS = 256  # distinct claimed senders counted in Agent.bad; the rest
 # subjectAltName is not the dialled address, an ACL that filters it): it says so and does
 # not tender alone (issue 9: the secure setup used to fail silently, as split brain).
 ISOLATION_WARN_S = 10.0
+# Per-sender limits (runtime/limits.py).  New orders: a feeder submitting a shift's orders
+# at once (issue 11: 200) fits the burst; a flood of invented ones is held to the rate.
+ORDER_RATE, ORDER_BURST = 20.0, 500.0
+# Calls for bids on an order this robot never received: legitimate only when the Order
+# itself was lost (the feeder repeats it), so a few are priced and the rest answered "busy".
+UNKNOWN_CFP_RATE, UNKNOWN_CFP_BURST = 1.0, 5.0
+# Keys on which only a live robot speaks (to one robot, to a tenderer, a tenderer's news):
+# a message there from a sender with no liveliness token is dropped before decoding, so a
+# storm from a peer outside the membership costs a string split per message.
+ROBOT_ONLY = frozenset({"to", "reply", "news"})
 
 Purpose = Literal["improve", "take_over"]
 
@@ -177,6 +188,8 @@ class Agent:
         self.met_peer = False  # has this robot ever seen another robot's token?
         self.isolated = False  # ... and has it said it cannot reach any (see ISOLATION_WARN_S)
         self._opened_at: float | None = None
+        self.order_limit = TokenBuckets(ORDER_RATE, ORDER_BURST)
+        self.unknown_cfp_limit = TokenBuckets(UNKNOWN_CFP_RATE, UNKNOWN_CFP_BURST)
         self.faults: Counter[str] = Counter()  # failures of the loop's own work, per kind (see _guard)
         self._queries: dict[str, _PendingQuery] = {}  # tag -> contracts query in flight
         self._query_n = 0
@@ -363,6 +376,10 @@ class Agent:
             return
         if event.kind in ("reply", "reply_done"):
             self._guard("query.reply", self._on_reply, event, now)
+            return
+        parts = event.key.split("/", 5)
+        if len(parts) > 4 and parts[4] in ROBOT_ONLY and parts[3] not in self.live:
+            self.refusals.record(event.key, "(not decoded)", parts[3], "from a robot that is not live", now)
             return
         try:
             msg = decode(event.payload)
@@ -587,6 +604,8 @@ class Agent:
                 return "speaks for another robot"
             case CallForBids() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
                 return "calls for bids without being the order's tenderer"
+            case CallForBids() if msg.order_id in self.orders and not self._in_order(msg.order_id, msg.pool):
+                return "calls for bids on jobs that are not in the order"
             case OrderState() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
                 return "states an order it does not tender"
             case Cancel() if msg.sender != self._rightful(msg.order_id) and not any(
@@ -619,6 +638,12 @@ class Agent:
             case Order():
                 self._on_order(msg, now)
             case CallForBids():  # from the rightful tenderer (checked above)
+                if msg.order_id not in self.orders and not self.unknown_cfp_limit.allow(msg.sender, now):
+                    self._refuse(msg, "calls for bids on orders nobody submitted, faster than the limit")
+                    self._send([Send("reply", msg.order_id, NoBid(
+                        sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
+                        robot=self.me.id, reason="busy: calls for bids on unknown orders are rate-limited"))])
+                    return
                 self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg))])
             case Award():
                 reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id))
@@ -656,9 +681,18 @@ class Agent:
             case _:
                 pass
 
+    def _in_order(self, order_id: str, jobs: list) -> bool:
+        known = {j.job_id for j in self.orders[order_id].jobs}
+        return all(j.job_id in known for j in jobs)
+
     def _on_order(self, order: Order, now: float) -> None:
         if order.order_id in self.orders or order.order_id in self._forgotten:
             return  # duplicate (the feeder repeats until the order is taken), or finished and forgotten
+        if not self.order_limit.allow(order.sender, now):
+            # not remembered: the feeder repeats an order until it is taken, so a real one
+            # held back here is taken later; every peer applies the same limit to the same sender
+            self._refuse(order, "submits new orders faster than the limit")
+            return
         self.orders[order.order_id] = order
         self._heard[order.order_id] = now
         if not self.met_peer and any(r.id != self.me.id for r in self.fleet.robots):

@@ -12,10 +12,20 @@ import pytest
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.runtime.agent import ISOLATION_WARN_S, Agent
 from tendernet.protocol import keys
-from tendernet.protocol.messages import Award, Cancel, Capabilities, Contracts, JobSpec, OrderState, decode, encode
+from tendernet.protocol.messages import (
+    Award,
+    Cancel,
+    Capabilities,
+    Contracts,
+    JobSpec,
+    Order,
+    OrderState,
+    decode,
+    encode,
+)
 from tendernet.protocol.replay import WINDOW, ReplayWindow, Sequencer
 from tests.fakes import FakeClock, FakeNetwork
-from tests.unit.runtime.test_agent_loop import FLEET, Rig, drain, fleet_config, lone, send, six_jobs  # noqa: F401
+from tests.unit.runtime.test_agent_loop import FLEET, Rig, drain, fleet_config, send, six_jobs
 
 JOB = JobSpec(job_id="j", at=(1.0, 1.0))
 
@@ -49,7 +59,7 @@ def test_a_message_claiming_another_sender_than_its_key_is_refused(lone):
 
 def test_a_forged_capability_announcement_on_another_robot_s_key_is_refused(lone):
     agent, peers, _ = lone
-    before = agent.caps["r2"] if "r2" in agent.caps else None
+    before = agent.caps.get("r2")
     ghost = Capabilities(sender="r3", msg_id="c", robot="r3", capabilities={}, speed=1.0, position=(0.0, 0.0))
     send(peers["r3"], agent, ghost, keys.caps(FLEET, "r2"))
     assert agent.caps.get("r2") == before and "r3" not in agent.caps and agent.refusals.total == 1
@@ -203,3 +213,83 @@ def test_the_contracts_answer_carries_the_refusal_and_bad_message_counts(lone, f
     agent.step(0)
     answer = msgspec.msgpack.decode(agent._contracts_bytes)
     assert answer[field] == {keys.inbox(FLEET, "r3", "r1"): 1}
+
+
+# --- floods from one sender ---------------------------------------------------------------------
+
+
+def test_token_buckets_refill_at_their_rate_and_stay_bounded():
+    from tendernet.agent.runtime.limits import TokenBuckets
+
+    b = TokenBuckets(rate=2.0, burst=3.0, max_senders=4)
+    assert [b.allow("a", 0.0) for _ in range(4)] == [True, True, True, False]
+    assert b.allow("a", 0.5) and not b.allow("a", 0.5)  # one token back after 0.5 s at 2/s
+    for k in range(10):
+        b.allow(f"s{k}", 1.0)
+    assert len(b._buckets) == 4 and b.limited == 2
+
+
+def test_a_message_on_a_robot_only_key_from_a_sender_with_no_token_is_dropped_undecoded(lone, monkeypatch):
+    import tendernet.agent.runtime.agent as agent_module
+
+    agent, peers, _ = lone
+    decoded = []
+    real = agent_module.decode
+    monkeypatch.setattr(agent_module, "decode", lambda p: decoded.append(p) or real(p))
+    rogue = peers["r2"]  # any session can put under any key without an ACL
+    for k in ("to/r1", "reply/o", "news/o"):
+        rogue.put(f"tn/{FLEET}/from/rogue/{k}", b"\x80" * 10_000)
+    agent.step(0)
+    assert b"\x80" * 10_000 not in decoded and agent.refusals.total == 3
+
+
+def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then_answered_busy(lone, monkeypatch):
+    """A live peer elected (over the others) for invented order ids used to make every
+    robot price each of its calls: one priced bid pool per order id ever seen."""
+    agent, peers, clock = lone
+    priced = []
+    monkeypatch.setattr(agent.bidder, "on_cfp", lambda cfp: priced.append(cfp.order_id) or
+                        Cancel(sender="r1", msg_id="x", order_id=cfp.order_id, job_id="j", robot="r1"))
+    invented = [o for o in (f"x{k}" for k in range(400)) if tenderer_of(o, agent.live - {"r1"}) == "r2"][:100]
+    from tendernet.protocol.messages import CallForBids
+
+    for k, order_id in enumerate(invented):
+        send(peers["r2"], agent, CallForBids(sender="r2", msg_id=f"c{k}", order_id=order_id, round=1,
+                                             tenderer="r2", pool=[JOB]))
+    assert len(priced) == 5  # the burst; then answered "busy" (a NoBid), counted
+    assert agent.unknown_cfp_limit.limited == len(invented) - 5 and agent.refusals.total == len(invented) - 5
+    busy = [decode(p) for k, p in drain(peers["r2"]) if "/reply/" in k]
+    assert sum(1 for m in busy if getattr(m, "reason", "").startswith("busy")) == len(invented) - 5
+    clock.advance(10.0)  # the bucket refills: a lost Order's calls are still answered
+    send(peers["r2"], agent, CallForBids(sender="r2", msg_id="c-late", order_id=invented[0], round=2,
+                                         tenderer="r2", pool=[JOB]))
+    assert len(priced) == 6
+
+
+def test_calls_for_bids_on_jobs_that_are_not_in_the_order_are_refused(lone, monkeypatch):
+    agent, peers, _ = lone
+    order_id = _tendered_by(agent, "r2")
+    send(peers["r2"], agent, six_jobs(order_id), keys.order(FLEET, "feeder", order_id))
+    from tendernet.protocol.messages import CallForBids
+
+    invented = JobSpec(job_id="not-in-the-order", at=(3.0, 3.0))
+    send(peers["r2"], agent, CallForBids(sender="r2", msg_id="c", order_id=order_id, round=1, tenderer="r2",
+                                         pool=[six_jobs(order_id).jobs[0], invented]))
+    assert agent.refusals.total == 1 and not agent.bidder._pools.get(order_id)
+
+
+def test_a_flood_of_orders_from_one_submitter_is_rate_limited_and_a_real_order_still_allocates():
+    from tendernet.agent.runtime.agent import ORDER_BURST
+
+    rig = Rig()
+    for _ in range(5):
+        rig.sweep()
+    flood = rig.net.bus("flooder")
+    for k in range(int(ORDER_BURST) + 200):
+        flood.put(keys.order(FLEET, "flooder", f"f{k}"), encode(Order(sender="flooder", msg_id=f"m{k}",
+                                                                        order_id=f"f{k}", jobs=[])))
+    rig.sweep()
+    for agent in rig.agents.values():
+        assert len(agent.orders) == ORDER_BURST and agent.order_limit.limited == 200
+    rig.submit(six_jobs("real"))  # another submitter: its own bucket
+    rig.run_until(lambda: rig.allocated_once("real"), max_s=60)

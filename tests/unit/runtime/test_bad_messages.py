@@ -23,8 +23,10 @@ HOSTILE = [b"\x91" * 1000 + b"\xc0", b"\x81\xa1a" * 1000 + b"\xc0", b"\x91" * 10
 
 
 def every_key(robot: str) -> list[str]:
+    # the attacker's own keys, and a live robot's (without an ACL anyone may put there)
     return [keys.inbox(FLEET, "attacker", robot), keys.order(FLEET, "attacker", "o1"),
-            keys.news(FLEET, "attacker", "o1"), keys.caps(FLEET, "r9"), keys.reply(FLEET, "attacker", "o1")]
+            keys.news(FLEET, "attacker", "o1"), keys.caps(FLEET, "r9"), keys.reply(FLEET, "attacker", "o1"),
+            keys.inbox(FLEET, "r2", robot), keys.news(FLEET, "r2", "o1"), keys.reply(FLEET, "r2", "o1")]
 
 
 def test_hostile_payloads_on_every_key_kill_nothing_and_the_fleet_still_allocates():
@@ -39,7 +41,9 @@ def test_hostile_payloads_on_every_key_kill_nothing_and_the_fleet_still_allocate
             agent.bus.events.put(BusEvent("reply", keys.contracts(FLEET, "r9"), payload, tag="x"))
     rig.sweep()
     for agent in rig.agents.values():
+        # undecodable where decoded; on a non-live sender's robot-only keys, dropped undecoded
         assert agent.bad_in.total >= len(HOSTILE) * 5 and not agent.faults
+        assert agent.refusals.total == len(HOSTILE) * (1 + 2 * len(rig.agents))  # its inbox; news, reply x3
     rig.submit(six_jobs("o1"))
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
 
@@ -48,7 +52,7 @@ def test_ten_thousand_forged_senders_write_a_few_lines_and_the_counts_reach_the_
     rig = Rig()
     attacker = rig.net.bus("attacker")
     agent = rig.agents["r1"]
-    inbox = keys.inbox(FLEET, "attacker", "r1")
+    inbox = keys.inbox(FLEET, "r2", "r1")  # a live robot's key: decoded (no ACL in the lab default)
     with caplog.at_level(logging.WARNING, "tendernet.agent"):
         for k in range(10_000):
             attacker.put(inbox, msgspec.msgpack.encode({"type": "confirm", "v": 1, "sender": f"forged{k}",
