@@ -18,6 +18,7 @@ from tendernet.protocol.messages import (
     Capabilities,
     Contracts,
     JobSpec,
+    NoBid,
     Order,
     OrderState,
     decode,
@@ -249,7 +250,7 @@ def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then
     agent, peers, clock = lone
     priced = []
     monkeypatch.setattr(agent.bidder, "on_cfp", lambda cfp: priced.append(cfp.order_id) or
-                        Cancel(sender="r1", msg_id="x", order_id=cfp.order_id, job_id="j", robot="r1"))
+                        NoBid(sender="r1", msg_id="x", order_id=cfp.order_id, round=cfp.round, robot="r1"))
     invented = [o for o in (f"x{k}" for k in range(400)) if tenderer_of(o, agent.live - {"r1"}) == "r2"][:100]
     from tendernet.protocol.messages import CallForBids
 
@@ -258,7 +259,7 @@ def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then
                                              tenderer="r2", pool=[JOB]))
     assert len(priced) == 5  # the burst; then answered "busy" (a NoBid), counted
     assert agent.unknown_cfp_limit.limited == len(invented) - 5 and agent.refusals.total == len(invented) - 5
-    busy = [decode(p) for k, p in drain(peers["r2"]) if "/reply/" in k]
+    busy = [m for m in drain(peers["r2"]) if isinstance(m, NoBid)]
     assert sum(1 for m in busy if getattr(m, "reason", "").startswith("busy")) == len(invented) - 5
     clock.advance(10.0)  # the bucket refills: a lost Order's calls are still answered
     send(peers["r2"], agent, CallForBids(sender="r2", msg_id="c-late", order_id=invented[0], round=2,
@@ -288,8 +289,10 @@ def test_a_flood_of_orders_from_one_submitter_is_rate_limited_and_a_real_order_s
     for k in range(int(ORDER_BURST) + 200):
         flood.put(keys.order(FLEET, "flooder", f"f{k}"), encode(Order(sender="flooder", msg_id=f"m{k}",
                                                                         order_id=f"f{k}", jobs=[])))
-    rig.sweep()
+    for _ in range(3):  # a step handles a bounded batch of events
+        rig.sweep(0.001)
     for agent in rig.agents.values():
-        assert len(agent.orders) == ORDER_BURST and agent.order_limit.limited == 200
+        # the burst, and what the rate refilled over the sweeps' few milliseconds of fake time
+        assert ORDER_BURST <= len(agent.orders) <= ORDER_BURST + 2 and agent.order_limit.limited >= 198
     rig.submit(six_jobs("real"))  # another submitter: its own bucket
     rig.run_until(lambda: rig.allocated_once("real"), max_s=60)
