@@ -34,7 +34,7 @@ import zenoh
 
 from tendernet.protocol.errors import BusError
 
-__all__ = ["Bus", "BusError", "BusEvent", "BusEventKind", "peer_config"]
+__all__ = ["Bus", "BusError", "BusEvent", "BusEventKind", "peer_config", "peer_settings"]
 
 log = logging.getLogger("tendernet.bus")
 
@@ -64,29 +64,55 @@ def _one_line(exc: BaseException) -> str:
     return text[:300] or type(exc).__name__
 
 
-def peer_config(listen: list[str], connect: list[str], lease_ms: int = 2000, base_file: str = "") -> zenoh.Config:
+def peer_settings(listen: list[str], connect: list[str], lease_ms: int = 2000) -> dict[str, object]:
+    """Zenoh config path -> value every tendernet peer writes over its base config (pure: no session)."""
+    return {
+        "mode": "peer",
+        "scouting/multicast/enabled": False,  # ZENOH.md, pitfall 5
+        "listen/endpoints": list(listen),
+        "connect/endpoints": list(connect),
+        "connect/retry": {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2},
+        "transport/link/tx/lease": lease_ms,
+        "transport/shared_memory/transport_optimization/messages": ["put"],  # pitfall 7
+    }
+
+
+def peer_config(listen: list[str], connect: list[str], lease_ms: int = 2000, base_file: str = "",
+                secure: dict[str, object] | None = None) -> zenoh.Config:
     """A peer-mode config: explicit endpoints, multicast scouting off (ZENOH.md, pitfall 5).
 
-    ``base_file`` is a full Zenoh JSON5 config (TLS, ACL, ...); the settings above are
-    written over it, so every process of a fleet agrees on them.
+    ``base_file`` is a full Zenoh JSON5 config; the settings above are written over it,
+    so every process of a fleet agrees on them.  ``secure``: a secured fleet's TLS and
+    access-control settings for this process (``protocol.security.zenoh_security``),
+    written last; their files are checked here, so a missing certificate is one line.
     """
     try:
         cfg = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
     except Exception as exc:  # zenoh raises ZError (or OSError) for a missing or malformed file
         raise BusError(f"Zenoh config {base_file}: unreadable ({_one_line(exc)})") from None
+    for what, path in _files_of(secure or {}):
+        try:
+            with open(path, "rb"):
+                pass
+        except OSError as exc:
+            raise BusError(f"TLS {what} {path}: {exc.strerror} (see `tendernet certs check`)") from None
+    settings = {**peer_settings(listen, connect, lease_ms), **(secure or {})}
     try:
-        cfg.insert_json5("mode", '"peer"')
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-        cfg.insert_json5("listen/endpoints", json.dumps(listen))
-        cfg.insert_json5("connect/endpoints", json.dumps(connect))
-        cfg.insert_json5("connect/retry", json.dumps({"period_init_ms": 100, "period_max_ms": 1000,
-                                                      "period_increase_factor": 2}))
-        cfg.insert_json5("transport/link/tx/lease", str(lease_ms))
-        cfg.insert_json5("transport/shared_memory/transport_optimization/messages", '["put"]')  # pitfall 7
+        for path, value in settings.items():
+            cfg.insert_json5(path, json.dumps(value))
     except Exception as exc:
         raise BusError(f"Zenoh refused the peer settings ({_one_line(exc)}); endpoints: "
                        f"listen {listen}, connect {connect}") from None
     return cfg
+
+
+def _files_of(secure: dict[str, object]) -> list[tuple[str, str]]:
+    tls = secure.get("transport/link/tls")
+    if not isinstance(tls, dict):
+        return []
+    names = {"root_ca_certificate": "CA certificate", "connect_certificate": "certificate",
+             "connect_private_key": "private key"}
+    return [(what, str(tls[k])) for k, what in names.items() if k in tls]
 
 
 class Bus:

@@ -28,6 +28,18 @@ Limits (docs/instance-format.md, "Limits"; deploy/README.md): robots' ``start``,
 used to load and then fail to decode at every peer); at most :data:`MAX_ROBOTS` robots;
 endpoints are ``proto/host:port`` with a port in 1..65535 (``types.Endpoint``).
 
+A secured fleet has a ``[tls]`` section (protocol/security.py, deploy/README.md):
+
+```toml
+[tls]
+dir = "certs"               # ca.pem, <name>.pem, <name>.key; relative to this file
+clients = ["ops"]           # principals that are not robots: order sources, status (`--as`)
+```
+Then every endpoint must be ``tls/HOST:PORT``, every process joins with its own
+certificate (robots as their id, the twin as ``twin``, clients as one of ``clients``),
+and the Zenoh ACL lets each certificate speak only under its own keys.  Client names
+must differ from the robots' ids and from ``twin``.
+
 The driver that moves each robot is chosen here too: ``driver = "twin"`` (the pymunk
 twin of the ``[twin]`` section), ``"none"`` (plan but never execute), or
 ``"package.module:Class"`` for a real robot's driver, with its ``driver_options``
@@ -102,6 +114,17 @@ class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fie
     price_by_layout: bool = True  # bidders price path lengths around the layout's obstacles
 
 
+TWIN_PRINCIPAL = "twin"  # the twin's name in a secured fleet: its certificate is <dir>/twin.pem
+
+
+class TlsSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """A secured fleet (protocol/security.py): mutual TLS, and an ACL binding each certificate to its keys."""
+
+    dir: str = "certs"  # ca.pem and <principal>.pem / .key; relative to the fleet file
+    # principals that are not robots (order sources, status); the first is the default of --as
+    clients: Annotated[list[Id], msgspec.Meta(max_length=MAX_ROBOTS)] = []
+
+
 class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     name: Id
     robots: Annotated[list[RobotEntry], msgspec.Meta(max_length=MAX_ROBOTS)]
@@ -111,6 +134,7 @@ class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
     credit: FleetCredit = FleetCredit()
     twin: TwinSettings = TwinSettings()
     driver: DriverSettings = DriverSettings()
+    tls: TlsSettings | None = None  # None: plain links, no access control (a lab)
 
     def driver_of(self, robot_id: str) -> DriverSettings:
         """The robot's driver settings, ``auto`` resolved: the twin if there is one, else none."""
@@ -165,6 +189,8 @@ def load_fleet(path: str | Path) -> FleetConfig:
         # relative to the fleet file, like any path in it, not to wherever the command runs
         zenoh = msgspec.structs.replace(cfg.zenoh, config_file=str((path.parent / cfg.zenoh.config_file).resolve()))
         cfg = msgspec.structs.replace(cfg, zenoh=zenoh)
+    if cfg.tls is not None:
+        cfg = _check_tls(path, cfg)
     seen: set[str] = set()
     for k, r in enumerate(cfg.robots):
         if r.id in seen:
@@ -173,6 +199,30 @@ def load_fleet(path: str | Path) -> FleetConfig:
         if cfg.driver_of(r.id).kind == "twin" and cfg.twin.listen is None:
             where = f"$.robots[{k}].driver.kind" if r.driver is not None else "$.driver.kind"
             raise FleetError(f"{path}: driver 'twin' needs a [twin] listen endpoint - at `{where}`")
+    return cfg
+
+
+def _check_tls(path: Path, cfg: FleetConfig) -> FleetConfig:
+    """A secured fleet: TLS endpoints only, principals' names distinct; the directory made absolute."""
+    assert cfg.tls is not None
+    ends = [(f"$.robots[{k}].listen", r.listen) for k, r in enumerate(cfg.robots)]
+    ends += [(f"$.zenoh.connect[{k}]", e) for k, e in enumerate(cfg.zenoh.connect)]
+    if cfg.twin.listen is not None:
+        ends.append(("$.twin.listen", cfg.twin.listen))
+    for where, endpoint in ends:
+        if not endpoint.startswith("tls/"):
+            raise FleetError(f"{path}: with [tls], every endpoint is tls/HOST:PORT, not {endpoint!r} - at `{where}`")
+    robots = {r.id for r in cfg.robots}
+    for k, c in enumerate(cfg.tls.clients):
+        if c in robots or c == TWIN_PRINCIPAL or c in cfg.tls.clients[:k]:
+            what = "a robot's id" if c in robots else "the twin's name" if c == TWIN_PRINCIPAL else "listed twice"
+            raise FleetError(f"{path}: client {c!r} is {what}; a certificate's name is one principal - "
+                             f"at `$.tls.clients[{k}]`")
+    if cfg.twin.listen is not None and TWIN_PRINCIPAL in robots:
+        raise FleetError(f"{path}: robot id {TWIN_PRINCIPAL!r} is the twin's certificate name in a secured fleet")
+    if not Path(cfg.tls.dir).is_absolute():  # relative to the fleet file, like config_file
+        tls = msgspec.structs.replace(cfg.tls, dir=str((path.parent / cfg.tls.dir).resolve()))
+        cfg = msgspec.structs.replace(cfg, tls=tls)
     return cfg
 
 

@@ -15,7 +15,7 @@ import time
 from collections import OrderedDict
 from pathlib import Path
 
-from tendernet.protocol import keys
+from tendernet.protocol import keys, security
 from tendernet.protocol.bus import Bus, peer_config
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import Clock, DriveCommand, DriveEvent, DriveState, WireError, decode, encode
@@ -145,7 +145,8 @@ class TwinServer:
     def run(self, stop, max_s: float | None = None) -> None:
         assert self.config.twin.listen is not None
         cfg = peer_config([self.config.twin.listen], [r.listen for r in self.config.robots] + self.config.zenoh.connect,
-                          self.config.zenoh.lease_ms, self.config.zenoh.config_file)
+                          self.config.zenoh.lease_ms, self.config.zenoh.config_file,
+                          security.zenoh_security(self.config, security.TWIN))
         if self.events_path is not None:
             self.events_path.write_bytes(b"")
         with Bus(cfg) as tr:

@@ -2,9 +2,10 @@
 
 Commands are grouped by area, each module registering on the one app
 (:mod:`~tendernet.agent.cli.app`): offline planning (:mod:`.planning`), fleets
-(:mod:`.fleet`), the digital twin (:mod:`.twin`).  Every user mistake (a bad argument,
-a malformed instance or fleet file, a Zenoh endpoint that cannot be opened) ends in one
-line on stderr, ``tendernet: error: ...``, and exit status 2; a run that fails ends in
+(:mod:`.fleet`), the digital twin (:mod:`.twin`), a secured fleet's certificates
+(:mod:`.certs`).  Every user mistake (a bad argument, a malformed instance or fleet
+file, a Zenoh endpoint that cannot be opened) ends in one line on stderr,
+``tendernet: error: ...``, and exit status 2; a run that fails ends in
 ``tendernet: failed: ...`` and status 1; never a traceback.
 """
 
@@ -15,7 +16,7 @@ import sys
 import typer
 from typer.exceptions import TyperException
 
-from tendernet.agent.cli import fleet, planning, twin  # noqa: F401 - they register their commands
+from tendernet.agent.cli import certs, fleet, planning, twin  # noqa: F401 - they register their commands
 from tendernet.agent.cli.app import app, err
 from tendernet.protocol.errors import RunError, TendernetError
 

@@ -76,6 +76,9 @@ FleetName = Annotated[str | None, typer.Option(
     callback=fleet_name)]
 FleetFile = Annotated[Path | None, typer.Option(
     "--config", envvar="TENDERNET_CONFIG", help="Fleet file (TOML or JSON).")]
+As = Annotated[str | None, typer.Option(
+    "--as", envvar="TENDERNET_AS", help="Who this client is in a secured fleet: one of the fleet file's [tls] "
+                                        "clients, its certificate <dir>/<name>.pem (default: the first client).")]
 Drop = Annotated[float, typer.Option(help="Fault injection: every agent drops each outgoing message with this "
                                           "probability.", callback=probability)]
 Seed = Annotated[int, typer.Option(help="Seed of the GAs and fault injectors.")]

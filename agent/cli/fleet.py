@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from tendernet.agent.cli.app import (
+    As,
     Drop,
     FleetFile,
     FleetName,
@@ -108,6 +109,7 @@ def up(
     drop: Drop = 0.0,
     seed: Seed = 0,
     fresh: Annotated[bool, typer.Option(help="Forget the contracts journaled by an earlier run.")] = False,
+    as_: As = None,
 ) -> None:
     """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
     from tendernet.agent.catalog import load_instance
@@ -118,7 +120,7 @@ def up(
     inst = load_instance(orders) if orders else None
     logdir = logs or state_dir(cfg.name) / "logs"
     code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed,
-                  fresh=fresh)
+                  fresh=fresh, identity=as_)
     raise typer.Exit(code)
 
 
@@ -129,6 +131,7 @@ def order(
     config: FleetFile = None,
     order_id: Annotated[str, typer.Option("--id", help="Order id (one order per wave: ID, ID-w1, ...).")] = "order1",
     wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
+    as_: As = None,
 ) -> None:
     """Submit orders to a running fleet and wait until they are allocated."""
     from tendernet.agent.catalog import load_instance
@@ -137,7 +140,7 @@ def order(
 
     cfg = fleet_config(fleet, config)
     try:
-        held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m))
+        held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m), identity=as_)
     except (RuntimeError, NegotiationError) as exc:
         fail(str(exc))
     for job, robots in sorted(held.items()):
@@ -160,12 +163,12 @@ def status_table(cfg, contracts) -> Table:
 
 
 @app.command()
-def status(fleet: FleetName = None, config: FleetFile = None) -> None:
+def status(fleet: FleetName = None, config: FleetFile = None, as_: As = None) -> None:
     """Live robots, their task lists and credit, and the open tenders."""
     from tendernet.agent.runtime.fleetctl import fleet_status
 
     cfg = fleet_config(fleet, config)
-    contracts, states = fleet_status(cfg)
+    contracts, states = fleet_status(cfg, identity=as_)
     out.print(status_table(cfg, contracts))
     for st in states:
         out.print(f"order {st.order_id}: tenderer {st.tenderer}, {len(st.assigned)} awarded, "

@@ -54,7 +54,7 @@ from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.tenderer import OrderTender, Timing
 from tendernet.agent.runtime.badlog import BadMessages
 from tendernet.agent.runtime.journal import Journal
-from tendernet.protocol import keys
+from tendernet.protocol import keys, security
 from tendernet.protocol.bus import Bus, BusEvent, peer_config
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import (
@@ -194,7 +194,8 @@ class Agent:
             others.append(self.fleet.twin.listen)
         if bus is None:
             cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
-                              self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
+                              self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file,
+                              security.zenoh_security(self.fleet, self.me.id))  # None: not a secured fleet
             bus = Bus(cfg, drop=self.drop, seed=self.seed).open()
             self._own_bus = True
         self.bus = bus

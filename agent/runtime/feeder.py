@@ -28,7 +28,7 @@ from typing import Literal
 from tendernet.agent.planner import problem_from_instance, to_plan
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.runtime.procs import POLL_S, NegotiationError, Supervisor, wait_until
-from tendernet.protocol import keys
+from tendernet.protocol import keys, security
 from tendernet.protocol.bus import Bus, peer_config
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.instance import Instance, Plan
@@ -118,15 +118,21 @@ class FleetClient:
     """A peer that submits orders to a fleet and reads what the robots hold; a context manager.
 
     ``supervisor``: when the feeder started the fleet's processes itself, every wait
-    fails at once (naming the child and its log) if one of them dies.
+    fails at once (naming the child and its log) if one of them dies.  ``identity``: who
+    it is in a secured fleet (one of the ``[tls]`` clients, default the first; it is
+    then also the ``sender`` of its messages, the name its certificate may speak as).
     """
 
-    def __init__(self, config: FleetConfig, supervisor: Supervisor | None = None, sender: str = "feeder") -> None:
+    def __init__(self, config: FleetConfig, supervisor: Supervisor | None = None, sender: str = "feeder",
+                 identity: str | None = None) -> None:
         self.config = config
         self.supervisor = supervisor
+        if identity is not None or config.tls is not None:
+            sender = security.check_principal(config, identity or security.default_client(config))
         self.sender = sender
         dial = [r.listen for r in config.robots] + ([config.twin.listen] if config.twin.listen else [])
-        self.bus = Bus(peer_config([], dial + config.zenoh.connect, config.zenoh.lease_ms, config.zenoh.config_file))
+        self.bus = Bus(peer_config([], dial + config.zenoh.connect, config.zenoh.lease_ms, config.zenoh.config_file,
+                                   security.zenoh_security(config, sender)))
         self._n = 0
         self.states: dict[str, OrderState] = {}  # order -> its tenderer's latest state
         self.caps: dict[str, Capabilities] = {}  # robot -> its latest announcement

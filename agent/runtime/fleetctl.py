@@ -53,11 +53,13 @@ def journaled(logdir: Path) -> list[tuple[Path, int | None]]:
 
 def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[str], None],
            orders: Instance | None = None, drop: float = 0.0, seed: int = 0,
-           stop: threading.Event | None = None, max_s: float | None = None, fresh: bool = False) -> int:
+           stop: threading.Event | None = None, max_s: float | None = None, fresh: bool = False,
+           identity: str | None = None) -> int:
     """Start the fleet and watch it; returns the exit status (1 if an agent died).
 
     Agents resume the contracts their journals hold, and ``up`` says so, one line per
-    journal; ``fresh`` deletes the journals first.
+    journal; ``fresh`` deletes the journals first.  ``identity``: the feeder's name in a
+    secured fleet (see :class:`FleetClient`).
     """
     logdir.mkdir(parents=True, exist_ok=True)
     if fresh:
@@ -79,7 +81,7 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
         for r in config.robots:
             proc = fleet.start_one(r.id)
             say(f"started {r.id} (pid {proc.pid}), log {fleet.log_path(r.id)}")
-        with FleetClient(config, supervisor=fleet) as client:
+        with FleetClient(config, supervisor=fleet, identity=identity) as client:
             client.wait_ready(timeout_s=READY_TIMEOUT_S)
             say(f"fleet {config.name}: {len(config.robots)} robots live")
             if orders is not None:
@@ -103,13 +105,13 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
 
 
 def submit_orders(config: FleetConfig, inst: Instance, order_id: str, wait_s: float,
-                  say: Callable[[str], None]) -> dict[str, list[str]]:
+                  say: Callable[[str], None], identity: str | None = None) -> dict[str, list[str]]:
     """Submit an instance's tasks (one order per wave); wait until each is allocated.
 
     Jobs no robot of the fleet is capable of are not waited for; they are reported
     through ``say`` as unassignable.
     """
-    with FleetClient(config) as client:
+    with FleetClient(config, identity=identity) as client:
         if not client.live():
             raise RuntimeError(f"no robot of fleet {config.name!r} is live")
         held: dict[str, list[str]] = {}  # "order/job" -> robots
@@ -124,9 +126,10 @@ def submit_orders(config: FleetConfig, inst: Instance, order_id: str, wait_s: fl
         return held
 
 
-def fleet_status(config: FleetConfig, listen_s: float = 1.5) -> tuple[dict[str, Contracts], list[OrderState]]:
+def fleet_status(config: FleetConfig, listen_s: float = 1.5,
+                 identity: str | None = None) -> tuple[dict[str, Contracts], list[OrderState]]:
     """What every live robot holds, and the open tenders' last published state."""
-    with FleetClient(config) as client:
+    with FleetClient(config, identity=identity) as client:
         deadline = time.monotonic() + listen_s  # tenderers repeat their state every second
         while (left := deadline - time.monotonic()) > 0:
             client.pump(min(left, 0.1))
