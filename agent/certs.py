@@ -231,7 +231,7 @@ def endpoint_host(endpoint: str) -> str:
     return host[1:-1] if host.startswith("[") else host
 
 
-def check(cfg: FleetConfig, only: list[str] | None = None) -> list[str]:
+def check(cfg: FleetConfig, only: list[str] | None = None, now: dt.datetime | None = None) -> list[str]:
     """Every problem of the fleet's certificate directory, one line each (empty: all good).
 
     ``only``: check these principals (and the CA) alone, as on a robot's host.
@@ -247,7 +247,7 @@ def check(cfg: FleetConfig, only: list[str] | None = None) -> list[str]:
         return [f"{ca_file}: cannot read the fleet CA ({exc.strerror})"]
     except ValueError:
         return [f"{ca_file}: not a PEM certificate"]
-    now = _now()
+    now = now or _now()
     if not ca.not_valid_before_utc <= now <= ca.not_valid_after_utc:
         problems.append(f"{ca_file}: the fleet CA is not valid now (valid {ca.not_valid_before_utc:%Y-%m-%d} to "
                         f"{ca.not_valid_after_utc:%Y-%m-%d})")
