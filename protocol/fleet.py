@@ -55,6 +55,7 @@ from typing import Annotated, Literal
 
 import msgspec
 
+from tendernet.protocol import keys
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.instance import MAX_ROBOTS, Credit
 from tendernet.protocol.types import ENDPOINT_PATTERN, Endpoint, Id, Point, Quantities, Speed, explain
@@ -114,7 +115,7 @@ class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fie
     price_by_layout: bool = True  # bidders price path lengths around the layout's obstacles
 
 
-TWIN_PRINCIPAL = "twin"  # the twin's name in a secured fleet: its certificate is <dir>/twin.pem
+TWIN_PRINCIPAL = keys.TWIN  # the twin's name in a secured fleet: its certificate is <dir>/twin.pem
 
 
 class TlsSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

@@ -38,7 +38,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tendernet.protocol.fleet import TWIN_PRINCIPAL, FleetConfig, FleetError
-from tendernet.protocol.keys import fleet_root
+from tendernet.protocol.keys import fleet_root, space_of
 
 TWIN = TWIN_PRINCIPAL  # the twin's principal: its certificate is <dir>/twin.pem
 CA_NAME = "ca"
@@ -51,7 +51,7 @@ LISTEN = ["declare_subscriber", "declare_queryable", "declare_liveliness_subscri
 
 def speaker_root(fleet: str, principal: str) -> str:
     """``tn/<fleet>/from/<principal>``: the key scheme's prefix of everything ``principal`` says."""
-    return f"{fleet_root(fleet)}/from/{principal}"
+    return space_of(fleet, principal).removesuffix("/**")
 
 
 def principals(cfg: FleetConfig) -> list[str]:
@@ -106,7 +106,7 @@ def access_control(cfg: FleetConfig) -> dict:
     subjects, policies = [], []
     for p in principals(cfg):
         rules.append({"id": f"speak-{p}", "messages": SPEAK, "flows": ["ingress"], "permission": "allow",
-                      "key_exprs": [f"{speaker_root(cfg.name, p)}/**"]})
+                      "key_exprs": [space_of(cfg.name, p)]})
         subjects.append({"id": f"cn-{p}", "cert_common_names": [p]})
         policies.append({"id": f"as-{p}", "rules": ["listen", "send", f"speak-{p}"], "subjects": [f"cn-{p}"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
