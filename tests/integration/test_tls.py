@@ -136,7 +136,7 @@ def test_a_certificate_speaks_only_as_itself_and_outsiders_get_nothing(tmp_path)
                            [f"{say('Robot3')}/to/Robot1", "Robot2 forged inbox"],
                            [f"{say('Robot1')}/reply/o1", "Robot2 forged reply"],
                            [f"{root}/from/**", "Robot2 wildcard"],
-                           [keys.inbox(name, "Robot1"), "Robot2 outside the scheme"]]},
+                           [f"{root}/robot/Robot1/inbox", "Robot2 outside the scheme"]]},
         "ops": {"fleet": fleet, "as": "ops", "wait_peers": 3,
                 "put": [[f"{say('ops')}/order/o1", "ops own order"],
                         [f"{say('Robot2')}/reply/o1", "ops forged reply"]]},
@@ -165,39 +165,51 @@ def test_a_certificate_speaks_only_as_itself_and_outsiders_get_nothing(tmp_path)
         assert set(res[intruder]["tokens"]) <= set(specs[intruder].get("tokens", [])), res[intruder]
 
 
-# --- the whole fleet: needs the sender-keyed key scheme (issue 9, part 2) ----------------------------
-
-KEY_SCHEME = keys.alive("f", "r") == f"{security.speaker_root('f', 'r')}/alive"
+# --- the whole fleet -----------------------------------------------------------------------------
 
 
-@pytest.mark.skipif(not KEY_SCHEME, reason="agents still speak on keys outside tn/<fleet>/from/<sender>/, which the "
-                                           "secured fleet's ACL denies: needs the key scheme of issue 9 part 2")
-def test_a_secured_fleet_set_up_with_the_certs_cli_allocates_and_intruders_change_nothing(tmp_path):
+def test_a_secured_fleet_set_up_with_the_certs_cli_allocates_and_forgers_change_nothing(tmp_path):
+    """Three agents, ``up`` / ``order`` / ``status`` as ``ops``; then an unlisted certificate and
+    Robot2's own one forge the order's tenderer (a Cancel to a job's holder) and ops (an order):
+    the ACL drops both at the receivers, so every job is still held once by the same robot."""
     from tendernet.agent.catalog import load_instance
-    from tendernet.protocol.messages import JobSpec, Order, encode
+    from tendernet.agent.runtime.fleetctl import fleet_status
+    from tendernet.protocol.fleet import load_fleet
+    from tendernet.protocol.messages import Cancel, JobSpec, Order, encode
     from tests.integration.test_fleet_cli import start_up, stop_up
 
     inst = load_instance("paper-fig10")
     name = f"secf{os.getpid()}"
     fleet = secured_fleet(tmp_path, name, {r.id: tuple(r.start) for r in inst.robots})
+    cfg = load_fleet(fleet)
     ok(cli("certs", "issue", "rogue", "--host", "127.0.0.14", cwd=tmp_path))
     up, reader = start_up(str(fleet), "--fresh", cwd=tmp_path)
     try:
         reader.until(lambda ln: "robots live" in ln, timeout_s=90)
         out = ok(cli("order", "paper-fig10", "--config", str(fleet), "--as", "ops", "--id", "o1", cwd=tmp_path))
         assert "24 jobs allocated" in out
-        forged = encode(Order(sender="ops", msg_id="x.1", order_id="o9",
-                              jobs=[JobSpec(job_id="j1", at=(1.0, 1.0))])).hex()
+        status = ok(cli("status", "--config", str(fleet), "--as", "ops", cwd=tmp_path))
+        assert "3 of 3 robots live" in status and "order o1: tenderer" in status, status
+        before, states = fleet_status(cfg, identity="ops")
+        tenderer = next(st.tenderer for st in states if st.order_id == "o1")
+        victim = next(r for r, c in before.items() if r not in (tenderer, "Robot2") and c.contracts)
+        job = next(h.job.job_id for h in before[victim].contracts if h.order_id == "o1")
+        cancel = encode(Cancel(sender=tenderer, msg_id="forged.1", order_id="o1", job_id=job, robot=victim)).hex()
+        order = encode(Order(sender="ops", msg_id="forged.2", order_id="o9",
+                             jobs=[JobSpec(job_id="j1", at=(1.0, 1.0))])).hex()
+        forgeries = [[keys.inbox(name, tenderer, victim), cancel, "hex"], [keys.order(name, "ops", "o9"), order, "hex"]]
         certs = tmp_path / "certs"
-        # the fleet CA's unlisted certificate, and Robot2's own one, each submit an order as ops
         run_peers({
             "rogue": {"fleet": str(fleet), "as": "ops", "cert": str(certs / "rogue.pem"),
-                      "key": str(certs / "rogue.key"), "no_acl": True, "wait_peers": 3,
-                      "put": [[f"{security.speaker_root(name, 'ops')}/order/o9", forged, "hex"]]},
-            "Robot2": {"fleet": str(fleet), "as": "Robot2", "dial_only": True, "wait_peers": 2, "no_acl": True,
-                       "put": [[f"{security.speaker_root(name, 'ops')}/order/o9", forged, "hex"]]},
+                      "key": str(certs / "rogue.key"), "no_acl": True, "wait_peers": 3, "put": forgeries},
+            "Robot2": {"fleet": str(fleet), "as": "Robot2", "dial_only": True, "no_acl": True, "wait_peers": 3,
+                       "put": forgeries},
         })
-        status = ok(cli("status", "--config", str(fleet), "--as", "ops", cwd=tmp_path))
-        assert "3 of 3 robots live" in status and "order o1: tenderer" in status and "o9" not in status, status
+        after, states = fleet_status(cfg, identity="ops")
+        held = {r: sorted(h.job.job_id for h in c.contracts if h.order_id == "o1") for r, c in after.items()}
+        assert held == {r: sorted(h.job.job_id for h in c.contracts if h.order_id == "o1")
+                        for r, c in before.items()}, f"{victim} lost {job}? {held}"
+        assert "o9" not in {st.order_id for st in states}
+        assert not any(h.order_id == "o9" for c in after.values() for h in c.contracts)
     finally:
         stop_up(up, reader)
