@@ -303,6 +303,14 @@ class _Header(msgspec.Struct):
 _HEADER = msgspec.msgpack.Decoder(_Header)
 
 
+class _OrderHead(msgspec.Struct):
+    type: str = "?"
+    order_id: str = ""
+
+
+_ORDER_HEAD = msgspec.msgpack.Decoder(_OrderHead)
+
+
 def encode(msg: Msg) -> bytes:
     return _ENCODER.encode(msg)
 
@@ -451,6 +459,21 @@ def _clip(value: object, n: int = 200) -> str:
     except Exception:
         return "?"
     return " ".join(text[:n].split())
+
+
+def peek_order(data: bytes) -> tuple[str, str]:
+    """Best-effort (type, order_id) of a raw message, without decoding the rest; never raises.
+
+    msgspec skips the other fields (a call for bids' pool) without building them, so a
+    receiver can refuse an unwanted call for bids for a fraction of a full decode.
+    """
+    try:
+        if _bounds_error(data) is not None:
+            return "?", ""
+        head = _ORDER_HEAD.decode(data)
+        return _clip(head.type, 32), _clip(head.order_id, 128)
+    except Exception:
+        return "?", ""
 
 
 def kind_of(data: bytes) -> tuple[str, str]:

@@ -80,6 +80,7 @@ from tendernet.protocol.messages import (
     decode,
     encode,
     kind_of,
+    peek_order,
 )
 from tendernet.protocol.replay import ReplayWindow, Sequencer
 
@@ -382,6 +383,8 @@ class Agent:
         if len(parts) > 4 and parts[4] in ROBOT_ONLY and parts[3] not in self.live:
             self.refusals.record(event.key, "(not decoded)", parts[3], "from a robot that is not live", now)
             return
+        if len(parts) > 4 and parts[4] == "to" and not self._cfp_welcome(parts[3], event, now):
+            return
         try:
             msg = decode(event.payload)
         except WireError as exc:
@@ -638,13 +641,7 @@ class Agent:
                 self.caps[msg.robot] = msg
             case Order():
                 self._on_order(msg, now)
-            case CallForBids():  # from the rightful tenderer (checked above)
-                if msg.order_id not in self.orders and not self.unknown_cfp_limit.allow(msg.sender, now):
-                    self._refuse(msg, "calls for bids on orders nobody submitted, faster than the limit")
-                    self._send([Send("reply", msg.order_id, NoBid(
-                        sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
-                        robot=self.me.id, reason="busy: calls for bids on unknown orders are rate-limited"))])
-                    return
+            case CallForBids():  # from the rightful tenderer (checked above; rate-limited in _cfp_welcome)
                 self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg))])
             case Award():
                 reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id))
@@ -681,6 +678,21 @@ class Agent:
                     self.bidder.credit[msg.kind] = msg.credit
             case _:
                 pass
+
+    def _cfp_welcome(self, sender: str, event: BusEvent, now: float) -> bool:
+        """False for a call for bids on an order nobody submitted, beyond ``sender``'s limit.
+
+        Checked on the peeked (type, order_id), before the pool is decoded: a storm of
+        such calls costs a skim per message.  Dropped without an answer (answering would
+        double what a storm costs); a tenderer whose Order was really lost re-asks silent
+        bidders, and the feeder repeats the Order.
+        """
+        kind, order_id = peek_order(event.payload)
+        if kind != "cfp" or order_id in self.orders or self.unknown_cfp_limit.allow(sender, now):
+            return True
+        self.refusals.record(event.key, "CallForBids", sender,
+                             "calls for bids on orders nobody submitted, faster than the limit", now)
+        return False
 
     def _in_order(self, order_id: str, jobs: list) -> bool:
         known = {j.job_id for j in self.orders[order_id].jobs}

@@ -244,27 +244,34 @@ def test_a_message_on_a_robot_only_key_from_a_sender_with_no_token_is_dropped_un
     assert b"\x80" * 10_000 not in decoded and agent.refusals.total == 3
 
 
-def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then_answered_busy(lone, monkeypatch):
+def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then_dropped_undecoded(lone, monkeypatch):
     """A live peer elected (over the others) for invented order ids used to make every
     robot price each of its calls: one priced bid pool per order id ever seen."""
-    agent, peers, clock = lone
-    priced = []
-    monkeypatch.setattr(agent.bidder, "on_cfp", lambda cfp: priced.append(cfp.order_id) or
-                        NoBid(sender="r1", msg_id="x", order_id=cfp.order_id, round=cfp.round, robot="r1"))
-    invented = [o for o in (f"x{k}" for k in range(400)) if tenderer_of(o, agent.live - {"r1"}) == "r2"][:100]
+    import tendernet.agent.runtime.agent as agent_module
     from tendernet.protocol.messages import CallForBids
 
+    agent, peers, clock = lone
+    priced, decoded = [], []
+    monkeypatch.setattr(agent.bidder, "on_cfp", lambda cfp: priced.append(cfp.order_id) or
+                        NoBid(sender="r1", msg_id="x", order_id=cfp.order_id, round=cfp.round, robot="r1"))
+    real = agent_module.decode
+    monkeypatch.setattr(agent_module, "decode", lambda p: decoded.append(p) or real(p))
+    invented = [o for o in (f"x{k}" for k in range(400)) if tenderer_of(o, agent.live - {"r1"}) == "r2"][:100]
     for k, order_id in enumerate(invented):
         send(peers["r2"], agent, CallForBids(sender="r2", msg_id=f"c{k}", order_id=order_id, round=1,
                                              tenderer="r2", pool=[JOB]))
-    assert len(priced) == 5  # the burst; then answered "busy" (a NoBid), counted
+    assert len(priced) == 5  # the burst; the rest dropped before their pool is decoded, counted
     assert agent.unknown_cfp_limit.limited == len(invented) - 5 and agent.refusals.total == len(invented) - 5
-    busy = [m for m in drain(peers["r2"]) if isinstance(m, NoBid)]
-    assert sum(1 for m in busy if getattr(m, "reason", "").startswith("busy")) == len(invented) - 5
+    assert sum(1 for p in decoded if b"cfp" in p) == 5
     clock.advance(10.0)  # the bucket refills: a lost Order's calls are still answered
     send(peers["r2"], agent, CallForBids(sender="r2", msg_id="c-late", order_id=invented[0], round=2,
                                          tenderer="r2", pool=[JOB]))
     assert len(priced) == 6
+    send(peers["r2"], agent, six_jobs("known"), keys.order(FLEET, "feeder", "known"))
+    for k in range(20):  # calls on an order this robot received are never limited
+        send(peers["r2"], agent, CallForBids(sender="r2", msg_id=f"k{k}", order_id="known", round=k + 1,
+                                             tenderer="r2", pool=[six_jobs("known").jobs[0]]))
+    assert priced.count("known") == (20 if tenderer_of("known", agent.live) == "r2" else 0)
 
 
 def test_calls_for_bids_on_jobs_that_are_not_in_the_order_are_refused(lone, monkeypatch):
