@@ -80,6 +80,9 @@ class OrderTender:
     pool: dict[str, JobSpec] = field(default_factory=dict)
     assigned: dict[str, str] = field(default_factory=dict)  # job -> robot (confirmed)
     completed: set[str] = field(default_factory=set)
+    # job -> robots that held it before (a transfer's giver, a holder presumed lost): they
+    # may still report it done; anyone else's result for it is not believed (issue 9)
+    former: dict[str, set[str]] = field(default_factory=dict)
     started: set[str] = field(default_factory=set)  # execution began: no longer transferable
     unassignable: list[str] = field(default_factory=list)
     round: int = 0
@@ -246,6 +249,7 @@ class OrderTender:
             self.assigned[msg.job_id] = msg.robot
             out: list[Send] = []
             if self.transfer_from is not None:  # the new holder confirmed: the old one lets go
+                self.former.setdefault(msg.job_id, set()).add(self.transfer_from)
                 out.append(Send("inbox", self.transfer_from, Cancel(
                     sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, job_id=msg.job_id,
                     robot=self.transfer_from)))
@@ -276,6 +280,7 @@ class OrderTender:
         """Liveliness token gone: its unfinished jobs of this order are tendered again."""
         for job_id, owner in list(self.assigned.items()):
             if owner == robot and job_id not in self.completed:
+                self.former.setdefault(job_id, set()).add(robot)
                 del self.assigned[job_id]
                 self.pool[job_id] = self.jobs[job_id]
         if self.pending is not None and (self.pending[1] == robot or self.transfer_from == robot):
@@ -286,8 +291,14 @@ class OrderTender:
         self.deadline = min(self.deadline, now)
         self.changed_at = now
 
+    def may_report(self, robot: str, job_id: str) -> bool:
+        """Whether ``robot`` may report on ``job_id``: its holder, a former holder, or an
+        award or transfer to it in flight (its confirmation may still be on the way)."""
+        return (self.assigned.get(job_id) == robot or robot in self.former.get(job_id, ())
+                or self.pending == (job_id, robot) or job_id not in self.jobs)
+
     def on_progress(self, msg: Progress) -> None:
-        if msg.job_id in self.jobs:
+        if msg.job_id in self.jobs and self.assigned.get(msg.job_id) == msg.robot:
             self.started.add(msg.job_id)
 
     def on_result(self, msg: Result, now: float = 0.0) -> list[Send]:

@@ -618,6 +618,9 @@ class Agent:
                 return "cancels a contract it did not award"
             case Awarded() if msg.sender != self._rightful(msg.order_id):
                 return "announces an award for an order it does not tender"
+            case Result() | Progress() if msg.order_id in self.tenders and \
+                    not self.tenders[msg.order_id].may_report(msg.robot, msg.job_id):
+                return "reports on a job it does not hold"
             case CreditUpdate() if msg.robot == self.me.id and msg.sender not in self._my_tenderers():
                 return "updates credit without a contract with this robot"
             case CreditUpdate() if msg.credit > self.credit_params.beta:

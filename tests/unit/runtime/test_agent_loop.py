@@ -203,6 +203,9 @@ class StubTender:
     def on_progress(self, m):
         self.calls.append(("on_progress", m))
 
+    def may_report(self, robot, job_id):
+        return True
+
     def on_robot_lost(self, robot, now):
         self.calls.append(("on_robot_lost", robot))
 

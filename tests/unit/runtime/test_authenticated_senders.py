@@ -303,3 +303,29 @@ def test_a_flood_of_orders_from_one_submitter_is_rate_limited_and_a_real_order_s
         assert ORDER_BURST <= len(agent.orders) <= ORDER_BURST + 2 and agent.order_limit.limited >= 198
     rig.submit(six_jobs("real"))  # another submitter: its own bucket
     rig.run_until(lambda: rig.allocated_once("real"), max_s=60)
+
+
+def test_a_result_for_a_job_another_robot_holds_is_refused_and_the_job_stays_with_its_holder():
+    """A live robot reporting 'completed' for a job it never held used to take it from its
+    holder (cancelled there) and mark it done, so it was never executed."""
+    from tendernet.protocol.messages import Result
+
+    rig = Rig()
+    rig.allocate_six()
+    holders = rig.holders("o1")
+    job, (holder,) = next((j, h) for j, h in sorted(holders.items()))
+    liar = next(r for r in sorted(rig.agents) if r != holder)
+    tenderer = tenderer_of("o1", rig.live)
+    lie = Result(sender=liar, msg_id="lie", robot=liar, order_id="o1", job_id=job, completed=True)
+    rig.agents[liar].bus.put(keys.reply(FLEET, liar, "o1"), encode(Sequencer().stamp(lie)))
+    for _ in range(40):
+        rig.sweep()
+    tender = rig.agents[tenderer].tenders["o1"]
+    assert job not in tender.completed and tender.assigned[job] == holder
+    assert rig.holders("o1")[job] == [holder]
+    assert rig.agents[tenderer].refusals.total >= 1
+    # the holder's own result counts
+    truth = Result(sender=holder, msg_id="ok", robot=holder, order_id="o1", job_id=job, completed=True)
+    rig.agents[holder].bus.put(keys.reply(FLEET, holder, "o1"), encode(Sequencer().stamp(truth)))
+    rig.sweep()
+    assert job in tender.completed
