@@ -23,6 +23,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -213,3 +214,51 @@ def test_a_secured_fleet_set_up_with_the_certs_cli_allocates_and_forgers_change_
         assert not any(h.order_id == "o9" for c in after.values() for h in c.contracts)
     finally:
         stop_up(up, reader)
+
+
+def test_the_twin_joins_a_secured_fleet_with_its_own_certificate_and_the_robots_execute_through_it(tmp_path):
+    """The twin (``tendernet world``) is a principal of its own (``twin``): it takes each
+    robot's drive commands from that robot's keys and answers under its own; the agents
+    execute an order through it over mTLS, and its ground-truth log shows every job done."""
+    from tendernet.agent.catalog import load_instance
+    from tendernet.protocol.twinlog import read_events
+    from tests.integration.test_fleet_cli import start_up, stop_up
+
+    inst = load_instance("paper-fig10")
+    name = f"sect{os.getpid()}"
+    fleet = secured_fleet(tmp_path, name, {r.id: tuple(r.start) for r in inst.robots})
+    twin_host = "127.0.0.15"
+    ok(cli("certs", "issue", "twin", "--host", twin_host, cwd=tmp_path))
+    port = free_ports(1, twin_host)[0]
+    fleet.write_text(fleet.read_text() + f'[twin]\nlisten = "tls/{twin_host}:{port}"\nspeedup = 50.0\n')
+    assert "5 certificates of fleet" in ok(cli("certs", "check", "--config", str(fleet), cwd=tmp_path))
+    events = tmp_path / "events.jsonl"
+    with (tmp_path / "twin.log").open("w") as twin_log:
+        world = subprocess.Popen([sys.executable, "-m", "tendernet.agent", "world", "--config", str(fleet),
+                                  "--events", str(events)], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=twin_log)
+    up, reader = start_up(str(fleet), "--fresh", cwd=tmp_path)
+    try:
+        reader.until(lambda ln: "robots live" in ln, timeout_s=90)
+        out = ok(cli("order", "paper-fig10", "--config", str(fleet), "--as", "ops", "--id", "o1", cwd=tmp_path))
+        assert "24 jobs allocated" in out
+        expected = {t.id for t in inst.tasks if t.wave == 0}
+        deadline = time.monotonic() + 120
+        done: set[str] = set()
+        while time.monotonic() < deadline and done != expected:  # bounded: the twin runs 50x real time
+            time.sleep(1.0)
+            if events.exists():
+                done = {e.job_id for e in read_events(events) if e.kind == "arrived" and e.job_id}  # move jobs
+        assert world.poll() is None, (tmp_path / "twin.log").read_text()[-2000:]
+        assert done == expected, f"not executed: {sorted(expected - done)}"
+        # every command came from its robot's own keys: each job was driven by the robot holding it
+        drivers = {e.job_id: e.robot for e in read_events(events) if e.kind == "arrived" and e.job_id}
+        from tendernet.agent.runtime.fleetctl import fleet_status
+        from tendernet.protocol.fleet import load_fleet
+
+        contracts, _ = fleet_status(load_fleet(fleet), identity="ops")
+        held = {h.job.job_id: r for r, c in contracts.items() for h in (*c.contracts,) if h.order_id == "o1"}
+        assert all(drivers[j] == held[j] for j in held), (drivers, held)
+    finally:
+        stop_up(up, reader)
+        world.terminate()
+        world.wait(timeout=30)
