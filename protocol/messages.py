@@ -284,6 +284,10 @@ class Contracts(Msg, frozen=True, tag="contracts"):
     # well-formed messages it refused as beyond their sender's authority, per key expression
     refused: Annotated[dict[Annotated[str, msgspec.Meta(max_length=256)], Count], msgspec.Meta(max_length=256)] = {}
     isolated: bool = False  # it reaches none of the peers its fleet file lists (it tenders nothing alone)
+    # what was wrong with its journal at start ("" if nothing); ``recovering``: neither
+    # generation was usable, so it takes no new work until the fleet has reconciled
+    journal: Annotated[str, msgspec.Meta(max_length=400)] = ""
+    recovering: bool = False
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded

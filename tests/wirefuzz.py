@@ -105,9 +105,14 @@ def deep(rng: random.Random, depth: int) -> bytes:
 
 
 def _with_field(good: bytes, name: bytes, value: bytes) -> bytes:
-    """``good`` (a fixmap message) with one more entry, raw: ``name`` -> ``value``."""
-    assert 0x80 <= good[0] < 0x8F
-    return bytes([good[0] + 1]) + good[1:] + bytes([0xA0 + len(name)]) + name + value
+    """``good`` (a fixmap or map16 message) with one more entry, raw: ``name`` -> ``value``."""
+    entry = bytes([0xA0 + len(name)]) + name + value
+    if 0x80 <= good[0] < 0x8F:
+        return bytes([good[0] + 1]) + good[1:] + entry
+    if good[0] == 0x8F:  # 15 entries: one more needs a map16 header
+        return b"\xde" + (16).to_bytes(2, "big") + good[1:] + entry
+    assert good[0] == 0xDE
+    return b"\xde" + (int.from_bytes(good[1:3], "big") + 1).to_bytes(2, "big") + good[3:] + entry
 
 
 def _mutant_values(rng: random.Random) -> list[object]:

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from tendernet.agent.cli.app import (
@@ -160,6 +161,8 @@ def status_table(cfg, contracts) -> Table:
         held = " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-"
         if c.isolated:  # it reaches none of its configured peers: say it where the operator looks
             held = f"[bold red]ISOLATED: reaches no peer[/] {held}"
+        if c.journal:
+            held = f"[bold red]JOURNAL{' (recovering)' if c.recovering else ''}: {escape(c.journal)}[/] {held}"
         table.add_row(r.id, " ".join(c.tendering) or "-", credit, _counts(c.bad_in), _counts(c.refused), held)
     return table
 

@@ -122,6 +122,10 @@ UNKNOWN_CFP_RATE, UNKNOWN_CFP_BURST = 1.0, 5.0
 # a message there from a sender with no liveliness token is dropped before decoding, so a
 # storm from a peer outside the membership costs a string split per message.
 ROBOT_ONLY = frozenset({"to", "reply", "news"})
+# A robot whose journal and its previous generation were both unusable takes no new work
+# for this long after joining: the tenderers see (in its contracts answer) that it lost
+# its list, re-tender what they believed it held, and their states reach it.
+RECOVER_S = 6.0
 
 Purpose = Literal["improve", "take_over"]
 
@@ -162,6 +166,7 @@ class Agent:
                              credit_params=self.credit_params,
                              on_change=self.journal.save)
         self.bidder.held = self.journal.load()
+        self.recovering_until: float | None = None  # set at open() when the journal was lost
         self.cost_fn = None
         if self.fleet.twin.listen is not None and self.fleet.twin.price_by_layout:
             # price what the twin will drive: paths around shelves (one cached roadmap per layout, radius)
@@ -241,6 +246,8 @@ class Agent:
         self.live.add(me)
         self.caps[me] = self._my_caps()
         self._opened_at = self.clock()
+        if self.journal.recovering:
+            self.recovering_until = self._opened_at + RECOVER_S
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
                  me, f, self.me.listen, len(others), len(self.bidder.held))
         return bus
@@ -337,14 +344,15 @@ class Agent:
             self._next_prune = now + PRUNE_EVERY_S
             self._guard("prune", self._prune, now)
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
-                    self.bidder.executing, self.bad_in.total, self.refusals.total, self.isolated)
+                    self.bidder.executing, self.bad_in.total, self.refusals.total, self.isolated, self.recovering)
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
             self._guard("contracts", self._encode_contracts)
 
     def _encode_contracts(self) -> None:
         answer = msgspec.structs.replace(self.bidder.contracts(sorted(self.tenders)), bad_in=self.bad_in.by_key(),
-                                         refused=self.refusals.by_key(), isolated=self.isolated)
+                                         refused=self.refusals.by_key(), isolated=self.isolated,
+                                         journal=(self.journal.problem or "")[:400], recovering=self.recovering)
         data = encode(answer)
         if len(data) > MAX_MESSAGE_BYTES and self.faults["contracts.size"] == 0:
             self.faults["contracts.size"] += 1
@@ -415,6 +423,16 @@ class Agent:
         kind, sender = kind_of(payload)
         self._count_sender(sender, kind)
         self.bad_in.record(key, kind, sender, why, now)
+
+    @property
+    def recovering(self) -> bool:
+        if self.recovering_until is None:
+            return False
+        if self.clock() < self.recovering_until:
+            return True
+        self.recovering_until = None
+        log.warning("recovered: taking new work again (%d contracts held after reconciling)", len(self.bidder.held))
+        return False
 
     def _check_isolation(self, now: float) -> None:
         others = [r.id for r in self.fleet.robots if r.id != self.me.id]
@@ -644,6 +662,12 @@ class Agent:
                 self.caps[msg.robot] = msg
             case Order():
                 self._on_order(msg, now)
+            case CallForBids() if self.recovering:
+                self._send([Send("reply", msg.order_id, NoBid(
+                    sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
+                    robot=self.me.id, reason="recovering: its journal was lost, reconciling first"))])
+            case Award() if self.recovering and not self.bidder.holds(msg.order_id, msg.job.job_id):
+                self._send([Send("reply", msg.order_id, self.bidder._decline(msg, "recovering its journal"))])
             case CallForBids():  # from the rightful tenderer (checked above; rate-limited in _cfp_welcome)
                 self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg))])
             case Award():

@@ -42,13 +42,15 @@ def resolve_fleet(fleet: str | None, config: Path | None) -> FleetConfig:
     return cfg
 
 
-def journaled(logdir: Path) -> list[tuple[Path, int | None]]:
-    """Each journal in ``logdir`` with the number of contracts its agent would resume (None: set aside).
+def journaled(logdir: Path) -> list[tuple[Path, int | None, str]]:
+    """Each journal in ``logdir`` with what its agent would resume (see journal.peek).
 
-    Read-only: the agent itself sets an unreadable journal aside when it starts.
+    Read-only: the agent itself sets an unreadable journal aside when it starts.  A journal
+    lost between two renames (only its ``.prev`` left) is listed too.
     """
-    return [(path, peek(path, path.name.removesuffix(".journal.json")))
-            for path in sorted(logdir.glob("*.journal.json"))]
+    names = sorted({p.name.removesuffix(".prev") for p in logdir.glob("*.journal.json*")
+                    if p.name.endswith((".journal.json", ".journal.json.prev"))})
+    return [(logdir / name, *peek(logdir / name, name.removesuffix(".journal.json"))) for name in names]
 
 
 def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[str], None],
@@ -63,12 +65,14 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
     """
     logdir.mkdir(parents=True, exist_ok=True)
     if fresh:
-        for journal in logdir.glob("*.journal.json"):
+        for journal in [*logdir.glob("*.journal.json"), *logdir.glob("*.journal.json.prev")]:
             journal.unlink()
     else:
-        for path, n in journaled(logdir):
+        for path, n, note in journaled(logdir):
             if n is None:
-                say(f"journal {path} is unreadable: its agent sets it aside and starts empty")
+                say(f"WARNING {path}: {note}; its agent reconciles with the fleet before taking work")
+            elif note:
+                say(f"WARNING {path}: {note} ({n} contracts; --fresh forgets them)")
             else:
                 say(f"resuming {n} contracts from {path} (--fresh forgets them)")
     state_dir(config.name).mkdir(parents=True, exist_ok=True)  # also when the logs live elsewhere

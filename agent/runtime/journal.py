@@ -2,14 +2,23 @@
 
 A confirmed contract is a promise to the tenderer, so it must survive a crash or a
 power loss: every change rewrites the whole (small) list to a temporary file, fsyncs
-it, renames it over the journal and fsyncs the directory, so the file on disk is
-always either the old list or the new one, never a torn mix.  A journal that cannot be
-read (cut short, garbled, or from another format version) is reported and set aside
-as ``<name>.corrupt``, and the robot starts empty: the tenderers re-tender what it held.
+it, keeps the current journal as the previous generation (``<name>.prev``), renames the
+new one over the journal and fsyncs the directory, so the file on disk is always either
+the old list or the new one, never a torn mix, and one generation back is kept.
+
+A journal that cannot be read (cut short by a power loss on a file system that does not
+order the writes, emptied, garbled, or from another format version) is set aside as
+``<name>.corrupt`` and the previous generation is resumed instead (it misses at most the
+last change, which the tenderers' states and audits put right).  With neither readable,
+the robot must not start empty and bid as if it held nothing (the tenderers believe it
+holds its contracts): :attr:`Journal.recovering` is set and the agent reconciles with
+the fleet first (agent.py).  Either way :attr:`Journal.problem` says what happened, for
+the log, ``up`` and ``status``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 from pathlib import Path
@@ -38,13 +47,29 @@ def check(doc: JournalFile, robot: str = "") -> str | None:
     return None
 
 
-def peek(path: Path, robot: str = "") -> int | None:
-    """How many contracts an agent would resume from ``path`` (None: it would set it aside). Read-only."""
-    try:
-        doc = msgspec.json.decode(path.read_bytes(), type=JournalFile)
-    except (OSError, msgspec.DecodeError, RecursionError):
-        return None
-    return None if check(doc, robot) else len(doc.contracts)
+def peek(path: Path, robot: str = "") -> tuple[int | None, str]:
+    """What an agent starting on ``path`` would resume, read-only: (contracts, note).
+
+    ``(n, "")``: the journal, ``n`` contracts; ``(n, note)``: the journal is unusable and
+    the previous generation's ``n`` contracts would be resumed; ``(None, note)``: neither
+    is usable, the agent would reconcile with the fleet before taking work.
+    """
+    def read(p: Path) -> tuple[int | None, str]:
+        try:
+            doc = msgspec.json.decode(p.read_bytes(), type=JournalFile)
+        except (OSError, msgspec.DecodeError, RecursionError):
+            return None, "unreadable"
+        problem = check(doc, robot)
+        return (None, problem) if problem else (len(doc.contracts), "")
+
+    n, why = read(path) if path.exists() else (None, "missing")
+    if n is not None:
+        return n, ""
+    prev = path.with_name(path.name + ".prev")
+    older, older_why = read(prev) if prev.exists() else (None, "no previous generation")
+    if older is not None:
+        return older, f"journal {why}: its previous generation is resumed"
+    return None, f"journal {why}, previous generation: {older_why}"
 
 
 class Journal:
@@ -53,32 +78,52 @@ class Journal:
     def __init__(self, path: Path | None, robot: str = "") -> None:
         self.path = path
         self.robot = robot
-        self.problem: str | None = None  # why the last load found nothing usable
+        self.problem: str | None = None  # what was wrong with the journal at the last load, if anything
+        self.recovering = False  # neither generation was usable: reconcile with the fleet first
+
+    @property
+    def previous(self) -> Path | None:
+        return None if self.path is None else self.path.with_name(self.path.name + ".prev")
+
+    def _read(self, path: Path) -> tuple[list[HeldContract] | None, str | None]:
+        try:
+            doc = msgspec.json.decode(path.read_bytes(), type=JournalFile)
+        except (OSError, msgspec.DecodeError, RecursionError) as exc:
+            return None, f"unreadable ({' '.join(str(exc).split())[:200]})"
+        problem = check(doc, self.robot)
+        return (None, problem) if problem is not None else (doc.contracts, None)
 
     def load(self) -> list[HeldContract]:
-        self.problem = None
-        if self.path is None or not self.path.exists():
+        self.problem, self.recovering = None, False
+        if self.path is None:
             return []
-        try:
-            data = self.path.read_bytes()
-            doc = msgspec.json.decode(data, type=JournalFile)
-        except (OSError, msgspec.DecodeError, RecursionError) as exc:
-            return self._set_aside(f"unreadable ({' '.join(str(exc).split())[:200]})")
-        problem = check(doc, self.robot)
-        if problem is not None:
-            return self._set_aside(problem)
-        return doc.contracts
-
-    def _set_aside(self, why: str) -> list[HeldContract]:
-        assert self.path is not None
-        self.problem = why
-        aside = self.path.with_name(self.path.name + ".corrupt")
-        try:
-            os.replace(self.path, aside)
-        except OSError:
-            aside = self.path
-        log.error("journal %s %s; set aside as %s, starting empty", self.path, why, aside.name)
+        prev = self.previous
+        assert prev is not None
+        if not self.path.exists():
+            if not prev.exists():
+                return []  # a first start
+            why = "missing (lost between two renames)"
+        else:
+            contracts, why = self._read(self.path)
+            if contracts is not None:
+                return contracts
+            self._set_aside()
+        older, older_why = self._read(prev) if prev.exists() else (None, "no previous generation")
+        if older is not None:
+            self.problem = f"{why}; resumed the previous generation ({len(older)} contracts)"
+            log.error("journal %s %s", self.path, self.problem)
+            self.save(older)  # the previous generation is the journal again
+            return older
+        self.problem = f"{why}; previous generation: {older_why}"
+        self.recovering = True
+        log.error("journal %s %s: not starting empty as if nothing were held; reconciling with the fleet "
+                  "before taking new work", self.path, self.problem)
         return []
+
+    def _set_aside(self) -> None:
+        assert self.path is not None
+        with contextlib.suppress(OSError):
+            os.replace(self.path, self.path.with_name(self.path.name + ".corrupt"))
 
     def save(self, held: list[HeldContract]) -> None:
         if self.path is None:
@@ -90,6 +135,10 @@ class Journal:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        if self.path.exists():
+            # one generation back; a crash between the two renames leaves the journal missing
+            # and the previous generation in place, which load() resumes
+            os.replace(self.path, self.previous)  # type: ignore[arg-type]
         os.replace(tmp, self.path)
         _fsync_dir(self.path.parent)
 
