@@ -57,6 +57,7 @@ from tendernet.agent.runtime.limits import TokenBuckets
 from tendernet.protocol import keys, security
 from tendernet.protocol.badlog import BadMessages
 from tendernet.protocol.bus import Bus, BusEvent, peer_config
+from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import (
     MAX_MESSAGE_BYTES,
@@ -85,6 +86,10 @@ from tendernet.protocol.messages import (
 from tendernet.protocol.replay import ReplayWindow, Sequencer
 
 log = logging.getLogger("tendernet.agent")
+
+
+class DuplicateIdentity(TendernetError):
+    """Another live agent already speaks as this robot: a second one is refused (issue 8)."""
 
 
 # A contracts query waits this long for the last live robot: loopback answers in
@@ -157,7 +162,8 @@ class Agent:
         self.me = me
         boot = f"{int(time.time() * 1000) % 10**9:09d}"
         counter = itertools.count()
-        self.next_id = lambda: f"{me.id}.{boot}.{next(counter)}"
+        self._id_prefix = f"{me.id}.{boot}."  # what tells this process's messages from a namesake's
+        self.next_id = lambda: f"{self._id_prefix}{next(counter)}"
         self.journal = Journal(self.journal_path, me.id)
         # the fleet file's credit section, as the roles' parameter object (validated there)
         self.credit_params = CreditParams(**msgspec.structs.asdict(self.fleet.credit))
@@ -189,7 +195,9 @@ class Agent:
         # well-formed messages beyond their sender's authority, per (key expression, kind), rate-limited
         self.refusals = BadMessages(log, what="refusing a message beyond its sender's authority")
         self._event_key = ""  # the key the message being dispatched arrived on
-        self.sequencer = Sequencer()  # stamps what this robot sends (protocol/replay.py)
+        self._seq_start = time.time_ns()
+        self.sequencer = Sequencer(self._seq_start)  # stamps what this robot sends (protocol/replay.py)
+        self.duplicate_of: str | None = None  # set when an older agent speaks as this robot: run() ends
         self.replays = ReplayWindow()  # drops replays and duplicates of what others sent
         self.met_peer = False  # has this robot ever seen another robot's token?
         self.isolated = False  # ... and has it said it cannot reach any (see ISOLATION_WARN_S)
@@ -234,6 +242,10 @@ class Agent:
             for key in (keys.inbox_of(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
                 bus.subscribe(key)
             bus.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
+            if bus.live_tokens(keys.alive(f, me)):  # a namesake already live (seen if already linked)
+                raise DuplicateIdentity(
+                    f"robot {me} is already live in fleet {f} (another agent holds its liveliness token "
+                    f"{keys.alive(f, me)}): refusing to start a second agent with the same id")
             bus.declare_token(keys.alive(f, me))
             bus.watch_liveliness(keys.alive_all(f))
             if driver is None:
@@ -433,6 +445,18 @@ class Agent:
         self.recovering_until = None
         log.warning("recovered: taking new work again (%d contracts held after reconciling)", len(self.bidder.held))
         return False
+
+    def _namesake(self, msg: Capabilities) -> None:
+        """Another process announces as this robot.  The one that started later leaves:
+        sequence numbers start at the wall clock of the start (protocol/replay.py)."""
+        if msg.seq and msg.seq < self._seq_start:
+            self.duplicate_of = msg.msg_id[:64]
+            log.error("DUPLICATE: an agent that started earlier speaks as robot %s (its message %s): "
+                      "this one stops", self.me.id, msg.msg_id[:64])
+        elif self.faults["namesake"] == 0:
+            self.faults["namesake"] += 1
+            log.error("DUPLICATE: a second agent speaks as robot %s (message %s); it started later and "
+                      "must stop", self.me.id, msg.msg_id[:64])
 
     def _check_isolation(self, now: float) -> None:
         others = [r.id for r in self.fleet.robots if r.id != self.me.id]
@@ -658,6 +682,8 @@ class Agent:
         if order_id is not None and order_id in self.orders:
             self._heard[order_id] = now
         match msg:
+            case Capabilities() if msg.robot == self.me.id and not msg.msg_id.startswith(self._id_prefix):
+                self._namesake(msg)
             case Capabilities():
                 self.caps[msg.robot] = msg
             case Order():
@@ -759,5 +785,9 @@ class Agent:
                 if max_s is not None and self.clock() - t0 > max_s:
                     break
                 self.step()
+                if self.duplicate_of is not None:
+                    raise DuplicateIdentity(f"robot {self.me.id} is already live in fleet {self.fleet.name} "
+                                            f"(an agent started earlier announces as it, message "
+                                            f"{self.duplicate_of}): this second agent stops")
         finally:
             self.close()

@@ -329,3 +329,46 @@ def test_a_result_for_a_job_another_robot_holds_is_refused_and_the_job_stays_wit
     rig.agents[holder].bus.put(keys.reply(FLEET, holder, "o1"), encode(Sequencer().stamp(truth)))
     rig.sweep()
     assert job in tender.completed
+
+
+# --- one robot id, one agent --------------------------------------------------------------------
+
+
+def test_a_second_agent_with_a_live_robot_id_is_refused_at_start():
+    """Two agents with the same id used to both accept and journal the same jobs."""
+    from tendernet.agent.runtime.agent import DuplicateIdentity
+
+    net = FakeNetwork()
+    first = Agent(fleet_config(), "r1", clock=FakeClock(100.0))
+    first.open(bus=net.bus("r1-a"))
+    second = Agent(fleet_config(), "r1", clock=FakeClock(100.0))
+    with pytest.raises(DuplicateIdentity, match="robot r1 is already live in fleet f"):
+        second.open(bus=net.bus("r1-b"))
+
+
+def test_namesakes_that_missed_each_other_at_start_settle_it_the_later_one_stops():
+    """Started at the same moment (neither saw the other's token yet): the announcements
+    tell them apart, and the one that started later ends."""
+    import itertools as it
+
+    from tendernet.agent.runtime.agent import DuplicateIdentity
+
+    net = FakeNetwork()
+    clock = FakeClock(100.0)
+    older, newer = Agent(fleet_config(), "r1", clock=clock), Agent(fleet_config(), "r1", clock=clock)
+    assert older._seq_start < newer._seq_start
+    newer._id_prefix = "r1.other."  # two processes: different boots
+    newer.next_id = (lambda c: lambda: f"r1.other.{next(c)}")(it.count())
+    older.open(bus=net.bus("a"))
+    bus_b = net.bus("b")
+    bus_b.live_tokens = lambda pattern, timeout_s=1.0: []  # it missed the token at start
+    newer.open(bus=bus_b)
+    for _ in range(3):
+        older.step(0)
+        newer.step(0)
+        clock.advance(3.0)  # announcements every 2 s
+    assert newer.duplicate_of is not None and older.duplicate_of is None
+    stop = type("S", (), {"is_set": lambda self: False})()
+    newer.open = lambda *a, **k: None  # already open: run() only loops
+    with pytest.raises(DuplicateIdentity, match="this second agent stops"):
+        newer.run(stop, max_s=5)
