@@ -33,6 +33,7 @@ from tendernet.protocol.messages import (
     Cancel,
     Capabilities,
     Confirm,
+    Contracts,
     CreditUpdate,
     Decline,
     JobSpec,
@@ -104,6 +105,9 @@ class OrderTender:
     opened_at: float = 0.0
     changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
     latencies: list[float] = field(default_factory=list)  # round opened -> award confirmed, s
+    # the audit (reconcile): findings of the last audit, acted on when the next one repeats them
+    suspects: set[tuple[str, str, str, str]] = field(default_factory=set)
+    repairs: int = 0  # discrepancies the audits repaired (orphans re-tendered, duplicates cancelled ...)
 
     def __post_init__(self) -> None:
         self.jobs: dict[str, JobSpec] = {j.job_id: j for j in self.order.jobs}
@@ -126,6 +130,90 @@ class OrderTender:
         self.transfers = [t for t in transfers if self.assigned.get(t[0]) == t[1] and t[0] not in self.started]
         self.deadline = min(self.deadline, now)
         self.changed_at = now
+
+    # --- the audit: the order's state checked against what the robots hold ----------------
+
+    def open_jobs(self) -> bool:
+        """Whether anything of this order is still to be allocated or executed (audits run)."""
+        return bool(self.pool) or any(j not in self.completed for j in self.assigned)
+
+    def reconcile(self, lists: dict[str, Contracts], now: float) -> list[Send]:
+        """Compare who this tenderer believes holds each job with what the robots say they hold.
+
+        ``lists``: the contracts answers of the live robots (this one's own included).  The
+        invariant (issue 8): every job held by exactly one live robot, or completed, or
+        unassignable.  Each discrepancy is a finding; one is acted on only when two audits in
+        a row find it (an answer is a snapshot, and a confirmation or cancel may be on its way),
+        and never on a job with an award or transfer in flight:
+
+        * ``orphan``: its holder answered without it (a lost journal, a cancel that crossed a
+          re-award, a frozen peer that came back): back to the pool, tendered again;
+        * ``adopt``: the believed holder lacks it but another robot holds it (a take-over
+          that missed an answer, a partition that healed): that robot is the holder;
+        * ``duplicate``: held by more robots than the holder (a peer presumed dead that came
+          back, two tenderers during a partition): the others are sent a cancel;
+        * ``done``: a robot reports it done (its Result was lost): completed.
+        """
+        order_id = self.order.order_id
+        held: dict[str, list[str]] = {}
+        done_by: dict[str, str] = {}
+        for robot, answer in sorted(lists.items()):
+            for h in answer.contracts:
+                if h.order_id != order_id or h.job.job_id not in self.jobs:
+                    continue
+                if h.done:
+                    done_by.setdefault(h.job.job_id, robot)
+                else:
+                    held.setdefault(h.job.job_id, []).append(robot)
+        busy = {self.pending[0]} if self.pending is not None else set()
+        findings: set[tuple[str, str, str, str]] = set()
+        for job_id in self.jobs:
+            if job_id in busy or job_id in self.unassignable:
+                continue
+            owner = self.assigned.get(job_id, "")
+            holders = held.get(job_id, [])
+            if job_id in self.completed:
+                findings |= {("duplicate", job_id, r, owner) for r in holders}
+                continue
+            if job_id in done_by:
+                findings.add(("done", job_id, done_by[job_id], owner))
+                continue
+            if owner and owner not in lists:
+                continue  # no answer from the holder: its liveliness decides, not this audit
+            if owner in holders:
+                findings |= {("duplicate", job_id, r, owner) for r in holders if r != owner}
+            elif holders:
+                findings.add(("adopt", job_id, holders[0], owner))
+                findings |= {("duplicate", job_id, r, owner) for r in holders[1:]}
+            elif owner:
+                findings.add(("orphan", job_id, owner, owner))
+        confirmed, self.suspects = findings & self.suspects, findings
+        out: list[Send] = []
+        for kind, job_id, robot, owner in sorted(confirmed):
+            if self.assigned.get(job_id, "") != owner:
+                continue  # changed meanwhile (an earlier finding of this audit moved it)
+            if kind == "orphan":
+                del self.assigned[job_id]
+                self.pool[job_id] = self.jobs[job_id]
+                self.started.discard(job_id)
+                if self.phase == "done":
+                    self.phase = "idle"
+            elif kind == "adopt":
+                self.assigned[job_id] = robot
+                self.pool.pop(job_id, None)
+            elif kind == "done":
+                self.assigned[job_id] = robot
+                self.pool.pop(job_id, None)
+                self.completed.add(job_id)
+            else:
+                out.append(Send("inbox", robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=order_id,
+                                                       job_id=job_id, robot=robot)))
+            self.repairs += 1
+            self.changed_at = now
+        if confirmed:
+            self.suspects -= confirmed
+        self.messages_out += len(out)
+        return out
 
     # --- the round machine --------------------------------------------------------------
 

@@ -132,7 +132,11 @@ ROBOT_ONLY = frozenset({"to", "reply", "news"})
 # its list, re-tender what they believed it held, and their states reach it.
 RECOVER_S = 6.0
 
-Purpose = Literal["improve", "take_over"]
+Purpose = Literal["improve", "take_over", "audit"]
+# How often a tenderer with open jobs checks its orders against what the robots hold
+# (OrderTender.reconcile: a discrepancy is repaired when two audits in a row find it, so
+# a robot that lost its list has its jobs re-tendered within about two periods).
+AUDIT_EVERY_S = 2.0
 
 
 @dataclass
@@ -211,6 +215,7 @@ class Agent:
         self._finished_since: dict[str, float] = {}  # tendered order -> since when all its jobs are done
         self._forgotten: dict[str, None] = {}  # pruned order ids, oldest first (bounded)
         self._next_prune = 0.0
+        self._next_audit = 0.0
         self._own_bus = False
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
@@ -355,6 +360,10 @@ class Agent:
         if now >= self._next_prune:
             self._next_prune = now + PRUNE_EVERY_S
             self._guard("prune", self._prune, now)
+        if now >= self._next_audit:
+            self._next_audit = now + AUDIT_EVERY_S
+            if any(t.open_jobs() for t in self.tenders.values()) and not self._querying("audit", "*"):
+                self._guard("audit", self._start_query, "audit", "*", now)
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
                     self.bidder.executing, self.bad_in.total, self.refusals.total, self.isolated, self.recovering)
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
@@ -533,6 +542,8 @@ class Agent:
         lists[self.me.id] = self.bidder.contracts()  # our own list, as it is now
         if q.purpose == "improve":
             self._improve(q.order_id, lists, now)
+        elif q.purpose == "audit":
+            self._audit(lists, now)
         else:
             self._take_over(q.order_id, lists, now)
 
@@ -564,6 +575,17 @@ class Agent:
                                        credit_params=self.credit_params)
         tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
         self.tenders[order_id] = tender
+
+    def _audit(self, lists: dict[str, Contracts], now: float) -> None:
+        """Every open order this robot tenders, checked against the robots' lists (reconcile)."""
+        for order_id, tender in list(self.tenders.items()):
+            if not tender.open_jobs():
+                continue
+            before = tender.repairs
+            self._send(tender.reconcile(lists, now))
+            if tender.repairs != before:
+                log.warning("order %s: the audit repaired %d discrepancies between its state and what the "
+                            "robots hold (%d in all)", order_id, tender.repairs - before, tender.repairs)
 
     def _improve(self, order_id: str, lists: dict[str, Contracts], now: float) -> None:
         """The improvement step for an allocated order: transfers between robots (roles/improve.py)."""

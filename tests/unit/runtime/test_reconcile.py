@@ -1,0 +1,161 @@
+"""The tenderer's audit (OrderTender.reconcile): the order's state checked against what the
+robots hold, repaired when two audits agree (issue 8).  Pure tests on the role, then whole
+fleets on the FakeNetwork with the faults the audit exists for."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from tendernet.agent.roles.election import ranking, tenderer_of
+from tendernet.agent.roles.tenderer import OrderTender
+from tendernet.agent.runtime.agent import AUDIT_EVERY_S, Agent
+from tendernet.protocol.messages import Cancel, Contracts, HeldContract, JobSpec, Order
+from tests.unit.runtime.test_agent_loop import Rig
+
+JOBS = [JobSpec(job_id=f"j{k}", at=(float(k), 0.0)) for k in range(4)]
+ORDER = Order(sender="feeder", msg_id="m", order_id="o", jobs=JOBS)
+
+
+def tender(assigned: dict[str, str]) -> OrderTender:
+    ids = itertools.count()
+    t = OrderTender(order=ORDER, me="t", next_id=lambda: f"t.{next(ids)}", assigned=dict(assigned),
+                    pool={j.job_id: j for j in JOBS if j.job_id not in assigned})
+    t.improved = True
+    return t
+
+
+def lists(holdings: dict[str, list[str]], done: dict[str, list[str]] | None = None) -> dict[str, Contracts]:
+    done = done or {}
+    spec = {j.job_id: j for j in JOBS}
+    robots = set(holdings) | set(done)
+    return {r: Contracts(sender=r, msg_id="x", robot=r, contracts=[
+        *(HeldContract(order_id="o", job=spec[j], tenderer="t", done=True) for j in done.get(r, [])),
+        *(HeldContract(order_id="o", job=spec[j], tenderer="t") for j in holdings.get(r, []))]) for r in robots}
+
+
+ALL = {"j0": "a", "j1": "a", "j2": "b", "j3": "b"}
+
+
+def test_an_agreeing_fleet_needs_no_repair():
+    t = tender(ALL)
+    for _ in range(3):
+        assert t.reconcile(lists({"a": ["j0", "j1"], "b": ["j2", "j3"]}), 1.0) == []
+    assert t.repairs == 0 and t.assigned == ALL
+
+
+def test_an_orphan_is_tendered_again_only_when_two_audits_agree():
+    t = tender(ALL)
+    truth = lists({"a": ["j0"], "b": ["j2", "j3"]})  # a lost j1 (its journal, say)
+    assert t.reconcile(truth, 1.0) == [] and t.assigned == ALL  # once: maybe a snapshot in flux
+    assert t.reconcile(truth, 3.0) == []
+    assert "j1" not in t.assigned and "j1" in t.pool and t.repairs == 1 and t.changed_at == 3.0
+
+
+def test_a_finding_that_does_not_repeat_is_forgotten():
+    t = tender(ALL)
+    t.reconcile(lists({"a": ["j0"], "b": ["j2", "j3"]}), 1.0)
+    t.reconcile(lists({"a": ["j0", "j1"], "b": ["j2", "j3"]}), 2.0)  # it was a confirmation on its way
+    t.reconcile(lists({"a": ["j0"], "b": ["j2", "j3"]}), 3.0)
+    assert t.assigned == ALL and t.repairs == 0
+
+
+def test_a_duplicate_holder_is_sent_a_cancel_and_the_holder_keeps_it():
+    t = tender(ALL)
+    both = lists({"a": ["j0", "j1"], "b": ["j2", "j3", "j1"]})  # b came back from a freeze with j1
+    t.reconcile(both, 1.0)
+    out = t.reconcile(both, 2.0)
+    assert [(s.target, s.msg.job_id) for s in out] == [("b", "j1")] and isinstance(out[0].msg, Cancel)
+    assert t.assigned == ALL
+
+
+def test_a_job_held_by_another_robot_than_believed_is_adopted():
+    t = tender(ALL)
+    moved = lists({"a": ["j0"], "b": ["j1", "j2", "j3"]})
+    t.reconcile(moved, 1.0)
+    t.reconcile(moved, 2.0)
+    assert t.assigned["j1"] == "b" and not t.pool
+
+
+def test_a_pooled_job_a_robot_holds_is_adopted_not_tendered_twice():
+    t = tender({k: v for k, v in ALL.items() if k != "j3"})
+    held = lists({"a": ["j0", "j1"], "b": ["j2", "j3"]})
+    t.reconcile(held, 1.0)
+    t.reconcile(held, 2.0)
+    assert t.assigned["j3"] == "b" and "j3" not in t.pool
+
+
+def test_a_job_reported_done_is_completed_not_tendered_again():
+    t = tender(ALL)
+    report = lists({"a": ["j0"], "b": ["j2", "j3"]}, done={"a": ["j1"]})
+    t.reconcile(report, 1.0)
+    t.reconcile(report, 2.0)
+    assert "j1" in t.completed and "j1" not in t.pool
+
+
+def test_jobs_in_flight_or_of_a_silent_holder_are_left_alone():
+    t = tender(ALL)
+    t.pending = ("j1", "a")  # an award out: its confirmation may be on its way
+    silent = lists({"a": ["j0"]})  # b did not answer
+    for now in (1.0, 2.0, 3.0):
+        assert t.reconcile(silent, now) == []
+    assert t.assigned == ALL and t.repairs == 0
+
+
+# --- fleets on the fake network ----------------------------------------------------------------
+
+
+def restart(rig: Rig, robot: str, held: list | None = None, recovering: bool = False) -> Agent:
+    """The robot's process comes back: with ``held`` (its journal) or with nothing."""
+    agent = Agent(rig.cfg, robot, seed=7, clock=rig.clock)
+    agent.bidder.held = list(held or [])
+    if recovering:
+        agent.journal.recovering = True
+    agent.open(bus=rig.net.bus(f"{robot}-again"))
+    rig.agents[robot] = agent
+    rig.dead.discard(robot)
+    return agent
+
+
+def test_a_contractor_that_lost_its_list_without_leaving_has_its_jobs_tendered_again():
+    """Its token never lapsed (a restart faster than the lease, a driver reset), so nothing
+    re-tendered its jobs: they were held by nobody, for ever."""
+    rig = Rig()
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = next(r for r in rig.agents if r != tenderer and rig.agents[r].bidder.held)
+    lost = [h.job.job_id for h in rig.agents[victim].bidder.held]
+    rig.agents[victim].bidder.held = []
+    rig.agents[victim].bidder._changed()
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=8 * AUDIT_EVERY_S)
+    assert all(len(rig.holders("o1")[j]) == 1 for j in lost)
+    assert rig.agents[tenderer].tenders["o1"].repairs >= len(lost)
+
+
+def test_a_contractor_frozen_past_its_lease_comes_back_and_nothing_is_held_twice():
+    """Its token lapses (re-tendered to the others), then it resumes with its old list."""
+    rig = Rig()
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = next(r for r in rig.agents if r != tenderer and rig.agents[r].bidder.held)
+    stale = list(rig.agents[victim].bidder.held)
+    rig.kill(victim)
+    rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values())
+                  and rig.agents[tenderer].tenders["o1"].allocated(), max_s=60)
+    restart(rig, victim, held=stale)  # SIGCONT: the same list, as if nothing had happened
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values()), max_s=8 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert sum(len(h) for h in rig.holders("o1").values()) == 6
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_audits_change_nothing_in_a_healthy_fleet(seed):
+    rig = Rig(seed=seed)
+    rig.allocate_six()
+    for _ in range(int(6 * AUDIT_EVERY_S / 0.05)):
+        rig.sweep()
+    t = rig.tender("o1")
+    assert t.repairs == 0 and rig.allocated_once("o1")
+    assert ranking("o1", rig.agents)  # (the ranking helper is the election's)
