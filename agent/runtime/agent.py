@@ -216,6 +216,7 @@ class Agent:
         self._forgotten: dict[str, None] = {}  # pruned order ids, oldest first (bounded)
         self._next_prune = 0.0
         self._next_audit = 0.0
+        self._successions: set[str] = set()  # orders this robot takes over from a tenderer that left
         self._own_bus = False
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
@@ -555,6 +556,7 @@ class Agent:
         self.claimed_by[order_id] = new or ""
         if new != self.me.id or order_id in self.tenders or self._querying("take_over", order_id):
             return
+        self._successions.add(order_id)
         self._start_query("take_over", order_id, now)
 
     def _take_over(self, order_id: str, lists: dict[str, Contracts], now: float) -> None:
@@ -569,7 +571,9 @@ class Agent:
                     held.setdefault(h.job.job_id, robot)
                     if h.done:
                         done.add(h.job.job_id)
-        log.info("taking over order %s (%d jobs held by live robots, %d done)", order_id,
+        how = "taking over" if order_id in self._successions else "tendering"
+        self._successions.discard(order_id)
+        log.info("%s order %s (%d jobs, %d held by live robots, %d done)", how, order_id, len(order.jobs),
                  sum(1 for j in order.jobs if j.job_id in held), len(done))
         tender = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
                                        credit_params=self.credit_params)
@@ -793,10 +797,11 @@ class Agent:
     def _elect(self, order: Order) -> None:
         tenderer = tenderer_of(order.order_id, self.live)
         self.claimed_by[order.order_id] = tenderer or ""
-        if tenderer == self.me.id:
-            log.info("tendering order %s (%d jobs)", order.order_id, len(order.jobs))
-            self.tenders[order.order_id] = OrderTender(order=order, me=self.me.id, next_id=self.next_id,
-                                                       timing=self.timing, credit_params=self.credit_params)
+        if tenderer == self.me.id and not self._querying("take_over", order.order_id):
+            # Even a new order starts from what the robots already hold of it: an order
+            # re-submitted after a fleet restart (journaled by its tenderer, see open()) or
+            # after a partition must not be tendered twice.  One query, milliseconds on loopback.
+            self._start_query("take_over", order.order_id, self.clock())
 
     def run(self, stop: object | None = None, max_s: float | None = None) -> None:
         """Run until ``stop.is_set()`` (a threading/multiprocessing Event) or ``max_s``."""
