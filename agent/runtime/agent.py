@@ -137,6 +137,9 @@ Purpose = Literal["improve", "take_over", "audit"]
 # (OrderTender.reconcile: a discrepancy is repaired when two audits in a row find it, so
 # a robot that lost its list has its jobs re-tendered within about two periods).
 AUDIT_EVERY_S = 2.0
+# A restarted robot submits the orders it tendered again this often, at most this many times,
+# until some tenderer states each (the fleet may take a few seconds to link up after a restart)
+RESUBMIT_EVERY_S, RESUBMIT_TRIES = 1.0, 30
 
 
 @dataclass
@@ -177,6 +180,12 @@ class Agent:
                              on_change=self.journal.save)
         self.bidder.held = self.journal.load()
         self.recovering_until: float | None = None  # set at open() when the journal was lost
+        # orders this robot tendered before it restarted: submitted again (as a feeder would)
+        # until a tenderer of the present fleet states them; see _resubmit
+        self._resubmit: dict[str, Order] = dict(self.journal.orders)
+        self._resubmit_tries = 0
+        self._next_resubmit = 0.0
+        self._stated: set[str] = set()  # orders whose state some tenderer has sent
         self.cost_fn = None
         if self.fleet.twin.listen is not None and self.fleet.twin.price_by_layout:
             # price what the twin will drive: paths around shelves (one cached roadmap per layout, radius)
@@ -361,6 +370,9 @@ class Agent:
         if now >= self._next_prune:
             self._next_prune = now + PRUNE_EVERY_S
             self._guard("prune", self._prune, now)
+        if self._resubmit and now >= self._next_resubmit:
+            self._next_resubmit = now + RESUBMIT_EVERY_S
+            self._guard("resubmit", self._resubmit_orders)
         if now >= self._next_audit:
             self._next_audit = now + AUDIT_EVERY_S
             if any(t.open_jobs() for t in self.tenders.values()) and not self._querying("audit", "*"):
@@ -579,6 +591,30 @@ class Agent:
                                        credit_params=self.credit_params)
         tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
         self.tenders[order_id] = tender
+        self._journal_orders()
+
+    def _resubmit_orders(self) -> None:
+        """Orders journaled by this robot as their tenderer, submitted again after a restart.
+
+        A restarted tenderer does not resume from its memory of the order (it may be stale:
+        the fleet may have moved on without it); it submits the order as a feeder would, the
+        present fleet elects a tenderer, and that tenderer starts from what the robots hold
+        (every tender does, see _elect) and re-tenders the rest: jobs a robot lost with its
+        journal included, which nobody else could know of after a restart of the whole fleet.
+        """
+        assert self.bus is not None
+        self._resubmit_tries += 1
+        for order_id, order in list(self._resubmit.items()):
+            if order_id in self._stated or order_id in self.tenders or self._resubmit_tries > RESUBMIT_TRIES:
+                del self._resubmit[order_id]
+                continue
+            again = msgspec.structs.replace(order, sender=self.me.id, msg_id=self.next_id())
+            self.bus.put(keys.order(self.fleet.name, self.me.id, order_id), encode(self.sequencer.stamp(again)))
+        if self._resubmit_tries == 1 and self._resubmit:
+            log.info("submitting again the %d orders this robot tendered before it restarted", len(self._resubmit))
+
+    def _journal_orders(self) -> None:
+        self.journal.save_orders({o: t.order for o, t in self.tenders.items()})
 
     def _audit(self, lists: dict[str, Contracts], now: float) -> None:
         """Every open order this robot tenders, checked against the robots' lists (reconcile)."""
@@ -627,8 +663,12 @@ class Agent:
 
     def _forget(self, order_id: str) -> None:
         log.info("forgetting finished order %s", order_id)
+        tendered = order_id in self.tenders
         for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since):
             table.pop(order_id, None)  # type: ignore[attr-defined]
+        self._stated.discard(order_id)
+        if tendered:
+            self._journal_orders()
         self._forgotten[order_id] = None
         while len(self._forgotten) > MAX_FORGOTTEN:
             del self._forgotten[next(iter(self._forgotten))]
@@ -729,6 +769,8 @@ class Agent:
                 if msg.robot == self.me.id:
                     self.bidder.on_cancel(msg)
             case OrderState():
+                if msg.order_id in self._resubmit:
+                    self._stated.add(msg.order_id)
                 self.bidder.on_state(msg)
             case Bid() | NoBid():
                 tender = self.tenders.get(msg.order_id)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import msgspec
 
-from tendernet.protocol.messages import HeldContract
+from tendernet.protocol.messages import HeldContract, Order
 
 log = logging.getLogger("tendernet.journal")
 
@@ -36,6 +36,9 @@ class JournalFile(msgspec.Struct, kw_only=True):
     version: int
     robot: str = ""
     contracts: list[HeldContract]
+    # the orders this robot tenders: after a restart of the whole fleet nobody else knows the
+    # jobs a robot lost with its list, so the tenderer submits its orders again (agent.py)
+    orders: list[Order] = []
 
 
 def check(doc: JournalFile, robot: str = "") -> str | None:
@@ -80,6 +83,8 @@ class Journal:
         self.robot = robot
         self.problem: str | None = None  # what was wrong with the journal at the last load, if anything
         self.recovering = False  # neither generation was usable: reconcile with the fleet first
+        self.orders: dict[str, Order] = {}  # the orders the robot tenders, journaled with its contracts
+        self._held: list[HeldContract] = []
 
     @property
     def previous(self) -> Path | None:
@@ -91,10 +96,13 @@ class Journal:
         except (OSError, msgspec.DecodeError, RecursionError) as exc:
             return None, f"unreadable ({' '.join(str(exc).split())[:200]})"
         problem = check(doc, self.robot)
-        return (None, problem) if problem is not None else (doc.contracts, None)
+        if problem is not None:
+            return None, problem
+        self.orders = {o.order_id: o for o in doc.orders}
+        return doc.contracts, None
 
     def load(self) -> list[HeldContract]:
-        self.problem, self.recovering = None, False
+        self.problem, self.recovering, self.orders = None, False, {}
         if self.path is None:
             return []
         prev = self.previous
@@ -106,6 +114,7 @@ class Journal:
         else:
             contracts, why = self._read(self.path)
             if contracts is not None:
+                self._held = list(contracts)
                 return contracts
             self._set_aside()
         older, older_why = self._read(prev) if prev.exists() else (None, "no previous generation")
@@ -125,11 +134,18 @@ class Journal:
         with contextlib.suppress(OSError):
             os.replace(self.path, self.path.with_name(self.path.name + ".corrupt"))
 
+    def save_orders(self, orders: dict[str, Order]) -> None:
+        """The orders this robot tenders changed: journal them with the contracts last saved."""
+        self.orders = dict(orders)
+        self.save(self._held)
+
     def save(self, held: list[HeldContract]) -> None:
+        self._held = list(held)
         if self.path is None:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        data = msgspec.json.encode(JournalFile(version=JOURNAL_VERSION, robot=self.robot, contracts=list(held)))
+        data = msgspec.json.encode(JournalFile(version=JOURNAL_VERSION, robot=self.robot, contracts=list(held),
+                                               orders=list(self.orders.values())))
         tmp = self.path.with_name(self.path.name + ".tmp")
         with open(tmp, "wb") as fh:
             fh.write(data)

@@ -159,3 +159,30 @@ def test_audits_change_nothing_in_a_healthy_fleet(seed):
     t = rig.tender("o1")
     assert t.repairs == 0 and rig.allocated_once("o1")
     assert ranking("o1", rig.agents)  # (the ranking helper is the election's)
+
+
+def test_after_a_restart_of_the_whole_fleet_a_robot_whose_journal_is_lost_gets_its_jobs_back(tmp_path):
+    """Issue 8: after a fleet restart, a corrupted journal meant 'starting empty' and its
+    contracts held by nobody (nobody else knew those jobs).  The order's tenderer journals
+    the order and submits it again; the new tenderer starts from what the robots hold and
+    re-tenders the rest.  (If the tenderer's own journal is lost in both generations, the
+    order document is lost with it: only its feeder can submit it again.)"""
+    rig = Rig()
+    for r, agent in rig.agents.items():
+        agent.journal.path = tmp_path / f"{r}.journal.json"
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = next(r for r in rig.agents if r != tenderer and rig.agents[r].bidder.held)
+    for agent in rig.agents.values():
+        agent.bus.kill()
+    for suffix in ("", ".prev"):  # power lost: both generations of the victim's journal garbage
+        (tmp_path / f"{victim}.journal.json{suffix}").write_bytes(b"\x00\x01")
+    orders, rig.orders = rig.orders, []  # the feeder is long gone
+    for r in list(rig.agents):
+        agent = Agent(rig.cfg, r, journal_path=tmp_path / f"{r}.journal.json", seed=3, clock=rig.clock)
+        agent.open(bus=rig.net.bus(f"{r}-after"))
+        rig.agents[r] = agent
+    rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values())
+                  and len(rig.holders("o1")) == 6, max_s=20 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert not rig.agents[victim].journal.orders and rig.agents[victim].journal.recovering
