@@ -186,6 +186,10 @@ class OrderState(Msg, frozen=True, tag="state"):
     unassignable: list[Id] = []
     settled: bool = False  # allocated and improved: this plan stands unless a robot is lost
     pending: dict[Id, Id] = {}  # job -> robot an award is out to (it may hold it already)
+    # the tenderer's epoch: 0 for the first, one more than the last one known at each
+    # take-over; when two robots both tender an order (a frozen tenderer that came back, a
+    # partition that healed) the higher epoch wins, a tie goes to the election's ranking
+    epoch: Count = 0
 
 
 class Cancel(Msg, frozen=True, tag="cancel"):

@@ -210,13 +210,13 @@ class FakeBus:
     def declare_token(self, key: str) -> None:
         self._open()
         self.tokens.append(key)
-        self.network._liveliness(key, "alive")
+        self.network._liveliness(key, "alive", self)
 
     def watch_liveliness(self, pattern: str) -> None:
         """``alive`` / ``gone`` for tokens under ``pattern``, the present ones first (history)."""
         self._open()
         self.watching.append(pattern)
-        for key in self.network.live_tokens(pattern):
+        for key in self.network.live_tokens(pattern, self):
             self.events.put_nowait(BusEvent("alive", key))
 
     # traffic
@@ -227,22 +227,22 @@ class FakeBus:
             self.dropped += 1
             return False
         self.puts.append((key, payload))
-        self.network._deliver(key, payload)
+        self.network._deliver(key, payload, self)
         return True
 
     def query(self, selector: str, timeout_s: float = 1.0) -> list[tuple[str, bytes]]:
         self._open()
-        return list(self.network._answers(selector))
+        return list(self.network._answers(selector, self))
 
     def query_async(self, selector: str, tag: str, timeout_s: float = 1.0) -> None:
         self._open()
-        for key, payload in self.network._answers(selector):
+        for key, payload in self.network._answers(selector, self):
             self.events.put_nowait(BusEvent("reply", key, payload, tag))
         self.events.put_nowait(BusEvent("reply_done", selector, b"", tag))
 
     def live_tokens(self, pattern: str, timeout_s: float = 1.0) -> list[str]:
         self._open()
-        return self.network.live_tokens(pattern)
+        return self.network.live_tokens(pattern, self)
 
     def wake(self) -> None:
         self.events.put_nowait(BusEvent("wake", ""))
@@ -258,7 +258,7 @@ class FakeBus:
         self.served.clear()
         self.watching.clear()
         for key in tokens:
-            self.network._liveliness(key, "gone")
+            self.network._liveliness(key, "gone", self)
 
     def kill(self) -> None:
         """The process died: to the others exactly like a close (its lease ran out)."""
@@ -277,6 +277,11 @@ class FakeNetwork:
     Deliveries are synchronous: a put lands in every receiving queue before ``put`` returns
     (a callback subscriber is called then), so a test runs in a single thread.  Queries and
     liveliness are never lost, like Zenoh's reliable declarations; only messages are.
+
+    :meth:`partition` cuts the network into groups of buses (by name): nothing crosses
+    between groups, and each side sees the other's tokens go, as when a link's lease runs
+    out; :meth:`heal` joins them again and the tokens come back.  A peer frozen past its
+    lease (SIGSTOP) is a partition of its one bus while its agent is not stepped.
     """
 
     def __init__(self, drop: float = 0.0, seed: int = 0) -> None:
@@ -285,6 +290,7 @@ class FakeNetwork:
         self.buses: list[FakeBus] = []
         self.delivered = 0
         self.lost = 0
+        self._group: dict[str, int] = {}  # bus name -> its side of a partition (absent: side 0)
 
     def bus(self, name: str = "", drop: float = 0.0, seed: int = 0) -> FakeBus:
         b = FakeBus(self, name or f"bus{len(self.buses)}", drop=drop, seed=seed)
@@ -294,8 +300,37 @@ class FakeNetwork:
     def _open_buses(self) -> list[FakeBus]:
         return [b for b in self.buses if not b.closed]
 
-    def _deliver(self, key: str, payload: bytes) -> None:
+    def _reach(self, a: FakeBus | None, b: FakeBus) -> bool:
+        return a is None or self._group.get(a.name, 0) == self._group.get(b.name, 0)
+
+    def partition(self, *groups: set[str]) -> None:
+        """Cut the network: each group of bus names is a side; buses not named form side 0."""
+        before = {b.name: self._group.get(b.name, 0) for b in self.buses}
+        self._group = {name: k + 1 for k, group in enumerate(groups) for name in group}
+        self._tokens_across(before, "gone")
+
+    def heal(self) -> None:
+        before = {b.name: self._group.get(b.name, 0) for b in self.buses}
+        self._group = {}
+        self._tokens_across(before, "alive")
+
+    def _tokens_across(self, before: dict[str, int], kind: str) -> None:
+        """Tell each watcher about the tokens of buses whose side changed relative to its own."""
+        for owner in self._open_buses():
+            for watcher in self._open_buses():
+                if owner is watcher:
+                    continue
+                was = before.get(owner.name, 0) == before.get(watcher.name, 0)
+                now = self._reach(owner, watcher)
+                if was != now and (kind == "gone") == was:
+                    for key in owner.tokens:
+                        if any(intersects(p, key) for p in watcher.watching):
+                            watcher.events.put_nowait(BusEvent(kind, key))  # type: ignore[arg-type]
+
+    def _deliver(self, key: str, payload: bytes, sender: FakeBus | None = None) -> None:
         for b in self._open_buses():
+            if not self._reach(sender, b):
+                continue
             for sub in list(b.subs):
                 if not intersects(sub.key, key):
                     continue
@@ -309,14 +344,15 @@ class FakeNetwork:
                 else:
                     sub.callback(key, payload)
 
-    def _answers(self, selector: str) -> list[tuple[str, bytes]]:
-        return [(key, answer()) for b in self._open_buses() for key, answer in list(b.served.items())
-                if intersects(selector, key)]
+    def _answers(self, selector: str, asker: FakeBus | None = None) -> list[tuple[str, bytes]]:
+        return [(key, answer()) for b in self._open_buses() if self._reach(asker, b)
+                for key, answer in list(b.served.items()) if intersects(selector, key)]
 
-    def _liveliness(self, key: str, kind: str) -> None:
+    def _liveliness(self, key: str, kind: str, owner: FakeBus | None = None) -> None:
         for b in self._open_buses():
-            if any(intersects(p, key) for p in b.watching):
+            if self._reach(owner, b) and any(intersects(p, key) for p in b.watching):
                 b.events.put_nowait(BusEvent(kind, key))  # type: ignore[arg-type]
 
-    def live_tokens(self, pattern: str) -> list[str]:
-        return [key for b in self._open_buses() for key in b.tokens if intersects(pattern, key)]
+    def live_tokens(self, pattern: str, asker: FakeBus | None = None) -> list[str]:
+        return [key for b in self._open_buses() if self._reach(asker, b) for key in b.tokens
+                if intersects(pattern, key)]

@@ -108,6 +108,7 @@ class OrderTender:
     # the audit (reconcile): findings of the last audit, acted on when the next one repeats them
     suspects: set[tuple[str, str, str, str]] = field(default_factory=set)
     repairs: int = 0  # discrepancies the audits repaired (orphans re-tendered, duplicates cancelled ...)
+    epoch: int = 0  # see OrderState.epoch: fencing between two tenderers of one order
 
     def __post_init__(self) -> None:
         self.jobs: dict[str, JobSpec] = {j.job_id: j for j in self.order.jobs}
@@ -323,7 +324,8 @@ class OrderTender:
     def state(self) -> OrderState:
         return OrderState(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, tenderer=self.me,
                           assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable),
-                          settled=self.settled(), pending=dict([self.pending]) if self.pending else {})
+                          settled=self.settled(), pending=dict([self.pending]) if self.pending else {},
+                          epoch=self.epoch)
 
     def on_answer(self, msg: Bid | NoBid) -> None:
         if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:

@@ -226,6 +226,7 @@ class Agent:
         self._next_prune = 0.0
         self._next_audit = 0.0
         self._successions: set[str] = set()  # orders this robot takes over from a tenderer that left
+        self.epochs: dict[str, int] = {}  # order -> epoch of the tenderer this robot believes (OrderState.epoch)
         self._own_bus = False
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
@@ -587,8 +588,12 @@ class Agent:
         self._successions.discard(order_id)
         log.info("%s order %s (%d jobs, %d held by live robots, %d done)", how, order_id, len(order.jobs),
                  sum(1 for j in order.jobs if j.job_id in held), len(done))
+        # above every tenderer of it this robot heard of; a succession is above its predecessor
+        # even if none of its states arrived here
+        epoch = self.epochs.get(order_id, 0 if how == "taking over" else -1) + 1
+        self.epochs[order_id] = epoch
         tender = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
-                                       credit_params=self.credit_params)
+                                       credit_params=self.credit_params, epoch=epoch)
         tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
         self.tenders[order_id] = tender
         self._journal_orders()
@@ -690,6 +695,38 @@ class Agent:
             return self.me.id
         return tenderer_of(order_id, self.live - {self.me.id}) or ""
 
+    def _outranks(self, state: OrderState) -> bool:
+        """Whether ``state``'s sender, tendering the order too, wins over the one this robot
+        believes: a higher epoch (it took the order over after the other was presumed lost),
+        or the same epoch and the present election's choice.  The rule
+        every peer applies alike, so two tenderers of one order (a frozen one that came back,
+        both sides of a healed partition) end with one, the same for all (issue 8)."""
+        believed = self._rightful(state.order_id)
+        if not believed:
+            return True
+        mine = self.tenders[state.order_id].epoch if believed == self.me.id and state.order_id in self.tenders \
+            else self.epochs.get(state.order_id, 0)
+        if state.epoch != mine:
+            return state.epoch > mine
+        # the same epoch (both sides of a partition tendered it fresh, or both took it over):
+        # the one the present membership elects; each was the best of its side, so after
+        # the heal the election over everyone picks one of the two
+        return tenderer_of(state.order_id, self.live) == state.sender
+
+    def _succeeded_by(self, state: OrderState) -> None:
+        """Another robot tenders this order with a better claim: believe it; step down if this one tendered."""
+        order_id = state.order_id
+        previous = self._rightful(order_id)
+        self.claimed_by[order_id] = state.sender
+        if order_id in self.tenders:
+            del self.tenders[order_id]
+            self._journal_orders()
+            log.warning("order %s is tendered by %s (epoch %d) as well as by this robot: stepping down "
+                        "(its audit reconciles what both allocated)", order_id, state.sender, state.epoch)
+        else:
+            log.info("order %s: now tendered by %s (epoch %d), not %s", order_id, state.sender, state.epoch,
+                     previous or "(unknown)")
+
     def _my_tenderers(self) -> set[str]:
         """Who may update this robot's credit: whoever awarded one of its contracts, and the
         present tenderer of each of their orders (a take-over does not rewrite the contract)."""
@@ -718,7 +755,8 @@ class Agent:
                 return "calls for bids without being the order's tenderer"
             case CallForBids() if msg.order_id in self.orders and not self._in_order(msg.order_id, msg.pool):
                 return "calls for bids on jobs that are not in the order"
-            case OrderState() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
+            case OrderState() if msg.sender != msg.tenderer or (
+                    msg.sender != self._rightful(msg.order_id) and not self._outranks(msg)):
                 return "states an order it does not tender"
             case Cancel() if msg.sender != self._rightful(msg.order_id) and not any(
                     h.tenderer == msg.sender for h in self.bidder.held
@@ -769,6 +807,9 @@ class Agent:
                 if msg.robot == self.me.id:
                     self.bidder.on_cancel(msg)
             case OrderState():
+                if msg.sender != self._rightful(msg.order_id):
+                    self._succeeded_by(msg)
+                self.epochs[msg.order_id] = max(self.epochs.get(msg.order_id, 0), msg.epoch)
                 if msg.order_id in self._resubmit:
                     self._stated.add(msg.order_id)
                 self.bidder.on_state(msg)

@@ -74,6 +74,7 @@ class Rig:
                 self.drivers[r] = driver
         self.feeder = self.net.bus("feeder")
         self.dead: set[str] = set()
+        self.frozen: set[str] = set()  # not stepped (SIGSTOP); cut off by a partition of their bus
         self.orders: list[Order] = []
         self.steps = 0
 
@@ -86,8 +87,9 @@ class Rig:
         self.feeder.put(keys.order(FLEET, order.sender, order.order_id), encode(order))
 
     def sweep(self, dt: float = 0.05) -> None:
-        for agent in self.live.values():
-            agent.step(0)
+        for r, agent in self.live.items():
+            if r not in self.frozen:
+                agent.step(0)
         self.clock.advance(dt)
         self.steps += 1
         if self.steps % 20 == 0:  # the feeder repeats an order until every agent has it
@@ -110,6 +112,16 @@ class Rig:
             self.sweep()
         self.submit(six_jobs())
         return self.run_until(lambda: self.allocated_once("o1"), max_s=max_s)
+
+    def freeze(self, *robots: str) -> None:
+        """SIGSTOP past the lease: not stepped, and cut off (the others see its token go)."""
+        self.frozen |= set(robots)
+        self.net.partition({self.agents[r].bus.name for r in self.frozen})
+
+    def thaw(self) -> None:
+        """SIGCONT: it runs again with the state it had, and the links come back."""
+        self.frozen.clear()
+        self.net.heal()
 
     def kill(self, robot: str) -> None:
         self.agents[robot].bus.kill()
@@ -185,6 +197,7 @@ class StubTender:
     def __init__(self) -> None:
         self.calls: list[tuple[str, object]] = []
         self.latencies, self.awards, self.round, self.messages_out = [], 0, 0, 0
+        self.epoch = 0
 
     def on_answer(self, m):
         self.calls.append(("on_answer", m))

@@ -186,3 +186,52 @@ def test_after_a_restart_of_the_whole_fleet_a_robot_whose_journal_is_lost_gets_i
                   and len(rig.holders("o1")) == 6, max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
     assert not rig.agents[victim].journal.orders and rig.agents[victim].journal.recovering
+
+
+# --- two tenderers of one order: fencing by epoch -----------------------------------------------
+
+
+def one_tenderer(rig: Rig, order_id: str) -> list[str]:
+    return [r for r, a in rig.live.items() if order_id in a.tenders]
+
+
+def test_a_tenderer_frozen_past_its_lease_steps_down_when_it_comes_back_and_no_job_is_lost():
+    """Issue 8: after SIGSTOP/SIGCONT of the tenderer, jobs ended up held by nobody."""
+    rig = Rig()
+    rig.allocate_six()
+    first, second = ranking("o1", rig.agents)[:2]
+    rig.freeze(first)
+    rig.run_until(lambda: "o1" in rig.agents[second].tenders and rig.agents[second].tenders["o1"].settled(),
+                  max_s=60)
+    assert rig.agents[second].tenders["o1"].epoch == 1
+    rig.thaw()
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: one_tenderer(rig, "o1") == [second]
+                  and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
+                  max_s=20 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert rig.agents[first].claimed_by["o1"] == second and rig.agents[first].epochs["o1"] == 1
+
+
+def test_a_healed_partition_merges_two_tenderers_of_one_order_into_one():
+    """The tenderer cut off with nobody: it gives every job to itself while the others take
+    the order over; after the heal the higher epoch tenders and its audit cancels the doubles."""
+    rig = Rig(robots={"r1": (0.0, 0.0), "r2": (10.0, 0.0), "r3": (5.0, 8.0), "r4": (2.0, 9.0)})
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    side = {rig.agents[tenderer].bus.name}
+    rig.net.partition(side)
+    for _ in range(int(10 / 0.05)):  # both sides go on on their own
+        rig.sweep()
+    others = [r for r in rig.agents if r != tenderer]
+    assert len(one_tenderer(rig, "o1")) == 2  # split brain, for now
+    assert sorted(h.job.job_id for h in rig.agents[tenderer].bidder.held if h.order_id == "o1") == \
+        [f"j{k}" for k in range(6)]  # alone, it gave itself everything
+    rig.net.heal()
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: len(one_tenderer(rig, "o1")) == 1
+                  and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
+                  max_s=20 * AUDIT_EVERY_S)
+    rig.orders = orders
+    (winner,) = one_tenderer(rig, "o1")
+    assert winner in others and all(rig.agents[r].claimed_by.get("o1") == winner for r in rig.agents)
