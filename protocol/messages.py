@@ -292,6 +292,7 @@ class Contracts(Msg, frozen=True, tag="contracts"):
     # generation was usable, so it takes no new work until the fleet has reconciled
     journal: Annotated[str, msgspec.Meta(max_length=400)] = ""
     recovering: bool = False
+    queue_dropped: Count = 0  # incoming messages dropped because its bounded queue was full
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded

@@ -163,7 +163,8 @@ def status_table(cfg, contracts) -> Table:
             held = f"[bold red]ISOLATED: reaches no peer[/] {held}"
         if c.journal:
             held = f"[bold red]JOURNAL{' (recovering)' if c.recovering else ''}: {escape(c.journal)}[/] {held}"
-        table.add_row(r.id, " ".join(c.tendering) or "-", credit, _counts(c.bad_in), _counts(c.refused), held)
+        bad = _counts(c.bad_in) + (f"; queue full: {c.queue_dropped} dropped" if c.queue_dropped else "")
+        table.add_row(r.id, " ".join(c.tendering) or "-", credit, bad, _counts(c.refused), held)
     return table
 
 

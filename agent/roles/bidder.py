@@ -60,6 +60,9 @@ class _Pool:
 # Completed contracts kept (and sent in every Contracts answer), newest last: a long-lived
 # robot must not grow without bound; feeders only wait for the orders of the moment.
 COMPLETED_KEPT = 1000
+# Priced bid pools kept (one per order being tendered to this robot): the least recently
+# priced is dropped beyond this; an award for it is then priced again (as after a change).
+MAX_POOLS = 64
 
 
 @dataclass
@@ -137,7 +140,10 @@ class Bidder:
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
                             stop=self._pricing_stop())
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
-        self._pools[order_id] = entry
+        self._pools.pop(order_id, None)
+        self._pools[order_id] = entry  # most recent last
+        while len(self._pools) > MAX_POOLS:  # bounded: a stream of calls for bids cannot grow memory
+            self._pools.pop(next(iter(self._pools)))
         return entry
 
     def _drop(self, pool: _Pool, job_id: str) -> None:
@@ -162,6 +168,9 @@ class Bidder:
         return Bid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
                    robot=self.robot.id, job_id=job_id, bid=float(priced.priced.bids[k]), new_cost=new_cost,
                    completion_s=self.time_for(new_cost, jobs), current_s=now_s)
+
+    def holds_any(self, order_id: str) -> bool:
+        return any(h.order_id == order_id for h in self.held)
 
     def holds(self, order_id: str, job_id: str) -> bool:
         return any(h.order_id == order_id and h.job.job_id == job_id for h in self.held)

@@ -379,7 +379,8 @@ class Agent:
             if any(t.open_jobs() for t in self.tenders.values()) and not self._querying("audit", "*"):
                 self._guard("audit", self._start_query, "audit", "*", now)
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
-                    self.bidder.executing, self.bad_in.total, self.refusals.total, self.isolated, self.recovering)
+                    self.bidder.executing, self.bad_in.total, self.refusals.total, self.isolated, self.recovering,
+                    getattr(self.bus, "overflow", 0))
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
             self._guard("contracts", self._encode_contracts)
@@ -387,7 +388,8 @@ class Agent:
     def _encode_contracts(self) -> None:
         answer = msgspec.structs.replace(self.bidder.contracts(sorted(self.tenders)), bad_in=self.bad_in.by_key(),
                                          refused=self.refusals.by_key(), isolated=self.isolated,
-                                         journal=(self.journal.problem or "")[:400], recovering=self.recovering)
+                                         journal=(self.journal.problem or "")[:400], recovering=self.recovering,
+                                         queue_dropped=getattr(self.bus, "overflow", 0))
         data = encode(answer)
         if len(data) > MAX_MESSAGE_BYTES and self.faults["contracts.size"] == 0:
             self.faults["contracts.size"] += 1
@@ -669,7 +671,7 @@ class Agent:
     def _forget(self, order_id: str) -> None:
         log.info("forgetting finished order %s", order_id)
         tendered = order_id in self.tenders
-        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since):
+        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since, self.epochs):
             table.pop(order_id, None)  # type: ignore[attr-defined]
         self._stated.discard(order_id)
         if tendered:
@@ -807,9 +809,11 @@ class Agent:
                 if msg.robot == self.me.id:
                     self.bidder.on_cancel(msg)
             case OrderState():
-                if msg.sender != self._rightful(msg.order_id):
-                    self._succeeded_by(msg)
-                self.epochs[msg.order_id] = max(self.epochs.get(msg.order_id, 0), msg.epoch)
+                if msg.order_id in self.orders or self.bidder.holds_any(msg.order_id):
+                    # (only orders this robot knows: a stream of states for invented orders grows nothing)
+                    if msg.sender != self._rightful(msg.order_id):
+                        self._succeeded_by(msg)
+                    self.epochs[msg.order_id] = max(self.epochs.get(msg.order_id, 0), msg.epoch)
                 if msg.order_id in self._resubmit:
                     self._stated.add(msg.order_id)
                 self.bidder.on_state(msg)

@@ -372,3 +372,16 @@ def test_namesakes_that_missed_each_other_at_start_settle_it_the_later_one_stops
     newer.open = lambda *a, **k: None  # already open: run() only loops
     with pytest.raises(DuplicateIdentity, match="this second agent stops"):
         newer.run(stop, max_s=5)
+
+
+def test_the_bid_pools_a_bidder_keeps_are_bounded():
+    """Issue 8: one priced bid pool per order id ever seen grew an agent to 1.1 GiB."""
+    from tendernet.agent.roles.bidder import MAX_POOLS
+    from tendernet.protocol.messages import CallForBids
+
+    rig = Rig()
+    bidder = rig.agents["r1"].bidder
+    for k in range(3 * MAX_POOLS):
+        bidder.on_cfp(CallForBids(sender="t", msg_id=f"c{k}", order_id=f"o{k}", round=1, tenderer="t",
+                                  pool=[JOB]))
+    assert len(bidder._pools) == MAX_POOLS and f"o{3 * MAX_POOLS - 1}" in bidder._pools
