@@ -12,9 +12,9 @@ payload can never claim more than the key.
 tn/<fleet>/from/<id>/alive             robot <id>'s liveliness token (membership, failure detection)
 tn/<fleet>/from/<id>/caps              its capability announcement (put)
 tn/<fleet>/from/<id>/contracts         queryable: the contracts it holds (recovery); replies come back on it
-tn/<fleet>/from/<id>/to/<robot>        a message from <id> to one robot (call for bids, award, cancel ...)
+tn/<fleet>/from/<id>/to/<robot>        a message from <id> to one robot: calls for bids, awards, cancels
+                                       from a tenderer; bids, confirmations, results to the tenderer
 tn/<fleet>/from/<id>/order/<order>     a new order, submitted by <id> (a feeder or a robot)
-tn/<fleet>/from/<id>/reply/<order>     bids, no-bids, confirms, declines, results from <id> to the tenderer
 tn/<fleet>/from/<id>/news/<order>      awarded notices, order states, credit updates from tenderer <id>
 tn/<fleet>/from/<id>/drive             driver -> twin: goto, pick, place, cancel for <id>'s own body
 tn/<fleet>/from/twin/body/<id>/state   twin -> driver: pose, velocity, mode (sampled)
@@ -102,14 +102,6 @@ def order(fleet: str, sender: str, order_id: str) -> str:
 
 def order_all(fleet: str) -> str:
     return f"{_any(fleet)}/order/*"
-
-
-def reply(fleet: str, sender: str, order_id: str) -> str:
-    return f"{_from(fleet, sender)}/reply/{_check('order', order_id)}"
-
-
-def reply_all(fleet: str) -> str:
-    return f"{_any(fleet)}/reply/*"
 
 
 def news(fleet: str, sender: str, order_id: str) -> str:

@@ -126,7 +126,7 @@ UNKNOWN_CFP_RATE, UNKNOWN_CFP_BURST = 1.0, 5.0
 # Keys on which only a live robot speaks (to one robot, to a tenderer, a tenderer's news):
 # a message there from a sender with no liveliness token is dropped before decoding, so a
 # storm from a peer outside the membership costs a string split per message.
-ROBOT_ONLY = frozenset({"to", "reply", "news"})
+ROBOT_ONLY = frozenset({"to", "news"})
 # A robot whose journal and its previous generation were both unusable takes no new work
 # for this long after joining: the tenderers see (in its contracts answer) that it lost
 # its list, re-tender what they believed it held, and their states reach it.
@@ -255,7 +255,7 @@ class Agent:
         self.bus = bus
         f, me = self.fleet.name, self.me.id
         try:
-            for key in (keys.inbox_of(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
+            for key in (keys.inbox_of(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f)):
                 bus.subscribe(key)
             bus.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
             if bus.live_tokens(keys.alive(f, me)):  # a namesake already live (seen if already linked)
@@ -309,8 +309,23 @@ class Agent:
         assert self.bus is not None
         f, me = self.fleet.name, self.me.id
         for item in out:
-            key = {"inbox": keys.inbox, "news": keys.news, "reply": keys.reply}[item.dest](f, me, item.target)
+            if item.dest == "news":
+                key = keys.news(f, me, item.target)
+            elif item.dest == "inbox":
+                key = keys.inbox(f, me, item.target)
+            else:  # a reply about an order: to its tenderer's inbox only, not to every peer (issue 10)
+                tenderer = self._reply_to(item.target)
+                if not tenderer:
+                    self.faults["reply.no_tenderer"] += 1
+                    continue
+                key = keys.inbox(f, me, tenderer)
             self.bus.put(key, encode(self.sequencer.stamp(item.msg)))
+
+    def _reply_to(self, order_id: str) -> str:
+        """Who answers, confirmations and results about ``order_id`` go to: its tenderer as this
+        robot believes (the one whose call or award it answered), else the one that awarded its contract."""
+        return self._rightful(order_id) or next(
+            (h.tenderer for h in (*self.bidder.held, *self.bidder.completed) if h.order_id == order_id), "")
 
     # --- the loop -----------------------------------------------------------------------
 

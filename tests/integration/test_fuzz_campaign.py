@@ -45,10 +45,10 @@ def test_deep_nesting_on_every_key_kills_no_agent_and_the_fleet_still_allocates(
         attacker.serve(keys.contracts(f, "evil"), lambda: next(answer, HOSTILE[0]))
         time.sleep(1.0)  # the attacker's session joins the peers
         targets = [keys.order(f, "evil", "wave0"), keys.order(f, "evil", "evil"), keys.news(f, "evil", "wave0"),
-                   keys.news(f, "evil", "evil"), keys.reply(f, "evil", "wave0"), keys.reply(f, "evil", "evil"),
-                   keys.caps(f, "evil")]
+                   keys.news(f, "evil", "evil"), keys.caps(f, "evil")]
         for r in robots:  # on every robot's keys too: without an ACL anyone can put there
-            targets += [keys.inbox(f, "evil", r), keys.caps(f, r), keys.reply(f, r, "wave0"), keys.news(f, r, "wave0")]
+            targets += [keys.inbox(f, "evil", r), keys.caps(f, r), keys.news(f, r, "wave0")]
+            targets += [keys.inbox(f, r, other) for other in robots]
         for _ in range(3):
             for key in targets:
                 for payload in HOSTILE:

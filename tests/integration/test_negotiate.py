@@ -92,7 +92,7 @@ def test_garbage_on_the_wire_does_not_crash_an_agent(running_fleet):
     f = fleet.config.name
     for k in range(50):  # hostile and garbled messages on every key the agents listen to
         for key in (keys.inbox(f, "x", "Robot1"), keys.order(f, "x", "bad"), keys.news(f, "x", "x"),
-                    keys.reply(f, "x", "x"), keys.caps(f, "Robot2")):
+                    keys.inbox(f, "Robot2", "Robot1"), keys.caps(f, "Robot2")):
             obs.bus.put(key, bytes([k % 256]) * (k + 1))
     _, contracts = _allocate(obs, fleet, inst)
     assert sum(len(c.contracts) for c in contracts.values()) == len(inst.tasks)
@@ -136,7 +136,8 @@ def test_execution_feedback_updates_credit_over_the_wire(running_fleet):
     job = held.contracts[0].job
     result = Result(sender=robot, msg_id=client.next_id(), robot=robot, order_id="wave0", job_id=job.job_id,
                     completed=True)
-    key = keys.reply(fleet.config.name, robot, "wave0")  # as the robot would (the key names its sender)
+    # as the robot would: to the tenderer's inbox, under its own key (the key names its sender)
+    key = keys.inbox(fleet.config.name, robot, held.contracts[0].tenderer)
 
     def credit():
         client.bus.put(key, encode(result))  # the same result, again and again

@@ -145,7 +145,7 @@ def test_oversized_calls_are_rejected_before_a_bidder_prices_them():
 
 def test_keys_are_built_in_one_place_and_reject_wildcards():
     assert keys.alive("f1", "Robot1") == "tn/f1/from/Robot1/alive"
-    assert keys.reply("f1", "Robot2", "o-7") == "tn/f1/from/Robot2/reply/o-7"
+    assert keys.news("f1", "Robot2", "o-7") == "tn/f1/from/Robot2/news/o-7"
     assert keys.inbox("f1", "Robot1", "Robot2") == "tn/f1/from/Robot1/to/Robot2"
     assert keys.robot_of(keys.caps("f1", "qim02")) == "qim02"
     assert keys.robot_of("tn/f1/order/x") is None
@@ -161,7 +161,7 @@ def test_every_key_a_principal_publishes_on_names_it_and_lies_in_its_space():
     declares or answers on must fall inside it, and name it (sender_of)."""
     f, me = "f1", "r1"
     own = [keys.alive(f, me), keys.caps(f, me), keys.contracts(f, me), keys.inbox(f, me, "r2"),
-           keys.order(f, me, "o"), keys.reply(f, me, "o"), keys.news(f, me, "o"), keys.twin_cmd(f, me)]
+           keys.order(f, me, "o"), keys.news(f, me, "o"), keys.twin_cmd(f, me)]
     space = keys.space_of(f, me).removesuffix("**")
     for key in own:
         assert key.startswith(space) and keys.sender_of(key) == me, key

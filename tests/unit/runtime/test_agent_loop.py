@@ -174,7 +174,6 @@ def lone():
     for r in ("r2", "r3"):
         peers[r] = net.bus(r)
         peers[r].declare_token(keys.alive(FLEET, r))
-        peers[r].subscribe(keys.reply_all(FLEET))
         peers[r].subscribe(keys.inbox_of(FLEET, r))
     agent.step(0)
     assert agent.live == {"r1", "r2", "r3"}

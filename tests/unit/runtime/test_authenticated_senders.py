@@ -238,10 +238,10 @@ def test_a_message_on_a_robot_only_key_from_a_sender_with_no_token_is_dropped_un
     real = agent_module.decode
     monkeypatch.setattr(agent_module, "decode", lambda p: decoded.append(p) or real(p))
     rogue = peers["r2"]  # any session can put under any key without an ACL
-    for k in ("to/r1", "reply/o", "news/o"):
+    for k in ("to/r1", "news/o"):
         rogue.put(f"tn/{FLEET}/from/rogue/{k}", b"\x80" * 10_000)
     agent.step(0)
-    assert b"\x80" * 10_000 not in decoded and agent.refusals.total == 3
+    assert b"\x80" * 10_000 not in decoded and agent.refusals.total == 2
 
 
 def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then_dropped_undecoded(lone, monkeypatch):
@@ -317,7 +317,7 @@ def test_a_result_for_a_job_another_robot_holds_is_refused_and_the_job_stays_wit
     liar = next(r for r in sorted(rig.agents) if r != holder)
     tenderer = tenderer_of("o1", rig.live)
     lie = Result(sender=liar, msg_id="lie", robot=liar, order_id="o1", job_id=job, completed=True)
-    rig.agents[liar].bus.put(keys.reply(FLEET, liar, "o1"), encode(Sequencer().stamp(lie)))
+    rig.agents[liar].bus.put(keys.inbox(FLEET, liar, tenderer), encode(Sequencer().stamp(lie)))
     for _ in range(40):
         rig.sweep()
     tender = rig.agents[tenderer].tenders["o1"]
@@ -326,7 +326,7 @@ def test_a_result_for_a_job_another_robot_holds_is_refused_and_the_job_stays_wit
     assert rig.agents[tenderer].refusals.total >= 1
     # the holder's own result counts
     truth = Result(sender=holder, msg_id="ok", robot=holder, order_id="o1", job_id=job, completed=True)
-    rig.agents[holder].bus.put(keys.reply(FLEET, holder, "o1"), encode(Sequencer().stamp(truth)))
+    rig.agents[holder].bus.put(keys.inbox(FLEET, holder, tenderer), encode(Sequencer().stamp(truth)))
     rig.sweep()
     assert job in tender.completed
 

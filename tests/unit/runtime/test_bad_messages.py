@@ -25,8 +25,8 @@ HOSTILE = [b"\x91" * 1000 + b"\xc0", b"\x81\xa1a" * 1000 + b"\xc0", b"\x91" * 10
 def every_key(robot: str) -> list[str]:
     # the attacker's own keys, and a live robot's (without an ACL anyone may put there)
     return [keys.inbox(FLEET, "attacker", robot), keys.order(FLEET, "attacker", "o1"),
-            keys.news(FLEET, "attacker", "o1"), keys.caps(FLEET, "r9"), keys.reply(FLEET, "attacker", "o1"),
-            keys.inbox(FLEET, "r2", robot), keys.news(FLEET, "r2", "o1"), keys.reply(FLEET, "r2", "o1")]
+            keys.news(FLEET, "attacker", "o1"), keys.caps(FLEET, "r9"),
+            keys.inbox(FLEET, "r2", robot), keys.news(FLEET, "r2", "o1")]
 
 
 def test_hostile_payloads_on_every_key_kill_nothing_and_the_fleet_still_allocates():
@@ -43,7 +43,7 @@ def test_hostile_payloads_on_every_key_kill_nothing_and_the_fleet_still_allocate
     for agent in rig.agents.values():
         # undecodable where decoded; on a non-live sender's robot-only keys, dropped undecoded
         assert agent.bad_in.total >= len(HOSTILE) * 5 and not agent.faults
-        assert agent.refusals.total == len(HOSTILE) * (1 + 2 * len(rig.agents))  # its inbox; news, reply x3
+        assert agent.refusals.total == len(HOSTILE) * (1 + len(rig.agents))  # its inbox; news x3
     rig.submit(six_jobs("o1"))
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
 

@@ -175,7 +175,7 @@ def test_an_agent_whose_journal_is_lost_says_so_and_takes_no_new_work_while_it_r
     agent.open(bus=net.bus("r1"))
     peer = net.bus("r2")
     peer.declare_token(keys.alive(FLEET, "r2"))
-    peer.subscribe(keys.reply_all(FLEET))
+    peer.subscribe(keys.inbox_of(FLEET, "r2"))  # answers go to the tenderer's inbox
     agent.step(0)
     answer = decode(agent._contracts_bytes)
     assert answer.recovering and "unreadable" in answer.journal
