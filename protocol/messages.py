@@ -66,6 +66,9 @@ class Msg(msgspec.Struct, frozen=True, kw_only=True, tag_field="type", forbid_un
     v: int = PROTOCOL_VERSION
     sender: Id
     msg_id: Id
+    # per-sender sequence number, stamped when the message is sent (protocol/replay.py):
+    # a receiver drops a replay or a duplicate of a message it already had; 0 = unstamped
+    seq: Annotated[int, msgspec.Meta(ge=0, le=2**63 - 1)] = 0
 
 
 class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
@@ -183,6 +186,10 @@ class OrderState(Msg, frozen=True, tag="state"):
     unassignable: list[Id] = []
     settled: bool = False  # allocated and improved: this plan stands unless a robot is lost
     pending: dict[Id, Id] = {}  # job -> robot an award is out to (it may hold it already)
+    # the tenderer's epoch: 0 for the first, one more than the last one known at each
+    # take-over; when two robots both tender an order (a frozen tenderer that came back, a
+    # partition that healed) the higher epoch wins, a tie goes to the election's ranking
+    epoch: Count = 0
 
 
 class Cancel(Msg, frozen=True, tag="cancel"):
@@ -278,6 +285,14 @@ class Contracts(Msg, frozen=True, tag="contracts"):
     # bad messages this robot dropped, per key expression they arrived on (issue 9): what an
     # operator's status shows; added with a default, so older peers read the rest as before
     bad_in: Annotated[dict[Annotated[str, msgspec.Meta(max_length=256)], Count], msgspec.Meta(max_length=256)] = {}
+    # well-formed messages it refused as beyond their sender's authority, per key expression
+    refused: Annotated[dict[Annotated[str, msgspec.Meta(max_length=256)], Count], msgspec.Meta(max_length=256)] = {}
+    isolated: bool = False  # it reaches none of the peers its fleet file lists (it tenders nothing alone)
+    # what was wrong with its journal at start ("" if nothing); ``recovering``: neither
+    # generation was usable, so it takes no new work until the fleet has reconciled
+    journal: Annotated[str, msgspec.Meta(max_length=400)] = ""
+    recovering: bool = False
+    queue_dropped: Count = 0  # incoming messages dropped because its bounded queue was full
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded
@@ -295,6 +310,14 @@ class _Header(msgspec.Struct):
 
 
 _HEADER = msgspec.msgpack.Decoder(_Header)
+
+
+class _OrderHead(msgspec.Struct):
+    type: str = "?"
+    order_id: str = ""
+
+
+_ORDER_HEAD = msgspec.msgpack.Decoder(_OrderHead)
 
 
 def encode(msg: Msg) -> bytes:
@@ -445,6 +468,21 @@ def _clip(value: object, n: int = 200) -> str:
     except Exception:
         return "?"
     return " ".join(text[:n].split())
+
+
+def peek_order(data: bytes) -> tuple[str, str]:
+    """Best-effort (type, order_id) of a raw message, without decoding the rest; never raises.
+
+    msgspec skips the other fields (a call for bids' pool) without building them, so a
+    receiver can refuse an unwanted call for bids for a fraction of a full decode.
+    """
+    try:
+        if _bounds_error(data) is not None:
+            return "?", ""
+        head = _ORDER_HEAD.decode(data)
+        return _clip(head.type, 32), _clip(head.order_id, 128)
+    except Exception:
+        return "?", ""
 
 
 def kind_of(data: bytes) -> tuple[str, str]:

@@ -6,9 +6,11 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from tendernet.agent.cli.app import (
+    As,
     Drop,
     FleetFile,
     FleetName,
@@ -111,6 +113,7 @@ def up(
     drop: Drop = 0.0,
     seed: Seed = 0,
     fresh: Annotated[bool, typer.Option(help="Forget the contracts journaled by an earlier run.")] = False,
+    as_: As = None,
 ) -> None:
     """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
     from tendernet.agent.catalog import load_instance
@@ -121,7 +124,7 @@ def up(
     inst = load_instance(orders) if orders else None
     logdir = logs or state_dir(cfg.name) / "logs"
     code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed,
-                  fresh=fresh)
+                  fresh=fresh, identity=as_)
     raise typer.Exit(code)
 
 
@@ -132,6 +135,7 @@ def order(
     config: FleetFile = None,
     order_id: Annotated[str, typer.Option("--id", help="Order id (one order per wave: ID, ID-w1, ...).")] = "order1",
     wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
+    as_: As = None,
 ) -> None:
     """Submit orders to a running fleet and wait until they are allocated."""
     from tendernet.agent.catalog import load_instance
@@ -140,7 +144,7 @@ def order(
 
     cfg = fleet_config(fleet, config)
     try:
-        held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m))
+        held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m), identity=as_)
     except (RuntimeError, NegotiationError) as exc:
         fail(str(exc))
     for job, robots in sorted(held.items()):
@@ -149,26 +153,39 @@ def order(
 
 def status_table(cfg, contracts) -> Table:
     table = Table(title=f"fleet {cfg.name}: {len(contracts)} of {len(cfg.robots)} robots live")
-    for col in ("robot", "tenders", "credit", "task list"):
+    for col in ("robot", "tenders", "credit", "bad in", "refused", "task list"):
         table.add_column(col)
     for r in cfg.robots:
         c = contracts.get(r.id)
         if c is None:
-            table.add_row(r.id, "-", "-", "(not live)")
+            table.add_row(r.id, "-", "-", "-", "-", "(not live)")
             continue
         credit = " ".join(f"{k}={v:g}" for k, v in sorted(c.credit.items())) or "initial"
-        table.add_row(r.id, " ".join(c.tendering) or "-", credit,
-                      " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-")
+        held = " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-"
+        if c.isolated:  # it reaches none of its configured peers: say it where the operator looks
+            held = f"[bold red]ISOLATED: reaches no peer[/] {held}"
+        if c.journal:
+            held = f"[bold red]JOURNAL{' (recovering)' if c.recovering else ''}: {escape(c.journal)}[/] {held}"
+        bad = _counts(c.bad_in) + (f"; queue full: {c.queue_dropped} dropped" if c.queue_dropped else "")
+        table.add_row(r.id, " ".join(c.tendering) or "-", credit, bad, _counts(c.refused), held)
     return table
 
 
+def _counts(per_key: dict[str, int]) -> str:
+    """Bad or refused messages: the total, and the key with most (it names its sender)."""
+    if not per_key:
+        return "0"
+    key, n = max(per_key.items(), key=lambda kv: kv[1])
+    return f"{sum(per_key.values())} (most: {n} on {key})"
+
+
 @app.command()
-def status(fleet: FleetName = None, config: FleetFile = None) -> None:
+def status(fleet: FleetName = None, config: FleetFile = None, as_: As = None) -> None:
     """Live robots, their task lists and credit, and the open tenders."""
     from tendernet.agent.runtime.fleetctl import fleet_status
 
     cfg = fleet_config(fleet, config)
-    contracts, states = fleet_status(cfg)
+    contracts, states = fleet_status(cfg, identity=as_)
     out.print(status_table(cfg, contracts))
     for st in states:
         out.print(f"order {st.order_id}: tenderer {st.tenderer}, {len(st.assigned)} awarded, "

@@ -4,7 +4,7 @@ A single thread runs everything: Zenoh callbacks enqueue events, :meth:`Agent.st
 takes them off, hands them to the pure roles and sends what the roles return.  Nothing
 can raise out of this loop: an undecodable or invalid message is counted per key
 expression it arrived on (what a sender cannot forge, unlike the sender a payload
-names) and logged with rate limits (:mod:`tendernet.agent.runtime.badlog`); the counts
+names) and logged with rate limits (:mod:`tendernet.protocol.badlog`); the counts
 travel in the robot's ``Contracts`` answer.  Every event is handled under a guard, and
 every other thing the loop runs (timers, the
 improvement step, a take-over, the executor, query replies, membership) is guarded
@@ -52,10 +52,12 @@ from tendernet.agent.roles.executor import Executor
 from tendernet.agent.roles.improve import plan_transfers
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.tenderer import OrderTender, Timing
-from tendernet.agent.runtime.badlog import BadMessages
 from tendernet.agent.runtime.journal import Journal
-from tendernet.protocol import keys
+from tendernet.agent.runtime.limits import TokenBuckets
+from tendernet.protocol import keys, security
+from tendernet.protocol.badlog import BadMessages
 from tendernet.protocol.bus import Bus, BusEvent, peer_config
+from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.messages import (
     MAX_MESSAGE_BYTES,
@@ -79,9 +81,15 @@ from tendernet.protocol.messages import (
     decode,
     encode,
     kind_of,
+    peek_order,
 )
+from tendernet.protocol.replay import ReplayWindow, Sequencer
 
 log = logging.getLogger("tendernet.agent")
+
+
+class DuplicateIdentity(TendernetError):
+    """Another live agent already speaks as this robot: a second one is refused (issue 8)."""
 
 
 # A contracts query waits this long for the last live robot: loopback answers in
@@ -104,8 +112,34 @@ PRUNE_EVERY_S = 1.0  # how often the retention rules are applied
 MAX_FORGOTTEN = 10_000  # ids of forgotten orders remembered, so a late repeat of an Order is not tendered again
 MAX_SEES = 1024  # Capabilities.sees is bounded on the wire (protocol/messages.py)
 MAX_BAD_SENDERS = 256  # distinct claimed senders counted in Agent.bad; the rest under ("*", "*")
+# An agent whose fleet file names other robots and that has seen none of them this long
+# after joining is misconfigured or cut off (wrong endpoints, a certificate whose
+# subjectAltName is not the dialled address, an ACL that filters it): it says so and does
+# not tender alone (issue 9: the secure setup used to fail silently, as split brain).
+ISOLATION_WARN_S = 10.0
+# Per-sender limits (runtime/limits.py).  New orders: a feeder submitting a shift's orders
+# at once (issue 11: 200) fits the burst; a flood of invented ones is held to the rate.
+ORDER_RATE, ORDER_BURST = 20.0, 500.0
+# Calls for bids on an order this robot never received: legitimate only when the Order
+# itself was lost (the feeder repeats it), so a few are priced and the rest answered "busy".
+UNKNOWN_CFP_RATE, UNKNOWN_CFP_BURST = 1.0, 5.0
+# Keys on which only a live robot speaks (to one robot, to a tenderer, a tenderer's news):
+# a message there from a sender with no liveliness token is dropped before decoding, so a
+# storm from a peer outside the membership costs a string split per message.
+ROBOT_ONLY = frozenset({"to", "news"})
+# A robot whose journal and its previous generation were both unusable takes no new work
+# for this long after joining: the tenderers see (in its contracts answer) that it lost
+# its list, re-tender what they believed it held, and their states reach it.
+RECOVER_S = 6.0
 
-Purpose = Literal["improve", "take_over"]
+Purpose = Literal["improve", "take_over", "audit"]
+# How often a tenderer with open jobs checks its orders against what the robots hold
+# (OrderTender.reconcile: a discrepancy is repaired when two audits in a row find it, so
+# a robot that lost its list has its jobs re-tendered within about two periods).
+AUDIT_EVERY_S = 2.0
+# A restarted robot submits the orders it tendered again this often, at most this many times,
+# until some tenderer states each (the fleet may take a few seconds to link up after a restart)
+RESUBMIT_EVERY_S, RESUBMIT_TRIES = 1.0, 30
 
 
 @dataclass
@@ -135,7 +169,8 @@ class Agent:
         self.me = me
         boot = f"{int(time.time() * 1000) % 10**9:09d}"
         counter = itertools.count()
-        self.next_id = lambda: f"{me.id}.{boot}.{next(counter)}"
+        self._id_prefix = f"{me.id}.{boot}."  # what tells this process's messages from a namesake's
+        self.next_id = lambda: f"{self._id_prefix}{next(counter)}"
         self.journal = Journal(self.journal_path, me.id)
         # the fleet file's credit section, as the roles' parameter object (validated there)
         self.credit_params = CreditParams(**msgspec.structs.asdict(self.fleet.credit))
@@ -144,6 +179,13 @@ class Agent:
                              credit_params=self.credit_params,
                              on_change=self.journal.save, objective=self.fleet.objective)
         self.bidder.held = self.journal.load()
+        self.recovering_until: float | None = None  # set at open() when the journal was lost
+        # orders this robot tendered before it restarted: submitted again (as a feeder would)
+        # until a tenderer of the present fleet states them; see _resubmit
+        self._resubmit: dict[str, Order] = dict(self.journal.orders)
+        self._resubmit_tries = 0
+        self._next_resubmit = 0.0
+        self._stated: set[str] = set()  # orders whose state some tenderer has sent
         self.cost_fn = None
         if self.fleet.twin.listen is not None and self.fleet.twin.price_by_layout:
             # price what the twin will drive: paths around shelves (one cached roadmap per layout, radius)
@@ -166,6 +208,15 @@ class Agent:
         # well-formed messages beyond their sender's authority, per (key expression, kind), rate-limited
         self.refusals = BadMessages(log, what="refusing a message beyond its sender's authority")
         self._event_key = ""  # the key the message being dispatched arrived on
+        self._seq_start = time.time_ns()
+        self.sequencer = Sequencer(self._seq_start)  # stamps what this robot sends (protocol/replay.py)
+        self.duplicate_of: str | None = None  # set when an older agent speaks as this robot: run() ends
+        self.replays = ReplayWindow()  # drops replays and duplicates of what others sent
+        self.met_peer = False  # has this robot ever seen another robot's token?
+        self.isolated = False  # ... and has it said it cannot reach any (see ISOLATION_WARN_S)
+        self._opened_at: float | None = None
+        self.order_limit = TokenBuckets(ORDER_RATE, ORDER_BURST)
+        self.unknown_cfp_limit = TokenBuckets(UNKNOWN_CFP_RATE, UNKNOWN_CFP_BURST)
         self.faults: Counter[str] = Counter()  # failures of the loop's own work, per kind (see _guard)
         self._queries: dict[str, _PendingQuery] = {}  # tag -> contracts query in flight
         self._query_n = 0
@@ -173,6 +224,9 @@ class Agent:
         self._finished_since: dict[str, float] = {}  # tendered order -> since when all its jobs are done
         self._forgotten: dict[str, None] = {}  # pruned order ids, oldest first (bounded)
         self._next_prune = 0.0
+        self._next_audit = 0.0
+        self._successions: set[str] = set()  # orders this robot takes over from a tenderer that left
+        self.epochs: dict[str, int] = {}  # order -> epoch of the tenderer this robot believes (OrderState.epoch)
         self._own_bus = False
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
@@ -194,15 +248,20 @@ class Agent:
             others.append(self.fleet.twin.listen)
         if bus is None:
             cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
-                              self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file)
+                              self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file,
+                              security.zenoh_security(self.fleet, self.me.id))  # None: not a secured fleet
             bus = Bus(cfg, drop=self.drop, seed=self.seed).open()
             self._own_bus = True
         self.bus = bus
         f, me = self.fleet.name, self.me.id
         try:
-            for key in (keys.inbox(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f), keys.reply_all(f)):
+            for key in (keys.inbox_of(f, me), keys.order_all(f), keys.news_all(f), keys.caps_all(f)):
                 bus.subscribe(key)
             bus.serve(keys.contracts(f, me), lambda: self._contracts_bytes)
+            if bus.live_tokens(keys.alive(f, me)):  # a namesake already live (seen if already linked)
+                raise DuplicateIdentity(
+                    f"robot {me} is already live in fleet {f} (another agent holds its liveliness token "
+                    f"{keys.alive(f, me)}): refusing to start a second agent with the same id")
             bus.declare_token(keys.alive(f, me))
             bus.watch_liveliness(keys.alive_all(f))
             if driver is None:
@@ -214,6 +273,9 @@ class Agent:
             raise
         self.live.add(me)
         self.caps[me] = self._my_caps()
+        self._opened_at = self.clock()
+        if self.journal.recovering:
+            self.recovering_until = self._opened_at + RECOVER_S
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
                  me, f, self.me.listen, len(others), len(self.bidder.held))
         return bus
@@ -245,10 +307,25 @@ class Agent:
 
     def _send(self, out: list[Send]) -> None:
         assert self.bus is not None
-        f = self.fleet.name
+        f, me = self.fleet.name, self.me.id
         for item in out:
-            key = {"inbox": keys.inbox, "news": keys.news, "reply": keys.reply}[item.dest](f, item.target)
-            self.bus.put(key, encode(item.msg))
+            if item.dest == "news":
+                key = keys.news(f, me, item.target)
+            elif item.dest == "inbox":
+                key = keys.inbox(f, me, item.target)
+            else:  # a reply about an order: to its tenderer's inbox only, not to every peer (issue 10)
+                tenderer = self._reply_to(item.target)
+                if not tenderer:
+                    self.faults["reply.no_tenderer"] += 1
+                    continue
+                key = keys.inbox(f, me, tenderer)
+            self.bus.put(key, encode(self.sequencer.stamp(item.msg)))
+
+    def _reply_to(self, order_id: str) -> str:
+        """Who answers, confirmations and results about ``order_id`` go to: its tenderer as this
+        robot believes (the one whose call or award it answered), else the one that awarded its contract."""
+        return self._rightful(order_id) or next(
+            (h.tenderer for h in (*self.bidder.held, *self.bidder.completed) if h.order_id == order_id), "")
 
     # --- the loop -----------------------------------------------------------------------
 
@@ -265,7 +342,7 @@ class Agent:
     def _announce(self) -> None:
         assert self.bus is not None
         self.caps[self.me.id] = self._my_caps()
-        self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self.caps[self.me.id]))
+        self.bus.put(keys.caps(self.fleet.name, self.me.id), encode(self.sequencer.stamp(self.caps[self.me.id])))
 
     def step(self, timeout: float = STEP_TIMEOUT_S) -> None:
         """Handle what arrived (up to a bounded batch), then advance every timer.
@@ -291,6 +368,9 @@ class Agent:
                 event = None
         now = self.clock()
         self.bad_in.tick(now)
+        self.refusals.tick(now)
+        if not self.met_peer and not self.isolated:
+            self._check_isolation(now)
         for tag, q in list(self._queries.items()):
             if now >= q.deadline:  # no "reply_done": finish with what came back
                 del self._queries[tag]
@@ -306,14 +386,25 @@ class Agent:
         if now >= self._next_prune:
             self._next_prune = now + PRUNE_EVERY_S
             self._guard("prune", self._prune, now)
+        if self._resubmit and now >= self._next_resubmit:
+            self._next_resubmit = now + RESUBMIT_EVERY_S
+            self._guard("resubmit", self._resubmit_orders)
+        if now >= self._next_audit:
+            self._next_audit = now + AUDIT_EVERY_S
+            if any(t.open_jobs() for t in self.tenders.values()) and not self._querying("audit", "*"):
+                self._guard("audit", self._start_query, "audit", "*", now)
         snapshot = (self.bidder.version, len(self.tenders), tuple(sorted(self.bidder.credit.items())),
-                    self.bidder.executing, self.bad_in.total)
+                    self.bidder.executing, self.bad_in.total, self.refusals.total, self.isolated, self.recovering,
+                    getattr(self.bus, "overflow", 0))
         if snapshot != self._snapshot:  # re-encode the queryable's answer only when it changed
             self._snapshot = snapshot
             self._guard("contracts", self._encode_contracts)
 
     def _encode_contracts(self) -> None:
-        answer = msgspec.structs.replace(self.bidder.contracts(sorted(self.tenders)), bad_in=self.bad_in.by_key())
+        answer = msgspec.structs.replace(self.bidder.contracts(sorted(self.tenders)), bad_in=self.bad_in.by_key(),
+                                         refused=self.refusals.by_key(), isolated=self.isolated,
+                                         journal=(self.journal.problem or "")[:400], recovering=self.recovering,
+                                         queue_dropped=getattr(self.bus, "overflow", 0))
         data = encode(answer)
         if len(data) > MAX_MESSAGE_BYTES and self.faults["contracts.size"] == 0:
             self.faults["contracts.size"] += 1
@@ -348,12 +439,23 @@ class Agent:
         if event.kind in ("reply", "reply_done"):
             self._guard("query.reply", self._on_reply, event, now)
             return
+        parts = event.key.split("/", 5)
+        if len(parts) > 4 and parts[4] in ROBOT_ONLY and parts[3] not in self.live:
+            self.refusals.record(event.key, "(not decoded)", parts[3], "from a robot that is not live", now)
+            return
+        if len(parts) > 4 and parts[4] == "to" and not self._cfp_welcome(parts[3], event, now):
+            return
         try:
             msg = decode(event.payload)
         except WireError as exc:
             self._count_bad(event.key, event.payload, exc, now)
             return
         self._event_key = event.key
+        if keys.sender_of(event.key) != msg.sender:  # the payload claims more than its key (issue 9)
+            self._refuse(msg, f"claims to be from {msg.sender[:64]} on a key of {keys.sender_of(event.key)}")
+            return
+        if not self.replays.accept(msg.sender, msg.seq):
+            return  # a duplicate or a replay: already handled once (counted in replays.dropped)
         try:
             self._dispatch(msg, now)
         except Exception:  # a role bug must not take the robot down; count and go on
@@ -374,13 +476,52 @@ class Agent:
         self._count_sender(sender, kind)
         self.bad_in.record(key, kind, sender, why, now)
 
+    @property
+    def recovering(self) -> bool:
+        if self.recovering_until is None:
+            return False
+        if self.clock() < self.recovering_until:
+            return True
+        self.recovering_until = None
+        log.warning("recovered: taking new work again (%d contracts held after reconciling)", len(self.bidder.held))
+        return False
+
+    def _namesake(self, msg: Capabilities) -> None:
+        """Another process announces as this robot.  The one that started later leaves:
+        sequence numbers start at the wall clock of the start (protocol/replay.py)."""
+        if msg.seq and msg.seq < self._seq_start:
+            self.duplicate_of = msg.msg_id[:64]
+            log.error("DUPLICATE: an agent that started earlier speaks as robot %s (its message %s): "
+                      "this one stops", self.me.id, msg.msg_id[:64])
+        elif self.faults["namesake"] == 0:
+            self.faults["namesake"] += 1
+            log.error("DUPLICATE: a second agent speaks as robot %s (message %s); it started later and "
+                      "must stop", self.me.id, msg.msg_id[:64])
+
+    def _check_isolation(self, now: float) -> None:
+        others = [r.id for r in self.fleet.robots if r.id != self.me.id]
+        if others and self._opened_at is not None and now - self._opened_at >= ISOLATION_WARN_S:
+            self.isolated = True
+            log.error("ISOLATED: reaches none of the %d peers its fleet file lists (%s) after %.0f s: check their "
+                      "endpoints, that each certificate's subjectAltName is the address dialled, the CA and the "
+                      "ACL; not tendering orders alone until a peer is seen", len(others),
+                      ", ".join(others[:8]) + (" ..." if len(others) > 8 else ""), now - self._opened_at)
+
     def _membership(self, robot: str, alive: bool, now: float) -> None:
         if alive:
             if robot not in self.live:
+                self.replays.restarted(robot)  # a new life may be numbered below the old one
                 self.live.add(robot)
                 self._next_announce = 0.0  # let the newcomer learn our capabilities (and feeders what we see)
                 for tender in self.tenders.values():  # and the truth about our orders: a
                     tender.changed_at = now  # restarted robot drops what is no longer its own
+            if robot != self.me.id and not self.met_peer:
+                self.met_peer = True
+                if self.isolated:
+                    self.isolated = False
+                    log.warning("no longer isolated: %s reached; tendering the orders held back", robot)
+                for order_id in sorted(o for o in self.orders if o not in self.claimed_by):
+                    self._elect(self.orders[order_id])  # orders held back while alone
             return
         if robot == self.me.id or robot not in self.live:
             return
@@ -420,7 +561,11 @@ class Agent:
         except WireError as exc:
             self._count_bad(event.key, event.payload, exc, now)
             return
-        if isinstance(msg, Contracts) and msg.robot in self.live and msg.robot != self.me.id:
+        self._event_key = event.key
+        if keys.sender_of(event.key) != msg.sender:  # the answer claims more than its key
+            self._refuse(msg, f"answers for {msg.sender[:64]} on a key of {keys.sender_of(event.key)}")
+            return
+        if isinstance(msg, Contracts) and msg.robot == msg.sender in self.live and msg.robot != self.me.id:
             q.replies[msg.robot] = msg
 
     def _finish_query(self, q: _PendingQuery, now: float) -> None:
@@ -428,6 +573,8 @@ class Agent:
         lists[self.me.id] = self.bidder.contracts()  # our own list, as it is now
         if q.purpose == "improve":
             self._improve(q.order_id, lists, now)
+        elif q.purpose == "audit":
+            self._audit(lists, now)
         else:
             self._take_over(q.order_id, lists, now)
 
@@ -439,6 +586,7 @@ class Agent:
         self.claimed_by[order_id] = new or ""
         if new != self.me.id or order_id in self.tenders or self._querying("take_over", order_id):
             return
+        self._successions.add(order_id)
         self._start_query("take_over", order_id, now)
 
     def _take_over(self, order_id: str, lists: dict[str, Contracts], now: float) -> None:
@@ -453,12 +601,54 @@ class Agent:
                     held.setdefault(h.job.job_id, robot)
                     if h.done:
                         done.add(h.job.job_id)
-        log.info("taking over order %s (%d jobs held by live robots, %d done)", order_id,
+        how = "taking over" if order_id in self._successions else "tendering"
+        self._successions.discard(order_id)
+        log.info("%s order %s (%d jobs, %d held by live robots, %d done)", how, order_id, len(order.jobs),
                  sum(1 for j in order.jobs if j.job_id in held), len(done))
+        # above every tenderer of it this robot heard of; a succession is above its predecessor
+        # even if none of its states arrived here
+        epoch = self.epochs.get(order_id, 0 if how == "taking over" else -1) + 1
+        self.epochs[order_id] = epoch
         tender = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
-                                       credit_params=self.credit_params, objective=self.fleet.objective)
+                                       credit_params=self.credit_params, epoch=epoch,
+                                       objective=self.fleet.objective)
         tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
         self.tenders[order_id] = tender
+        self._journal_orders()
+
+    def _resubmit_orders(self) -> None:
+        """Orders journaled by this robot as their tenderer, submitted again after a restart.
+
+        A restarted tenderer does not resume from its memory of the order (it may be stale:
+        the fleet may have moved on without it); it submits the order as a feeder would, the
+        present fleet elects a tenderer, and that tenderer starts from what the robots hold
+        (every tender does, see _elect) and re-tenders the rest: jobs a robot lost with its
+        journal included, which nobody else could know of after a restart of the whole fleet.
+        """
+        assert self.bus is not None
+        self._resubmit_tries += 1
+        for order_id, order in list(self._resubmit.items()):
+            if order_id in self._stated or order_id in self.tenders or self._resubmit_tries > RESUBMIT_TRIES:
+                del self._resubmit[order_id]
+                continue
+            again = msgspec.structs.replace(order, sender=self.me.id, msg_id=self.next_id())
+            self.bus.put(keys.order(self.fleet.name, self.me.id, order_id), encode(self.sequencer.stamp(again)))
+        if self._resubmit_tries == 1 and self._resubmit:
+            log.info("submitting again the %d orders this robot tendered before it restarted", len(self._resubmit))
+
+    def _journal_orders(self) -> None:
+        self.journal.save_orders({o: t.order for o, t in self.tenders.items()})
+
+    def _audit(self, lists: dict[str, Contracts], now: float) -> None:
+        """Every open order this robot tenders, checked against the robots' lists (reconcile)."""
+        for order_id, tender in list(self.tenders.items()):
+            if not tender.open_jobs():
+                continue
+            before = tender.repairs
+            self._send(tender.reconcile(lists, now))
+            if tender.repairs != before:
+                log.warning("order %s: the audit repaired %d discrepancies between its state and what the "
+                            "robots hold (%d in all)", order_id, tender.repairs - before, tender.repairs)
 
     def _improve(self, order_id: str, lists: dict[str, Contracts], now: float) -> None:
         """The improvement step for an allocated order: transfers between robots (roles/improve.py)."""
@@ -496,8 +686,12 @@ class Agent:
 
     def _forget(self, order_id: str) -> None:
         log.info("forgetting finished order %s", order_id)
-        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since):
+        tendered = order_id in self.tenders
+        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since, self.epochs):
             table.pop(order_id, None)  # type: ignore[attr-defined]
+        self._stated.discard(order_id)
+        if tendered:
+            self._journal_orders()
         self._forgotten[order_id] = None
         while len(self._forgotten) > MAX_FORGOTTEN:
             del self._forgotten[next(iter(self._forgotten))]
@@ -518,6 +712,38 @@ class Agent:
         if order_id in self.tenders:
             return self.me.id
         return tenderer_of(order_id, self.live - {self.me.id}) or ""
+
+    def _outranks(self, state: OrderState) -> bool:
+        """Whether ``state``'s sender, tendering the order too, wins over the one this robot
+        believes: a higher epoch (it took the order over after the other was presumed lost),
+        or the same epoch and the present election's choice.  The rule
+        every peer applies alike, so two tenderers of one order (a frozen one that came back,
+        both sides of a healed partition) end with one, the same for all (issue 8)."""
+        believed = self._rightful(state.order_id)
+        if not believed:
+            return True
+        mine = self.tenders[state.order_id].epoch if believed == self.me.id and state.order_id in self.tenders \
+            else self.epochs.get(state.order_id, 0)
+        if state.epoch != mine:
+            return state.epoch > mine
+        # the same epoch (both sides of a partition tendered it fresh, or both took it over):
+        # the one the present membership elects; each was the best of its side, so after
+        # the heal the election over everyone picks one of the two
+        return tenderer_of(state.order_id, self.live) == state.sender
+
+    def _succeeded_by(self, state: OrderState) -> None:
+        """Another robot tenders this order with a better claim: believe it; step down if this one tendered."""
+        order_id = state.order_id
+        previous = self._rightful(order_id)
+        self.claimed_by[order_id] = state.sender
+        if order_id in self.tenders:
+            del self.tenders[order_id]
+            self._journal_orders()
+            log.warning("order %s is tendered by %s (epoch %d) as well as by this robot: stepping down "
+                        "(its audit reconciles what both allocated)", order_id, state.sender, state.epoch)
+        else:
+            log.info("order %s: now tendered by %s (epoch %d), not %s", order_id, state.sender, state.epoch,
+                     previous or "(unknown)")
 
     def _my_tenderers(self) -> set[str]:
         """Who may update this robot's credit: whoever awarded one of its contracts, and the
@@ -545,7 +771,10 @@ class Agent:
                 return "speaks for another robot"
             case CallForBids() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
                 return "calls for bids without being the order's tenderer"
-            case OrderState() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
+            case CallForBids() if msg.order_id in self.orders and not self._in_order(msg.order_id, msg.pool):
+                return "calls for bids on jobs that are not in the order"
+            case OrderState() if msg.sender != msg.tenderer or (
+                    msg.sender != self._rightful(msg.order_id) and not self._outranks(msg)):
                 return "states an order it does not tender"
             case Cancel() if msg.sender != self._rightful(msg.order_id) and not any(
                     h.tenderer == msg.sender for h in self.bidder.held
@@ -553,6 +782,9 @@ class Agent:
                 return "cancels a contract it did not award"
             case Awarded() if msg.sender != self._rightful(msg.order_id):
                 return "announces an award for an order it does not tender"
+            case Result() | Progress() if msg.order_id in self.tenders and \
+                    not self.tenders[msg.order_id].may_report(msg.robot, msg.job_id):
+                return "reports on a job it does not hold"
             case CreditUpdate() if msg.robot == self.me.id and msg.sender not in self._my_tenderers():
                 return "updates credit without a contract with this robot"
             case CreditUpdate() if msg.credit > self.credit_params.beta:
@@ -572,11 +804,19 @@ class Agent:
         if order_id is not None and order_id in self.orders:
             self._heard[order_id] = now
         match msg:
+            case Capabilities() if msg.robot == self.me.id and not msg.msg_id.startswith(self._id_prefix):
+                self._namesake(msg)
             case Capabilities():
                 self.caps[msg.robot] = msg
             case Order():
                 self._on_order(msg, now)
-            case CallForBids():  # from the rightful tenderer (checked above)
+            case CallForBids() if self.recovering:
+                self._send([Send("reply", msg.order_id, NoBid(
+                    sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
+                    robot=self.me.id, reason="recovering: its journal was lost, reconciling first"))])
+            case Award() if self.recovering and not self.bidder.holds(msg.order_id, msg.job.job_id):
+                self._send([Send("reply", msg.order_id, self.bidder._decline(msg, "recovering its journal"))])
+            case CallForBids():  # from the rightful tenderer (checked above; rate-limited in _cfp_welcome)
                 self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg))])
             case Award():
                 reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id))
@@ -585,6 +825,13 @@ class Agent:
                 if msg.robot == self.me.id:
                     self.bidder.on_cancel(msg)
             case OrderState():
+                if msg.order_id in self.orders or self.bidder.holds_any(msg.order_id):
+                    # (only orders this robot knows: a stream of states for invented orders grows nothing)
+                    if msg.sender != self._rightful(msg.order_id):
+                        self._succeeded_by(msg)
+                    self.epochs[msg.order_id] = max(self.epochs.get(msg.order_id, 0), msg.epoch)
+                if msg.order_id in self._resubmit:
+                    self._stated.add(msg.order_id)
                 self.bidder.on_state(msg)
             case Bid() | NoBid():
                 tender = self.tenders.get(msg.order_id)
@@ -614,18 +861,50 @@ class Agent:
             case _:
                 pass
 
+    def _cfp_welcome(self, sender: str, event: BusEvent, now: float) -> bool:
+        """False for a call for bids on an order nobody submitted, beyond ``sender``'s limit.
+
+        Checked on the peeked (type, order_id), before the pool is decoded: a storm of
+        such calls costs a skim per message.  Dropped without an answer (answering would
+        double what a storm costs); a tenderer whose Order was really lost re-asks silent
+        bidders, and the feeder repeats the Order.
+        """
+        kind, order_id = peek_order(event.payload)
+        if kind != "cfp" or order_id in self.orders or self.unknown_cfp_limit.allow(sender, now):
+            return True
+        self.refusals.record(event.key, "CallForBids", sender,
+                             "calls for bids on orders nobody submitted, faster than the limit", now)
+        return False
+
+    def _in_order(self, order_id: str, jobs: list) -> bool:
+        known = {j.job_id for j in self.orders[order_id].jobs}
+        return all(j.job_id in known for j in jobs)
+
     def _on_order(self, order: Order, now: float) -> None:
         if order.order_id in self.orders or order.order_id in self._forgotten:
             return  # duplicate (the feeder repeats until the order is taken), or finished and forgotten
+        if not self.order_limit.allow(order.sender, now):
+            # not remembered: the feeder repeats an order until it is taken, so a real one
+            # held back here is taken later; every peer applies the same limit to the same sender
+            self._refuse(order, "submits new orders faster than the limit")
+            return
         self.orders[order.order_id] = order
         self._heard[order.order_id] = now
+        if not self.met_peer and any(r.id != self.me.id for r in self.fleet.robots):
+            # alone since start although the fleet file lists peers: a misconfiguration or a
+            # cut, not a fleet of one; tendering now would be split brain (see _check_isolation)
+            log.info("order %s held back: no peer reached yet", order.order_id)
+            return
+        self._elect(order)
+
+    def _elect(self, order: Order) -> None:
         tenderer = tenderer_of(order.order_id, self.live)
         self.claimed_by[order.order_id] = tenderer or ""
-        if tenderer == self.me.id:
-            log.info("tendering order %s (%d jobs)", order.order_id, len(order.jobs))
-            self.tenders[order.order_id] = OrderTender(order=order, me=self.me.id, next_id=self.next_id,
-                                                       timing=self.timing, credit_params=self.credit_params,
-                                                       objective=self.fleet.objective)
+        if tenderer == self.me.id and not self._querying("take_over", order.order_id):
+            # Even a new order starts from what the robots already hold of it: an order
+            # re-submitted after a fleet restart (journaled by its tenderer, see open()) or
+            # after a partition must not be tendered twice.  One query, milliseconds on loopback.
+            self._start_query("take_over", order.order_id, self.clock())
 
     def run(self, stop: object | None = None, max_s: float | None = None) -> None:
         """Run until ``stop.is_set()`` (a threading/multiprocessing Event) or ``max_s``."""
@@ -636,5 +915,9 @@ class Agent:
                 if max_s is not None and self.clock() - t0 > max_s:
                     break
                 self.step()
+                if self.duplicate_of is not None:
+                    raise DuplicateIdentity(f"robot {self.me.id} is already live in fleet {self.fleet.name} "
+                                            f"(an agent started earlier announces as it, message "
+                                            f"{self.duplicate_of}): this second agent stops")
         finally:
             self.close()

@@ -28,7 +28,7 @@ from typing import Literal
 from tendernet.agent.planner import problem_from_instance, to_plan
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.runtime.procs import POLL_S, NegotiationError, Supervisor, wait_until
-from tendernet.protocol import keys
+from tendernet.protocol import keys, security
 from tendernet.protocol.bus import Bus, peer_config
 from tendernet.protocol.fleet import FleetConfig
 from tendernet.protocol.instance import Instance, Plan
@@ -42,6 +42,7 @@ from tendernet.protocol.messages import (
     decode,
     encode,
 )
+from tendernet.protocol.replay import Sequencer
 
 ORDER_RESEND_S = 1.0  # an order is repeated this often until taken (a dropped order is not lost)
 CONTRACTS_POLL_S = 0.1  # how often the robots' contract lists are pulled while waiting
@@ -118,16 +119,23 @@ class FleetClient:
     """A peer that submits orders to a fleet and reads what the robots hold; a context manager.
 
     ``supervisor``: when the feeder started the fleet's processes itself, every wait
-    fails at once (naming the child and its log) if one of them dies.
+    fails at once (naming the child and its log) if one of them dies.  ``identity``: who
+    it is in a secured fleet (one of the ``[tls]`` clients, default the first; it is
+    then also the ``sender`` of its messages, the name its certificate may speak as).
     """
 
-    def __init__(self, config: FleetConfig, supervisor: Supervisor | None = None, sender: str = "feeder") -> None:
+    def __init__(self, config: FleetConfig, supervisor: Supervisor | None = None, sender: str = "feeder",
+                 identity: str | None = None) -> None:
         self.config = config
         self.supervisor = supervisor
+        if identity is not None or config.tls is not None:
+            sender = security.check_principal(config, identity or security.default_client(config))
         self.sender = sender
         dial = [r.listen for r in config.robots] + ([config.twin.listen] if config.twin.listen else [])
-        self.bus = Bus(peer_config([], dial + config.zenoh.connect, config.zenoh.lease_ms, config.zenoh.config_file))
+        self.bus = Bus(peer_config([], dial + config.zenoh.connect, config.zenoh.lease_ms, config.zenoh.config_file,
+                                   security.zenoh_security(config, sender)))
         self._n = 0
+        self._sequencer = Sequencer()
         self.states: dict[str, OrderState] = {}  # order -> its tenderer's latest state
         self.caps: dict[str, Capabilities] = {}  # robot -> its latest announcement
 
@@ -167,6 +175,8 @@ class FleetClient:
                 msg = decode(event.payload)
             except WireError:
                 continue
+            if keys.sender_of(event.key) != msg.sender:
+                continue  # claims more than its key: not what that robot said
             if isinstance(msg, OrderState):
                 self.states[msg.order_id] = msg
             elif isinstance(msg, Capabilities):
@@ -193,12 +203,12 @@ class FleetClient:
         """robot -> its contract list, from the contracts queryable of every live robot."""
         live = self.live()
         out: dict[str, Contracts] = {}
-        for raw in self.bus.query(keys.contracts_all(self.config.name), timeout_s=QUERY_TIMEOUT_S):
+        for key, raw in self.bus.query(keys.contracts_all(self.config.name), timeout_s=QUERY_TIMEOUT_S):
             try:
                 msg = decode(raw)
             except WireError:
                 continue
-            if isinstance(msg, Contracts) and msg.robot in live:
+            if isinstance(msg, Contracts) and msg.robot in live and keys.sender_of(key) == msg.robot == msg.sender:
                 out[msg.robot] = msg
         return out
 
@@ -246,7 +256,7 @@ class FleetClient:
         return Order(sender=self.sender, msg_id=self.next_id(), order_id=order_id, jobs=jobs)
 
     def submit(self, order: Order) -> None:
-        self.bus.put(keys.order(self.config.name, order.order_id), encode(order))
+        self.bus.put(keys.order(self.config.name, self.sender, order.order_id), encode(self._sequencer.stamp(order)))
 
     def wait_allocated(self, order: Order, timeout_s: float, expected: Collection[str] | None = None,
                        settled: bool = True, resend_s: float = ORDER_RESEND_S) -> dict[str, Contracts]:
