@@ -75,6 +75,9 @@ def run_lines(report, data: dict) -> list[str]:
     lines.append(f"total distance {report.plan.total_distance:.3f} ({report.plan.instance}'s metric), "
                  f"driven {sum(sim['driven_m'].values()):.2f} m; all done at {report.overall_s:.1f} s simulated; "
                  f"robot contacts {report.contacts}")
+    from tendernet.agent.cli.planning import plan_summary
+
+    lines.append(f"plan: {plan_summary(report.plan)}")
     return lines
 
 
