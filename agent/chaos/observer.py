@@ -170,7 +170,8 @@ class Observer:
         """Live ids (tokens), then every answer to one contracts query (each process's, not one per id)."""
         live = frozenset(self.client.live())
         answers = []
-        for raw in self.client.bus.query(keys.contracts_all(self.config.name), timeout_s=self.timeout_s):
+        for reply in self.client.bus.query(keys.contracts_all(self.config.name), timeout_s=self.timeout_s):
+            raw = reply[1] if isinstance(reply, tuple) else reply  # (key, payload) since the sender-keyed scheme
             try:
                 msg = decode(raw)
             except WireError:

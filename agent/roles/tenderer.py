@@ -33,6 +33,7 @@ from tendernet.protocol.messages import (
     Cancel,
     Capabilities,
     Confirm,
+    Contracts,
     CreditUpdate,
     Decline,
     JobSpec,
@@ -77,9 +78,16 @@ class OrderTender:
     timing: Timing = field(default_factory=Timing)
     auction: AuctionParams = field(default_factory=AuctionParams)
     credit_params: CreditParams = field(default_factory=CreditParams)  # (7): xi, beta, the initial credit
+    # what the fleet minimises (its fleet file's `objective`): under "makespan" the bidders'
+    # bids (14) are completion times in seconds, scaled here to distance units as (16) is,
+    # and the improvement step minimises the latest completion time (roles/improve.py)
+    objective: str = "distance"
     pool: dict[str, JobSpec] = field(default_factory=dict)
     assigned: dict[str, str] = field(default_factory=dict)  # job -> robot (confirmed)
     completed: set[str] = field(default_factory=set)
+    # job -> robots that held it before (a transfer's giver, a holder presumed lost): they
+    # may still report it done; anyone else's result for it is not believed (issue 9)
+    former: dict[str, set[str]] = field(default_factory=dict)
     started: set[str] = field(default_factory=set)  # execution began: no longer transferable
     unassignable: list[str] = field(default_factory=list)
     round: int = 0
@@ -101,6 +109,10 @@ class OrderTender:
     opened_at: float = 0.0
     changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
     latencies: list[float] = field(default_factory=list)  # round opened -> award confirmed, s
+    # the audit (reconcile): findings of the last audit, acted on when the next one repeats them
+    suspects: set[tuple[str, str, str, str]] = field(default_factory=set)
+    repairs: int = 0  # discrepancies the audits repaired (orphans re-tendered, duplicates cancelled ...)
+    epoch: int = 0  # see OrderState.epoch: fencing between two tenderers of one order
 
     def __post_init__(self) -> None:
         self.jobs: dict[str, JobSpec] = {j.job_id: j for j in self.order.jobs}
@@ -123,6 +135,90 @@ class OrderTender:
         self.transfers = [t for t in transfers if self.assigned.get(t[0]) == t[1] and t[0] not in self.started]
         self.deadline = min(self.deadline, now)
         self.changed_at = now
+
+    # --- the audit: the order's state checked against what the robots hold ----------------
+
+    def open_jobs(self) -> bool:
+        """Whether anything of this order is still to be allocated or executed (audits run)."""
+        return bool(self.pool) or any(j not in self.completed for j in self.assigned)
+
+    def reconcile(self, lists: dict[str, Contracts], now: float) -> list[Send]:
+        """Compare who this tenderer believes holds each job with what the robots say they hold.
+
+        ``lists``: the contracts answers of the live robots (this one's own included).  The
+        invariant (issue 8): every job held by exactly one live robot, or completed, or
+        unassignable.  Each discrepancy is a finding; one is acted on only when two audits in
+        a row find it (an answer is a snapshot, and a confirmation or cancel may be on its way),
+        and never on a job with an award or transfer in flight:
+
+        * ``orphan``: its holder answered without it (a lost journal, a cancel that crossed a
+          re-award, a frozen peer that came back): back to the pool, tendered again;
+        * ``adopt``: the believed holder lacks it but another robot holds it (a take-over
+          that missed an answer, a partition that healed): that robot is the holder;
+        * ``duplicate``: held by more robots than the holder (a peer presumed dead that came
+          back, two tenderers during a partition): the others are sent a cancel;
+        * ``done``: a robot reports it done (its Result was lost): completed.
+        """
+        order_id = self.order.order_id
+        held: dict[str, list[str]] = {}
+        done_by: dict[str, str] = {}
+        for robot, answer in sorted(lists.items()):
+            for h in answer.contracts:
+                if h.order_id != order_id or h.job.job_id not in self.jobs:
+                    continue
+                if h.done:
+                    done_by.setdefault(h.job.job_id, robot)
+                else:
+                    held.setdefault(h.job.job_id, []).append(robot)
+        busy = {self.pending[0]} if self.pending is not None else set()
+        findings: set[tuple[str, str, str, str]] = set()
+        for job_id in self.jobs:
+            if job_id in busy or job_id in self.unassignable:
+                continue
+            owner = self.assigned.get(job_id, "")
+            holders = held.get(job_id, [])
+            if job_id in self.completed:
+                findings |= {("duplicate", job_id, r, owner) for r in holders}
+                continue
+            if job_id in done_by:
+                findings.add(("done", job_id, done_by[job_id], owner))
+                continue
+            if owner and owner not in lists:
+                continue  # no answer from the holder: its liveliness decides, not this audit
+            if owner in holders:
+                findings |= {("duplicate", job_id, r, owner) for r in holders if r != owner}
+            elif holders:
+                findings.add(("adopt", job_id, holders[0], owner))
+                findings |= {("duplicate", job_id, r, owner) for r in holders[1:]}
+            elif owner:
+                findings.add(("orphan", job_id, owner, owner))
+        confirmed, self.suspects = findings & self.suspects, findings
+        out: list[Send] = []
+        for kind, job_id, robot, owner in sorted(confirmed):
+            if self.assigned.get(job_id, "") != owner:
+                continue  # changed meanwhile (an earlier finding of this audit moved it)
+            if kind == "orphan":
+                del self.assigned[job_id]
+                self.pool[job_id] = self.jobs[job_id]
+                self.started.discard(job_id)
+                if self.phase == "done":
+                    self.phase = "idle"
+            elif kind == "adopt":
+                self.assigned[job_id] = robot
+                self.pool.pop(job_id, None)
+            elif kind == "done":
+                self.assigned[job_id] = robot
+                self.pool.pop(job_id, None)
+                self.completed.add(job_id)
+            else:
+                out.append(Send("inbox", robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=order_id,
+                                                       job_id=job_id, robot=robot)))
+            self.repairs += 1
+            self.changed_at = now
+        if confirmed:
+            self.suspects -= confirmed
+        self.messages_out += len(out)
+        return out
 
     # --- the round machine --------------------------------------------------------------
 
@@ -185,8 +281,8 @@ class OrderTender:
         speeds = np.array([c.speed for c in live.values()])
         ref = float(speeds.mean())  # completion times in distance-equivalent units, as in-process
         fleet_makespan = max([a.current_s for a in self.answers.values()] + [0.0]) * ref
-        scores = score_bids(np.array([b.bid for b in bids]), np.array([b.completion_s * ref for b in bids]),
-                            fleet_makespan, self.auction)
+        prices = np.array([b.bid for b in bids]) * (ref if self.objective == "makespan" else 1.0)
+        scores = score_bids(prices, np.array([b.completion_s * ref for b in bids]), fleet_makespan, self.auction)
         win = bids[int(np.argmin(scores))]
         self.pending, self.tries = (win.job_id, win.robot), 0
         return self._send_award(now)
@@ -232,7 +328,8 @@ class OrderTender:
     def state(self) -> OrderState:
         return OrderState(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, tenderer=self.me,
                           assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable),
-                          settled=self.settled(), pending=dict([self.pending]) if self.pending else {})
+                          settled=self.settled(), pending=dict([self.pending]) if self.pending else {},
+                          epoch=self.epoch)
 
     def on_answer(self, msg: Bid | NoBid) -> None:
         if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:
@@ -246,6 +343,7 @@ class OrderTender:
             self.assigned[msg.job_id] = msg.robot
             out: list[Send] = []
             if self.transfer_from is not None:  # the new holder confirmed: the old one lets go
+                self.former.setdefault(msg.job_id, set()).add(self.transfer_from)
                 out.append(Send("inbox", self.transfer_from, Cancel(
                     sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, job_id=msg.job_id,
                     robot=self.transfer_from)))
@@ -276,6 +374,7 @@ class OrderTender:
         """Liveliness token gone: its unfinished jobs of this order are tendered again."""
         for job_id, owner in list(self.assigned.items()):
             if owner == robot and job_id not in self.completed:
+                self.former.setdefault(job_id, set()).add(robot)
                 del self.assigned[job_id]
                 self.pool[job_id] = self.jobs[job_id]
         if self.pending is not None and (self.pending[1] == robot or self.transfer_from == robot):
@@ -286,8 +385,14 @@ class OrderTender:
         self.deadline = min(self.deadline, now)
         self.changed_at = now
 
+    def may_report(self, robot: str, job_id: str) -> bool:
+        """Whether ``robot`` may report on ``job_id``: its holder, a former holder, or an
+        award or transfer to it in flight (its confirmation may still be on the way)."""
+        return (self.assigned.get(job_id) == robot or robot in self.former.get(job_id, ())
+                or self.pending == (job_id, robot) or job_id not in self.jobs)
+
     def on_progress(self, msg: Progress) -> None:
-        if msg.job_id in self.jobs:
+        if msg.job_id in self.jobs and self.assigned.get(msg.job_id) == msg.robot:
             self.started.add(msg.job_id)
 
     def on_result(self, msg: Result, now: float = 0.0) -> list[Send]:
