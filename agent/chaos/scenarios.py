@@ -73,11 +73,11 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("restart-contractor", "SIGKILL a contractor once settled, restart it with its journal 3 s later",
        "restart:contractor@settled/3"),
     _s("restart-tenderer", "SIGKILL the tenderer mid-allocation, restart it with its journal 2 s later (10 % drops)",
-       "restart:tenderer@allocating/2", drop=0.1, known=RESUME),
+       "restart:tenderer@allocating/2", drop=0.1),  # failed before main's fixes (RESUME)
     _s("stop-contractor", "SIGSTOP a contractor for 6 s (past the 2 s lease) once settled, then SIGCONT",
        "stop:contractor@settled/6", known=FENCING),
     _s("stop-tenderer", "SIGSTOP the tenderer for 6 s mid-allocation, then SIGCONT",
-       "stop:tenderer@allocating/6", known=FENCING),
+       "stop:tenderer@allocating/6"),  # failed before main's fixes (FENCING)
     _s("stop-tenderer-settled", "SIGSTOP the tenderer for 6 s once settled, then SIGCONT",
        "stop:tenderer@settled/6", known=FENCING),
     _s("partition-tenderer", "the tenderer's host link down for 6 s mid-allocation, then up",
@@ -89,13 +89,13 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("fleet-restart", "every agent stopped once settled and started again with its journal",
        "fleet-restart:contractor@settled/1"),
     _s("journal-truncate", "fleet restart, the contractor's journal cut short (a torn write)",
-       "fleet-restart:contractor@settled/1:truncate", known=JOURNAL),
+       "fleet-restart:contractor@settled/1:truncate"),  # failed before main's fixes (JOURNAL)
     _s("journal-empty", "fleet restart, the contractor's journal empty",
        "fleet-restart:contractor@settled/1:empty", known=JOURNAL),
     _s("journal-garbage", "fleet restart, the contractor's journal random bytes",
        "fleet-restart:contractor@settled/1:garbage", known=JOURNAL),
     _s("duplicate-id", "a second agent with a live robot's id on another endpoint, before the order",
-       "impostor:any@ready", known=IDENTITY),
+       "impostor:any@ready"),  # failed before main's fixes (IDENTITY)
 )
 
 _BY_NAME = {s.name: s for s in SCENARIOS}

@@ -29,10 +29,12 @@ ROBOTS, TASKS = 5, 24
 CI = Windows(phase_s=25.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
 # "reorder" (and "messages", which reorders too) lost jobs in 1 run of 5: campaign only, not CI
+# restart-tenderer, stop-tenderer, journal-truncate and duplicate-id failed on the base this
+# branch started from (27e3814) and hold on main since its issue-8 fixes (XPASS on 3 seeds each)
 HOLDS = ["drop-10", "drop-30", "duplicate", "kill-bidder", "kill-contractor", "kill-tenderer",
-         "restart-contractor", "fleet-restart"]
-FAILS_TODAY = ["restart-tenderer", "stop-contractor", "stop-tenderer", "partition-tenderer", "journal-truncate",
-               "duplicate-id"]
+         "restart-contractor", "fleet-restart", "restart-tenderer", "stop-tenderer", "journal-truncate",
+         "duplicate-id"]
+FAILS_TODAY = ["stop-contractor", "partition-tenderer"]
 
 
 def _keep(tmp_path: Path) -> Path:
