@@ -593,6 +593,14 @@ class Agent:
         order = self.orders.get(order_id)
         if order is None or self.claimed_by.get(order_id) != self.me.id or order_id in self.tenders:
             return  # membership changed again while the lists were on their way
+        elected = tenderer_of(order_id, self.live)
+        if elected is not None and elected != self.me.id:
+            # the robot whose loss started this came back meanwhile (a peer that resumed from a
+            # freeze sees everyone leave and return within a moment): it tenders, not this one
+            self.claimed_by[order_id] = elected or ""
+            self._successions.discard(order_id)
+            log.info("not taking over order %s: %s is live again", order_id, elected)
+            return
         held: dict[str, str] = {}
         done: set[str] = set()
         for robot, msg in sorted(lists.items()):
@@ -613,6 +621,7 @@ class Agent:
                                        credit_params=self.credit_params, epoch=epoch,
                                        objective=self.fleet.objective)
         tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
+        tender.changed_at = now  # say so at once: its state (and epoch) is what fences a former tenderer
         self.tenders[order_id] = tender
         self._journal_orders()
 
@@ -646,6 +655,10 @@ class Agent:
                 continue
             before = tender.repairs
             self._send(tender.reconcile(lists, now))
+            if tender.suspects:
+                kinds = Counter(kind for kind, *_ in tender.suspects)
+                log.info("order %s: the audit (%d lists) finds %s; repaired if the next audit agrees", order_id,
+                         len(lists), ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())))
             if tender.repairs != before:
                 log.warning("order %s: the audit repaired %d discrepancies between its state and what the "
                             "robots hold (%d in all)", order_id, tender.repairs - before, tender.repairs)
