@@ -47,11 +47,10 @@ def _s(name: str, about: str, *faults: str, messages: str = "", drop: float = 0.
     return Scenario(name, about, tuple(parse_fault(f) for f in faults), messages, drop, known)
 
 
-FENCING = "fencing of a peer presumed dead (epochs), tenderers standing down"
-RESUME = "a restarted tenderer resuming as a peer, order state rebuilt from the robots"
-MERGE = "reconciliation of two tenderers when a partition heals"
-JOURNAL = "journal recovery (previous generation, reconcile with the fleet)"
-IDENTITY = "duplicate identity detection"
+# Built since (issue 8): fencing by epoch, the tenderers' audit, journal generations, duplicate
+# identity refusal, re-submission by a restarted tenderer.  What is still seen failing:
+# found on main (1 run of 14): two jobs left doubly held after the heal; not diagnosed
+HEAL_RACE = "an intermittent double holding after a healed partition of the tenderer (not diagnosed yet)"
 # found by this campaign (1 run of 5): 3 jobs lost after the improvement step's transfers; not diagnosed
 REORDER = "transfers that survive reordered messages (not diagnosed yet)"
 
@@ -75,25 +74,25 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("restart-tenderer", "SIGKILL the tenderer mid-allocation, restart it with its journal 2 s later (10 % drops)",
        "restart:tenderer@allocating/2", drop=0.1),  # failed before main's fixes (RESUME)
     _s("stop-contractor", "SIGSTOP a contractor for 6 s (past the 2 s lease) once settled, then SIGCONT",
-       "stop:contractor@settled/6", known=FENCING),
+       "stop:contractor@settled/6"),
     _s("stop-tenderer", "SIGSTOP the tenderer for 6 s mid-allocation, then SIGCONT",
        "stop:tenderer@allocating/6"),  # failed before main's fixes (FENCING)
     _s("stop-tenderer-settled", "SIGSTOP the tenderer for 6 s once settled, then SIGCONT",
-       "stop:tenderer@settled/6", known=FENCING),
+       "stop:tenderer@settled/6"),
     _s("partition-tenderer", "the tenderer's host link down for 6 s mid-allocation, then up",
-       "cut:tenderer@allocating/6", known=MERGE),
+       "cut:tenderer@allocating/6", known=HEAL_RACE),
     _s("partition-contractor", "a contractor's host link down for 6 s once settled, then up",
-       "cut:contractor@settled/6", known=MERGE),
+       "cut:contractor@settled/6"),
     _s("partition-half", "half the fleet on another bridge for 6 s mid-allocation, then joined",
-       "split:half@allocating/6", known=MERGE),
+       "split:half@allocating/6"),
     _s("fleet-restart", "every agent stopped once settled and started again with its journal",
        "fleet-restart:contractor@settled/1"),
     _s("journal-truncate", "fleet restart, the contractor's journal cut short (a torn write)",
        "fleet-restart:contractor@settled/1:truncate"),  # failed before main's fixes (JOURNAL)
     _s("journal-empty", "fleet restart, the contractor's journal empty",
-       "fleet-restart:contractor@settled/1:empty", known=JOURNAL),
+       "fleet-restart:contractor@settled/1:empty"),
     _s("journal-garbage", "fleet restart, the contractor's journal random bytes",
-       "fleet-restart:contractor@settled/1:garbage", known=JOURNAL),
+       "fleet-restart:contractor@settled/1:garbage"),
     _s("duplicate-id", "a second agent with a live robot's id on another endpoint, before the order",
        "impostor:any@ready"),  # failed before main's fixes (IDENTITY)
 )

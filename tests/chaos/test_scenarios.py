@@ -28,13 +28,15 @@ ROBOTS, TASKS = 5, 24
 # target is p99 < 6 s), held for 3 s without a break, watched at least 5 s.
 CI = Windows(phase_s=25.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
-# "reorder" (and "messages", which reorders too) lost jobs in 1 run of 5: campaign only, not CI
-# restart-tenderer, stop-tenderer, journal-truncate and duplicate-id failed on the base this
-# branch started from (27e3814) and hold on main since its issue-8 fixes (XPASS on 3 seeds each)
+# "reorder" (and "messages", which reorders too) lost jobs in 1 run of 5, and
+# "partition-tenderer" left two jobs doubly held in 1 run of 14 on main: campaign only, not CI
+# (a flaky CI check would keep every fix from landing); their failures are named in --list.
+# Every other scenario failed on the base the chaos branch started from (27e3814) where
+# the issue said so, and holds on main since its issue-8 fixes (3 seeds each, 5 x 24 and 6 x 30).
 HOLDS = ["drop-10", "drop-30", "duplicate", "kill-bidder", "kill-contractor", "kill-tenderer",
          "restart-contractor", "fleet-restart", "restart-tenderer", "stop-tenderer", "journal-truncate",
-         "duplicate-id"]
-FAILS_TODAY = ["stop-contractor", "partition-tenderer"]
+         "duplicate-id", "stop-contractor", "journal-garbage"]
+FAILS_TODAY: list[str] = []  # strict xfails for scenarios reported broken and not yet fixed
 
 
 def _keep(tmp_path: Path) -> Path:
@@ -64,7 +66,8 @@ def _failing_today(name: str):
                                                                           "not built yet"))
 
 
-@pytest.mark.parametrize("name", [_failing_today(n) for n in FAILS_TODAY])
+@pytest.mark.skipif(not FAILS_TODAY, reason="no scenario is known to fail today")
+@pytest.mark.parametrize("name", [_failing_today(n) for n in FAILS_TODAY] or ["(none)"])
 def test_fails_today(name, tmp_path):
     for seed in (1, 2, 3):
         res, detail = _run(name, seed, tmp_path)
