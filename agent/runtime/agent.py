@@ -445,14 +445,8 @@ class Agent:
             return
         if len(parts) > 4 and parts[4] == "to" and not self._cfp_welcome(parts[3], event, now):
             return
-        try:
-            msg = decode(event.payload)
-        except WireError as exc:
-            self._count_bad(event.key, event.payload, exc, now)
-            return
-        self._event_key = event.key
-        if keys.sender_of(event.key) != msg.sender:  # the payload claims more than its key (issue 9)
-            self._refuse(msg, f"claims to be from {msg.sender[:64]} on a key of {keys.sender_of(event.key)}")
+        msg = self._decode_keyed(event, now)
+        if msg is None:
             return
         if not self.replays.accept(msg.sender, msg.seq):
             return  # a duplicate or a replay: already handled once (counted in replays.dropped)
@@ -465,6 +459,20 @@ class Agent:
             if self.faults[f"handler.{kind}"] == 1:  # a bug, not an attack: its traceback, once per kind
                 log.exception("handler failed for %s from %s on %s (counted in faults, logged once per kind)",
                               kind, msg.sender, event.key)
+
+    def _decode_keyed(self, event: BusEvent, now: float) -> Msg | None:
+        """The message of ``event``, or None: undecodable (counted bad), or claiming another
+        sender than its key names (refused: the key is what the fleet's ACL authenticates)."""
+        try:
+            msg = decode(event.payload)
+        except WireError as exc:
+            self._count_bad(event.key, event.payload, exc, now)
+            return None
+        self._event_key = event.key
+        if keys.sender_of(event.key) != msg.sender:
+            self._refuse(msg, f"claims to be from {msg.sender[:64]} on a key of {keys.sender_of(event.key)}")
+            return None
+        return msg
 
     def _count_sender(self, sender: str, kind: str) -> None:
         slot = (sender, kind) if (sender, kind) in self.bad or len(self.bad) < MAX_BAD_SENDERS else ("*", "*")
@@ -556,16 +564,11 @@ class Agent:
             del self._queries[event.tag]
             self._guard(f"query.{q.purpose}", self._finish_query, q, now)
             return
-        try:
-            msg = decode(event.payload)
-        except WireError as exc:
-            self._count_bad(event.key, event.payload, exc, now)
+        msg = self._decode_keyed(event, now)
+        if msg is None:
             return
-        self._event_key = event.key
-        if keys.sender_of(event.key) != msg.sender:  # the answer claims more than its key
-            self._refuse(msg, f"answers for {msg.sender[:64]} on a key of {keys.sender_of(event.key)}")
-            return
-        if isinstance(msg, Contracts) and msg.robot == msg.sender in self.live and msg.robot != self.me.id:
+        if isinstance(msg, Contracts) and msg.robot == msg.sender and msg.robot in self.live \
+                and msg.robot != self.me.id:
             q.replies[msg.robot] = msg
 
     def _finish_query(self, q: _PendingQuery, now: float) -> None:

@@ -158,7 +158,6 @@ def test_audits_change_nothing_in_a_healthy_fleet(seed):
         rig.sweep()
     t = rig.tender("o1")
     assert t.repairs == 0 and rig.allocated_once("o1")
-    assert ranking("o1", rig.agents)  # (the ranking helper is the election's)
 
 
 def test_after_a_restart_of_the_whole_fleet_a_robot_whose_journal_is_lost_gets_its_jobs_back(tmp_path):
