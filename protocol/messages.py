@@ -454,6 +454,8 @@ def decode(data: bytes) -> Msg:
             raise WireError(f"protocol version {_clip(head.v)} from {_clip(head.sender)!r}; this agent speaks "
                             f"{PROTOCOL_VERSION}") from None
         raise WireError(f"invalid {_clip(head.type)!r} message from {_clip(head.sender)!r}: {_clip(exc)}") from None
+    except RecursionError:  # a payload above SCAN_MAX_BYTES nested past msgspec's own limit
+        raise WireError("undecodable message: nested too deep to decode") from None
     except Exception as exc:  # the last line of defence: never anything but WireError
         raise WireError(f"undecodable message: {type(exc).__name__}: {_clip(exc)}") from None
     if msg.v != PROTOCOL_VERSION:

@@ -77,6 +77,14 @@ def test_a_one_kilobyte_deep_message_never_reaches_msgspec(data, monkeypatch):
     assert kind_of(data) == ("?", "?")
 
 
+def test_a_large_deep_message_says_it_is_nested_too_deep():
+    """Above the scan bound msgspec's own limit stops it; the error names the cause, not the
+    Python exception (a log line reading RecursionError looks like a crash to an operator)."""
+    with pytest.raises(WireError, match="nested too deep") as info:
+        decode(deep_map(10_000))
+    assert "RecursionError" not in str(info.value)
+
+
 def test_nesting_just_within_the_bound_still_decodes_when_valid():
     good = msgspec.msgpack.encode({"type": "confirm", "v": 1, "sender": "r2", "msg_id": "m", "order_id": "o",
                                    "round": 0, "robot": "r1", "job_id": "j"})
