@@ -43,6 +43,7 @@ from tendernet.protocol.types import (
     Quantities,
     ServiceTime,
     Speed,
+    Stops,
     explain,
 )
 
@@ -87,7 +88,8 @@ class Task(msgspec.Struct, frozen=True, kw_only=True):
     kind: Id = "move"
     requires: Quantities = {}
     wave: Annotated[int, msgspec.Meta(ge=0, le=MAX_WAVE)] = 0
-    service_s: ServiceTime = 0.0
+    service_s: ServiceTime = 0.0  # dwell at `at`
+    stops: Stops = []  # further points the job visits after `at`; it ends at the last one (types.Stop)
 
 
 class Instance(msgspec.Struct, frozen=True, kw_only=True):

@@ -30,7 +30,7 @@ from typing import Annotated, Literal
 import msgspec
 
 from tendernet.protocol.errors import TendernetError
-from tendernet.protocol.types import Count, Finite, Id, NonNegative, Point, Quantities, ServiceTime
+from tendernet.protocol.types import Count, Finite, Id, NonNegative, Point, Quantities, ServiceTime, Stops
 
 PROTOCOL_VERSION = 1
 MAX_JOBS = 5000  # per order / call for bids: bounds what a hostile message can make a bidder price
@@ -84,6 +84,7 @@ class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
     requires: Quantities = {}
     service_s: ServiceTime = 0.0
     pieces: Annotated[int, msgspec.Meta(ge=0, le=10_000)] = 1  # items the arm picks or places here
+    stops: Stops = []  # further points after `at`; the job ends at the last one (types.Stop)
 
 
 # --- membership -----------------------------------------------------------------------

@@ -44,6 +44,8 @@ MAX_SPEED_M_S = 100.0  # the wire's bound on an announced speed
 MAX_SERVICE_S = 86_400.0  # one day of dwell at one task
 MAX_QUANTITY = 1e6  # a capability or requirement value
 MAX_QUANTITIES = 64  # capabilities per robot, requirements per task (the wire's bound)
+MAX_STOPS = 32  # further stops of one job (an order of 15 lines and its drop-off fits twice over)
+MAX_PIECES = 10_000  # items the arm picks or places at one point
 
 Coordinate = Annotated[float, msgspec.Meta(ge=-MAX_COORD_M, le=MAX_COORD_M)]
 Point = tuple[Coordinate, Coordinate]
@@ -60,6 +62,24 @@ ENDPOINT_PATTERN = rf"^(?:tcp|udp|tls|quic)/{HOST}:{PORT}$"
 # the port 1..65535.  Anything else (``tcp/127.0.0.1:99999``, ``tcp/not an address:80``) fails
 # where the fleet file is read, naming its path, instead of as a Zenoh error at start-up.
 Endpoint = Annotated[str, msgspec.Meta(pattern=ENDPOINT_PATTERN, max_length=300)]
+
+
+
+class Stop(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """One further point of a multi-stop job (a pick by order: its pick points, then the drop-off).
+
+    A job visits its ``at`` (dwelling its ``service_s``), then each of its ``stops`` in
+    the order given (dwelling each stop's ``service_s``), and ends at its last stop; a
+    job without stops (a point task) ends where it starts.  The order of the stops is
+    fixed by whoever built the job: planners sequence jobs, not the points inside one.
+    """
+
+    at: Point
+    service_s: ServiceTime = 0.0
+    pieces: Annotated[int, msgspec.Meta(ge=0, le=MAX_PIECES)] = 0
+
+
+Stops = Annotated[list[Stop], msgspec.Meta(max_length=MAX_STOPS)]
 
 # What plans minimise (agent/planning/objective.py): the instance's and the fleet file's `objective`.
 Objective = Literal["makespan", "distance"]

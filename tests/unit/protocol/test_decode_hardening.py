@@ -30,6 +30,7 @@ from tendernet.protocol.messages import (
     kind_of,
     nesting_exceeds,
 )
+from tendernet.protocol.types import MAX_STOPS, Stop
 
 DEPTHS = (100, 1000, 10_000, 100_000)
 
@@ -121,10 +122,11 @@ def test_a_message_above_the_size_bound_is_refused_before_decoding():
 
 
 def _max_job(i: int) -> JobSpec:
-    """A job with every field at its schema maximum (128-character ids, 64 requirements)."""
+    """A job with every field at its schema maximum (128-character ids, 64 requirements, 32 stops)."""
     reqs = {f"{k:03d}".ljust(128, "x"): 1e12 for k in range(64)}
+    stops = [Stop(at=(-1e12 + 0.1, -1e12 + 0.1), service_s=1e12 - 0.1, pieces=10_000)] * MAX_STOPS
     return JobSpec(job_id=f"{i:05d}".ljust(128, "j"), kind="k" * 128, at=(-1e12 + 0.1, -1e12 + 0.1),
-                   requires=reqs, service_s=1e12 - 0.1, pieces=10_000)
+                   requires=reqs, service_s=1e12 - 0.1, pieces=10_000, stops=stops)
 
 
 def test_the_size_bound_admits_the_largest_call_for_bids_and_contracts_the_schema_allows():
