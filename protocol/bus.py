@@ -81,7 +81,11 @@ def peer_settings(listen: list[str], connect: list[str], lease_ms: int = 2000) -
         "connect/endpoints": list(connect),
         "connect/retry": {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2},
         "transport/link/tx/lease": lease_ms,
-        "transport/shared_memory/transport_optimization/messages": ["put"],  # pitfall 7
+        # No shared memory (issue 10): its 16 MiB pool, mapped by every process, was a third of
+        # each agent's resident memory (113 -> 73 MiB at 10 agents x 200 tasks, latency and
+        # time unchanged: loopback TCP copies a 30 kB call for bids in microseconds), and a
+        # stalled receiver makes SHM queries drop silently (ZENOH.md, pitfall 7)
+        "transport/shared_memory/enabled": False,
     }
 
 

@@ -30,6 +30,7 @@ nodes), best improvement first.  The objective is the caller's
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -260,6 +261,7 @@ def polish_routes(
     speed: np.ndarray | None = None,
     service: np.ndarray | None = None,
     offset: np.ndarray | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> list[list[int]]:
     """Improve the pending lists (after each anchor) for ``objective``; returns new lists.
 
@@ -270,6 +272,8 @@ def polish_routes(
     For ``"makespan"``: ``speed`` (n,) per robot (default 1), ``service`` (m,) dwell per
     task (default 0) and ``offset`` (n,) time each robot has already committed to before
     its anchor's list starts (default 0: e.g. the executing task's leg and dwell).
+    ``stop`` (e.g. a wall-clock budget): asked before each re-tender; once it holds, the
+    best plan found so far is returned.
     """
     objective = check_objective(objective)
     size = dist.shape[0]
@@ -288,12 +292,14 @@ def polish_routes(
             speed=np.ones(n) if speed is None else np.asarray(speed, dtype=np.float64),
             svc=_node_service(service, n_robots, size),
             offset=np.zeros(n) if offset is None else np.asarray(offset, dtype=np.float64))
-        return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet, patience)
+        return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet, patience, stop)
     routes = local_search(d, anchors, routes, cap_n)
     if n_tasks < 3:
         return routes
     best, best_cost = routes, _total(d, anchors, routes)
     for _ in range(rounds):
+        if stop is not None and stop():
+            break
         trial = local_search(d, anchors, _retender(d, anchors, best, cap_n, rng, size), cap_n)
         cost = _total(d, anchors, trial)
         if cost < best_cost - _IMPROVE:
@@ -645,7 +651,8 @@ def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]
 
 
 def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
-                     rng: np.random.Generator, rounds: int, fleet: _Fleet, patience: int) -> list[list[int]]:
+                     rng: np.random.Generator, rounds: int, fleet: _Fleet, patience: int,
+                     stop: Callable[[], bool] | None = None) -> list[list[int]]:
     """Descent, then ``rounds`` re-tenders from the best plan so far; past ``patience``
     rounds, it stops once ``patience`` rounds in a row found nothing better."""
     size = d.shape[0] - 1
@@ -659,7 +666,7 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
         return best
     last = 0
     for k in range(rounds):
-        if k >= patience and k - last >= patience:
+        if (k >= patience and k - last >= patience) or (stop is not None and stop()):
             break
         trial, touched = _retender_makespan(d, anchors, best, cap_n, rng, size, fleet)
         trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched, cache=cache)

@@ -11,6 +11,7 @@ move; a fleet whose robots hold other orders' jobs too is left as it is.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -26,31 +27,47 @@ from tendernet.protocol.messages import Capabilities, Contracts
 Transfer = tuple[str, str, str]  # (job, from robot, to robot)
 
 
-def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
-                   metric: Metric, rng: np.random.Generator, min_gain: float = 1e-3,
-                   rounds: int | None = None,
-                   cost_fn: Callable[[np.ndarray], np.ndarray] | None = None,
-                   objective: str = "distance") -> list[Transfer]:
-    """Transfers (job, from, to) that improve the fleet's open lists of ``order_id`` by > ``min_gain``.
+@dataclass(frozen=True)
+class TransferSearch:
+    """What the improvement step searches, as plain arrays (picklable: the agent runs the
+    search in a worker process, :mod:`tendernet.agent.runtime.improver`, off its loop).
 
-    ``objective`` "distance": the open lists' total length must fall by more than
-    ``min_gain`` (relative); "makespan": their latest completion time (each robot's speed,
-    the jobs' service times, the executing job's leg and dwell counted) must fall by more
-    than ``min_gain``, or stay and the total length fall by more than it.  Travel costs
-    come from ``cost_fn``, the bidders' own (the agent builds it with
-    ``tendernet.agent.costs.travel_costs``); None = the fleet's metric.  Empty when there
-    is nothing safe to move.
+    Node numbering is :func:`~tendernet.agent.planning.polish.polish_routes`': robots
+    0..n-1, the open jobs n..; ``anchors`` are where each list's movable part starts (the
+    robot, or its executing job), ``current`` the movable lists as they stand.
     """
+
+    objective: str
+    dist: np.ndarray
+    anchors: list[int]
+    current: list[list[int]]
+    mask: np.ndarray
+    n_robots: int
+    robots: list[str]
+    job_ids: list[str]  # node n + k is job_ids[k]
+    committed: float  # the executing jobs' legs: part of the total, never moved
+    min_gain: float
+    rounds: int | None
+    speed: np.ndarray | None = None
+    service: np.ndarray | None = None
+    offset: np.ndarray | None = None
+
+
+def transfer_search(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
+                    metric: Metric, min_gain: float = 1e-3, rounds: int | None = None,
+                    cost_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                    objective: str = "distance") -> TransferSearch | None:
+    """The search :func:`plan_transfers` runs, or None when there is nothing safe to move."""
     robots = sorted(r for r in contracts if r in caps)
     if len(robots) < 2:
-        return []
+        return None
     # Completed contracts are history; an executing one stays where it is (it anchors its list).
     open_lists = {r: [h for h in contracts[r].contracts if not h.done] for r in robots}
     if any(h.order_id != order_id for r in robots for h in open_lists[r]):
-        return []  # other orders' work: not ours to move
+        return None  # other orders' work: not ours to move
     jobs = [h.job for r in robots for h in open_lists[r]]
     if len(jobs) < 2:
-        return []
+        return None
     n = len(robots)
     starts = np.array([caps[r].position for r in robots], dtype=np.float64)
     points = np.array([j.at for j in jobs], dtype=np.float64)
@@ -66,33 +83,74 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     anchors = [nodes[r][0] if fixed[r] else i for i, r in enumerate(robots)]
     current = [nodes[r][fixed[r]:] for r in robots]
     committed = sum(float(prob.dist[i, nodes[r][0]]) for i, r in enumerate(robots) if fixed[r])
-    pending = [np.array(c, dtype=np.intp) for c in current]
-    if objective == "makespan":
-        speed = np.array([caps[r].speed for r in robots], dtype=np.float64)
-        service = np.array([j.service_s for j in jobs], dtype=np.float64)
-        offset = np.array([prob.dist[i, nodes[r][0]] / speed[i] + service[nodes[r][0] - n] if fixed[r] else 0.0
-                           for i, r in enumerate(robots)])
+    search = TransferSearch(objective, prob.dist, anchors, current, mask, n, robots, [j.job_id for j in jobs],
+                            committed, min_gain, rounds)
+    if objective != "makespan":
+        return search
+    speed = np.array([caps[r].speed for r in robots], dtype=np.float64)
+    service = np.array([j.service_s for j in jobs], dtype=np.float64)
+    offset = np.array([prob.dist[i, nodes[r][0]] / speed[i] + service[nodes[r][0] - n] if fixed[r] else 0.0
+                       for i, r in enumerate(robots)])
+    return replace(search, speed=speed, service=service, offset=offset)
+
+
+def search_routes(s: TransferSearch, rng: np.random.Generator,
+                  stop: Callable[[], bool] | None = None) -> list[list[int]]:
+    """The improvement step's search proper (pure; seconds on hundreds of jobs): new movable lists.
+
+    ``stop``: checked between re-tenders; when it holds, the best plan found so far is returned.
+    """
+    pending = [np.array(c, dtype=np.intp) for c in s.current]
+    if s.objective == "makespan":
+        # the planner's extended makespan budget (up to 1000 re-tenders on short lists) is not
+        # spent here: the distance's budget, bounded in time by ``stop`` (the agent's budget)
+        budget = s.rounds if s.rounds is not None else int(min(400, 40 + 2 * len(s.job_ids)))
+        return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=budget,
+                             objective=s.objective, speed=s.speed, service=s.service, offset=s.offset, stop=stop)
+    return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=s.rounds, stop=stop)
+
+
+def transfers_of(s: TransferSearch, better: list[list[int]]) -> list[Transfer]:
+    """The moves from ``s.current`` to ``better``, if it improves by more than ``s.min_gain``."""
+    n, dist = s.n_robots, s.dist
+    if s.objective == "makespan":
+        assert s.speed is not None and s.service is not None
+        service = s.service
 
         def key(routes: list[list[int]]) -> tuple[float, float]:
-            lengths = np.array([route_cost(prob.dist, a, c) for a, c in zip(anchors, routes, strict=True)])
+            lengths = np.array([route_cost(dist, a, c) for a, c in zip(s.anchors, routes, strict=True)])
             dwell = np.array([service[np.array(c, dtype=np.intp) - n].sum() if c else 0.0 for c in routes])
-            return plan_key(objective, route_times(lengths, speed, dwell, offset), lengths)
+            return plan_key(s.objective, route_times(lengths, s.speed, dwell, s.offset), lengths)
 
-        # the planner's extended makespan budget (up to 1000 re-tenders on short lists) would
-        # block the tenderer's loop for seconds while its own robot executes: the distance's
-        # budget here, until the step runs off the loop (issue 10, part 3)
-        budget = rounds if rounds is not None else int(min(400, 40 + 2 * len(jobs)))
-        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=budget,
-                               objective=objective, speed=speed, service=service, offset=offset)
-        if not improves(key(better), key(current), min_gain):
+        if not improves(key(better), key(s.current), s.min_gain):
             return []
     else:
-        before = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, current, strict=True))
-        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=rounds)
-        after = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, better, strict=True))
-        if after > before * (1.0 - min_gain):
+        before = s.committed + sum(route_cost(dist, a, c) for a, c in zip(s.anchors, s.current, strict=True))
+        after = s.committed + sum(route_cost(dist, a, c) for a, c in zip(s.anchors, better, strict=True))
+        if after > before * (1.0 - s.min_gain):
             return []
-    holder = {node: robots[i] for i, c in enumerate(current) for node in c}  # movable jobs only
-    job_of = {v: k for k, v in node_of.items()}
-    return [(job_of[node], holder[node], robots[i]) for i, c in enumerate(better) for node in c
-            if holder[node] != robots[i]]
+    holder = {node: s.robots[i] for i, c in enumerate(s.current) for node in c}  # movable jobs only
+    return [(s.job_ids[node - n], holder[node], s.robots[i]) for i, c in enumerate(better) for node in c
+            if holder[node] != s.robots[i]]
+
+
+def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
+                   metric: Metric, rng: np.random.Generator, min_gain: float = 1e-3,
+                   rounds: int | None = None,
+                   cost_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                   objective: str = "distance") -> list[Transfer]:
+    """Transfers (job, from, to) that improve the fleet's open lists of ``order_id`` by > ``min_gain``.
+
+    ``objective`` "distance": the open lists' total length must fall by more than
+    ``min_gain`` (relative); "makespan": their latest completion time (each robot's speed,
+    the jobs' service times, the executing job's leg and dwell counted) must fall by more
+    than ``min_gain``, or stay and the total length fall by more than it.  Travel costs
+    come from ``cost_fn``, the bidders' own (the agent builds it with
+    ``tendernet.agent.costs.travel_costs``); None = the fleet's metric.  Empty when there
+    is nothing safe to move.  In one call: :func:`transfer_search`, :func:`search_routes`,
+    :func:`transfers_of` (the agent runs the middle one off its loop).
+    """
+    s = transfer_search(order_id, caps, contracts, metric, min_gain, rounds, cost_fn, objective)
+    if s is None:
+        return []
+    return transfers_of(s, search_routes(s, rng))

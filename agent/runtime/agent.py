@@ -49,9 +49,10 @@ from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.roles.executor import Executor
-from tendernet.agent.roles.improve import plan_transfers
+from tendernet.agent.roles.improve import TransferSearch, transfer_search, transfers_of
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.agent.runtime.improver import Improver, InlineImprover, ProcessImprover
 from tendernet.agent.runtime.journal import Journal
 from tendernet.agent.runtime.limits import TokenBuckets
 from tendernet.protocol import keys, security
@@ -137,6 +138,12 @@ Purpose = Literal["improve", "take_over", "audit"]
 # (OrderTender.reconcile: a discrepancy is repaired when two audits in a row find it, so
 # a robot that lost its list has its jobs re-tendered within about two periods).
 AUDIT_EVERY_S = 2.0
+# The improvement step's search runs in a worker process (runtime/improver.py) for at most
+# this long of wall time, plus this much per job of the order; the best plan found by then
+# is the one transferred.  Measured at 10 robots x 200 jobs (bench-fleet): most of what
+# the re-tenders gain comes in the first two seconds, the rest of the rounds' budget adds
+# under a percent.
+IMPROVE_BUDGET_S, IMPROVE_BUDGET_PER_JOB_S, IMPROVE_BUDGET_MAX_S = 1.0, 0.01, 6.0
 # A restarted robot submits the orders it tendered again this often, at most this many times,
 # until some tenderer states each (the fleet may take a few seconds to link up after a restart)
 RESUBMIT_EVERY_S, RESUBMIT_TRIES = 1.0, 30
@@ -163,6 +170,9 @@ class Agent:
     seed: int = 0
     extra_connect: list[str] = field(default_factory=list)
     clock: Callable[[], float] = time.monotonic  # the only time source of step() and its timers
+    # where the improvement step's search runs; None: a worker process when this agent opens
+    # its own Zenoh session, else (a bus handed in, e.g. a fake network) inline, in the loop
+    improver: Improver | None = None
 
     def __post_init__(self) -> None:
         me = self.fleet.robot(self.robot_id)
@@ -228,6 +238,7 @@ class Agent:
         self._successions: set[str] = set()  # orders this robot takes over from a tenderer that left
         self.epochs: dict[str, int] = {}  # order -> epoch of the tenderer this robot believes (OrderState.epoch)
         self._own_bus = False
+        self._improving: dict[str, tuple[TransferSearch, dict[str, str], float]] = {}  # order -> search in flight
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
         self._next_state = 0.0
@@ -252,6 +263,8 @@ class Agent:
                               security.zenoh_security(self.fleet, self.me.id))  # None: not a secured fleet
             bus = Bus(cfg, drop=self.drop, seed=self.seed).open()
             self._own_bus = True
+        if self.improver is None:
+            self.improver = ProcessImprover() if self._own_bus else InlineImprover()
         self.bus = bus
         f, me = self.fleet.name, self.me.id
         try:
@@ -281,6 +294,8 @@ class Agent:
         return bus
 
     def close(self) -> None:
+        if self.improver is not None:
+            self.improver.close()
         if self.bus is not None:
             self.report()
             if self._own_bus:
@@ -377,6 +392,9 @@ class Agent:
                 self._guard(f"query.{q.purpose}", self._finish_query, q, now)
         if self.executor is not None:
             self._guard("executor.tick", self._tick_executor, now)
+        if self._improving and self.improver is not None:
+            for order_id, routes in self._guard("improve.poll", self.improver.done, now) or []:
+                self._guard("improve", self._improved, order_id, routes, self.clock())
         live_caps = {r: c for r, c in self.caps.items() if r in self.live}
         publish_state = now >= self._next_state
         if publish_state:
@@ -423,7 +441,8 @@ class Agent:
     def _tick_tender(self, order_id: str, tender: OrderTender, live_caps: dict[str, Capabilities], now: float,
                      publish_state: bool) -> None:
         self._send(tender.tick(now, live_caps, self.caps))
-        if tender.wants_improvement() and not self._querying("improve", order_id):
+        if tender.wants_improvement() and not self._querying("improve", order_id) \
+                and order_id not in self._improving:
             self._guard("improve", self._start_query, "improve", order_id, now)
         if publish_state and tender.state_worth_repeating(now):
             self._send([Send("news", order_id, tender.state())])
@@ -627,6 +646,8 @@ class Agent:
         tender.changed_at = now  # say so at once: its state (and epoch) is what fences a former tenderer
         self.tenders[order_id] = tender
         self._journal_orders()
+        if self.improver is not None and not tender.improved:
+            self._guard("improve.warm", self.improver.warm)  # its start-up overlaps the auction
 
     def _resubmit_orders(self) -> None:
         """Orders journaled by this robot as their tenderer, submitted again after a restart.
@@ -675,12 +696,36 @@ class Agent:
         if set(lists) < set(live_caps):  # somebody did not answer: leave the plan as it is
             tender.start_transfers([], now)
             return
-        t0 = self.clock()
-        transfers = plan_transfers(order_id, live_caps, lists, self.fleet.metric, self.bidder.rng,
-                                   cost_fn=self.cost_fn, objective=tender.objective)
-        log.info("order %s: improvement step proposes %d transfers (%.2f s)", order_id, len(transfers),
-                 self.clock() - t0)
-        tender.start_transfers(transfers, self.clock())
+        search = transfer_search(order_id, live_caps, lists, self.fleet.metric, cost_fn=self.cost_fn,
+                                 objective=tender.objective)
+        if search is None:
+            tender.start_transfers([], now)
+            return
+        assert self.improver is not None
+        budget = min(IMPROVE_BUDGET_MAX_S, IMPROVE_BUDGET_S + IMPROVE_BUDGET_PER_JOB_S * len(search.job_ids))
+        self._improving[order_id] = (search, dict(tender.assigned), now)
+        self.improver.submit(order_id, search, int(self.bidder.rng.integers(2**62)), budget)
+
+    def _improved(self, order_id: str, routes: list[list[int]] | None, now: float) -> None:
+        """The search came back (or failed): its transfers, if the order is still as it was searched."""
+        entry = self._improving.pop(order_id, None)
+        assert self.improver is not None
+        for why in self.improver.failures:
+            self.faults["improve.worker"] += 1
+            log.warning("order %s: the improvement search failed (%s); the plan stays as it is", order_id, why)
+        self.improver.failures.clear()
+        if entry is None:
+            return  # forgotten meanwhile
+        search, assigned, t0 = entry
+        tender = self.tenders.get(order_id)
+        if tender is None or not tender.wants_improvement():
+            return  # stepped down, or the order changed meanwhile (it asks again once allocated)
+        if tender.assigned != assigned:
+            return  # allocated again after a change: the search was on an old plan; the next step asks again
+        transfers = [] if routes is None else transfers_of(search, routes)
+        log.info("order %s: improvement step proposes %d transfers (%.2f s, off the loop)", order_id,
+                 len(transfers), now - t0)
+        tender.start_transfers(transfers, now)
 
     # --- retention ------------------------------------------------------------------------
 
@@ -691,7 +736,7 @@ class Agent:
             tender = self.tenders.get(order_id)
             if tender is not None:
                 finished = tender.settled() and set(tender.assigned) <= tender.completed \
-                    and not self._querying("improve", order_id)
+                    and not self._querying("improve", order_id) and order_id not in self._improving
                 if not finished:
                     self._finished_since.pop(order_id, None)
                 elif now - self._finished_since.setdefault(order_id, now) >= FINISHED_RETENTION_S:
