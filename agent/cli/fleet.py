@@ -43,23 +43,9 @@ def agent(
              "(see tendernet.protocol.faults).")] = "",
 ) -> None:
     """Run one robot's agent: a Zenoh peer that bids, and tenders the orders it is elected for."""
-    import logging
-    import os
-    import signal
-    import threading
+    from tendernet.agent.runtime.entry import run_agent  # also what `python -m tendernet.agent agent` runs
 
-    from tendernet.agent.runtime.agent import Agent
-
-    cfg = fleet_config(fleet, config)
-    cfg.robot(robot)  # a clear error for an unknown robot
-    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {robot} %(name)s %(levelname)s %(message)s")
-    stop = threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
-    path = journal if journal is not None else Path(f".tendernet/{cfg.name}/{robot}.journal.json")
-    if faults:  # the agent's Bus reads it (protocol.faults.ENV)
-        os.environ["TENDERNET_FAULTS"] = faults
-    Agent(cfg, robot, journal_path=path, drop=drop, seed=seed).run(stop, max_s)
+    run_agent(robot, fleet_config(fleet, config), journal, drop, seed, max_s, faults)
 
 
 @app.command()
