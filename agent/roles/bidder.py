@@ -90,6 +90,7 @@ class Bidder:
     executing: int = 0  # 1 while the first held job is being executed (stays first)
     version: int = 0
     _pools: dict[str, _Pool] = field(default_factory=dict)
+    _next_pool: tuple[str, list[JobSpec]] | None = None  # what prefetch() prices: (order, pool)
 
     # --- pricing ---------------------------------------------------------------------
 
@@ -108,11 +109,16 @@ class Bidder:
             return TaskList(0, executing=1, pending=np.arange(2, h + 1))
         return TaskList(0, pending=np.arange(1, h + 1))
 
-    def _pricing_stop(self) -> StopCriterion | None:
-        """The GA's own stop (step 6), or that and the pricing budget, whichever comes first."""
+    def _pricing_stop(self, since: float | None = None) -> StopCriterion | None:
+        """The GA's own stop (step 6), or that and the pricing budget, whichever comes first.
+
+        ``since``: when the call for bids was received (default: now); a call that waited
+        behind other work gets what is left of the budget, so its bid still beats the
+        round's deadline (with nothing left, every task keeps its insertion price)."""
         if self.pricing_budget_s is None:
             return None
-        return FirstOf(self.ga.stop(), Deadline.after(self.pricing_budget_s, self.clock))
+        start = self.clock() if since is None else min(since, self.clock())
+        return FirstOf(self.ga.stop(), Deadline(start + self.pricing_budget_s, self.clock))
 
     def current_cost(self) -> float:
         if not self.held:
@@ -127,7 +133,7 @@ class Bidder:
     def current_s(self) -> float:
         return self.time_for(self.current_cost(), [h.job for h in self.held])
 
-    def _price(self, order_id: str, pool: list[JobSpec]) -> _Pool:
+    def _price(self, order_id: str, pool: list[JobSpec], since: float | None = None) -> _Pool:
         mine = [j for j in pool if capable_one(self.robot.capabilities, j.requires)]
         cached = self._pools.get(order_id)
         if cached is not None and cached.version == self.version and all(j.job_id in cached.jobs for j in mine):
@@ -144,7 +150,7 @@ class Bidder:
             objective=self.objective, speed=self.robot.speed, ref_speed=1.0,
             dwell=float(sum(h.job.service_s for h in self.held)), task_dwell=np.array([j.service_s for j in mine]))
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
-                            stop=self._pricing_stop(), **timing)
+                            stop=self._pricing_stop(since), **timing)
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
         self._pools.pop(order_id, None)
         self._pools[order_id] = entry  # most recent last
@@ -160,8 +166,8 @@ class Bidder:
 
     # --- handlers ----------------------------------------------------------------------
 
-    def on_cfp(self, cfp: CallForBids) -> Msg:
-        priced = self._price(cfp.order_id, cfp.pool)
+    def on_cfp(self, cfp: CallForBids, received_at: float | None = None) -> Msg:
+        priced = self._price(cfp.order_id, cfp.pool, received_at)
         k = priced.priced.best()
         now_s = self.current_s()
         if k is None:
@@ -196,10 +202,20 @@ class Bidder:
         order = pool.priced.orders[k]
         by_node = {i + 1: h for i, h in enumerate(self.held)}
         new = HeldContract(order_id=award.order_id, job=job, tenderer=award.sender)
+        self._next_pool = (award.order_id, [j for jid, j in pool.jobs.items() if jid != job.job_id])
         head = [self.held[0]] if self.executing and self.held else []
         self.held = head + [new if int(n) == node else by_node[int(n)] for n in order]
         self._changed()
         return self._confirm(award)
+
+    def prefetch(self, order_id: str) -> None:
+        """Price now what the next call for bids of ``order_id`` most likely holds: the pool of
+        the award just adopted, less its job.  A round's winner is the one bidder whose prices
+        all changed, and the next round waits for its bid; priced while its confirmation
+        travels, the bid is ready when the call comes (an award of a transfer prices no pool)."""
+        nxt, self._next_pool = self._next_pool, None
+        if nxt is not None and nxt[0] == order_id and nxt[1]:
+            self._price(order_id, nxt[1])
 
     def _in_fresh_pool(self, award: Award) -> bool:
         pool = self._pools.get(award.order_id)

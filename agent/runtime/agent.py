@@ -238,7 +238,12 @@ class Agent:
         self._successions: set[str] = set()  # orders this robot takes over from a tenderer that left
         self.epochs: dict[str, int] = {}  # order -> epoch of the tenderer this robot believes (OrderState.epoch)
         self._own_bus = False
+        self._batch_at = 0.0  # when the step's batch of events began (see step)
         self._improving: dict[str, tuple[TransferSearch, dict[str, str], float]] = {}  # order -> search in flight
+        # (order, job) -> (tenderer, sequence number) of the award this robot last confirmed: an
+        # order state that tenderer stamped before it is older than the award, and must not take
+        # the job away (states and awards arrive on different subscriptions, so out of order)
+        self._award_seq: dict[tuple[str, str], tuple[str, int]] = {}
         self._contracts_bytes = encode(self.bidder.contracts())
         self._next_announce = 0.0
         self._next_state = 0.0
@@ -323,6 +328,7 @@ class Agent:
     def _send(self, out: list[Send]) -> None:
         assert self.bus is not None
         f, me = self.fleet.name, self.me.id
+        encoded: dict[int, bytes] = {}  # a call for bids to ten bidders is stamped and encoded once
         for item in out:
             if item.dest == "news":
                 key = keys.news(f, me, item.target)
@@ -334,7 +340,10 @@ class Agent:
                     self.faults["reply.no_tenderer"] += 1
                     continue
                 key = keys.inbox(f, me, tenderer)
-            self.bus.put(key, encode(self.sequencer.stamp(item.msg)))
+            data = encoded.get(id(item.msg))
+            if data is None:  # (one sequence number for all its receivers: each sees it once)
+                data = encoded[id(item.msg)] = encode(self.sequencer.stamp(item.msg))
+            self.bus.put(key, data)
 
     def _reply_to(self, order_id: str) -> str:
         """Who answers, confirmations and results about ``order_id`` go to: its tenderer as this
@@ -374,6 +383,7 @@ class Agent:
         except queue.Empty:
             event = None
         handled = 0
+        self._batch_at = self.clock()  # what is queued now arrived by now: pricing counts its budget from here
         while event is not None and handled < MAX_EVENTS_PER_STEP:
             self._guard("event", self._on_event, event, self.clock())  # the last line of defence
             handled += 1
@@ -878,10 +888,17 @@ class Agent:
             case Award() if self.recovering and not self.bidder.holds(msg.order_id, msg.job.job_id):
                 self._send([Send("reply", msg.order_id, self.bidder._decline(msg, "recovering its journal"))])
             case CallForBids():  # from the rightful tenderer (checked above; rate-limited in _cfp_welcome)
-                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg))])
+                # priced within what is left of its budget since this batch began (it may have
+                # waited behind other work of the loop)
+                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg, self._batch_at))])
             case Award():
                 reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id))
                 self._send([Send("reply", msg.order_id, reply)])
+                if isinstance(reply, Confirm):
+                    self._award_seq[(msg.order_id, msg.job.job_id)] = (msg.sender, msg.seq)
+                    # the next call for bids will most likely be this pool less this job: price it
+                    # now, while the confirmation travels and the tenderer opens the round
+                    self.bidder.prefetch(msg.order_id)
             case Cancel():
                 if msg.robot == self.me.id:
                     self.bidder.on_cancel(msg)
@@ -893,7 +910,7 @@ class Agent:
                     self.epochs[msg.order_id] = max(self.epochs.get(msg.order_id, 0), msg.epoch)
                 if msg.order_id in self._resubmit:
                     self._stated.add(msg.order_id)
-                self.bidder.on_state(msg)
+                self.bidder.on_state(self._fenced(msg))
             case Bid() | NoBid():
                 tender = self.tenders.get(msg.order_id)
                 if tender is not None:
@@ -921,6 +938,18 @@ class Agent:
                     self.bidder.credit[msg.kind] = msg.credit
             case _:
                 pass
+
+    def _fenced(self, state: OrderState) -> OrderState:
+        """``state`` with the jobs this robot confirmed after the state was stamped counted as
+        pending to it (the bidder then keeps them: the state is older than their award)."""
+        newer = {job: self.me.id for (order, job), (sender, seq) in self._award_seq.items()
+                 if order == state.order_id and sender == state.sender and seq > state.seq}
+        held = {(h.order_id, h.job.job_id) for h in self.bidder.held}
+        for k in [k for k in self._award_seq if k not in held]:
+            del self._award_seq[k]  # bounded by the list: only held jobs need the fence
+        if not newer:
+            return state
+        return msgspec.structs.replace(state, pending={**state.pending, **newer})
 
     def _cfp_welcome(self, sender: str, event: BusEvent, now: float) -> bool:
         """False for a call for bids on an order nobody submitted, beyond ``sender``'s limit.

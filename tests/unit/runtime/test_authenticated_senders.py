@@ -252,7 +252,7 @@ def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then
 
     agent, peers, clock = lone
     priced, decoded = [], []
-    monkeypatch.setattr(agent.bidder, "on_cfp", lambda cfp: priced.append(cfp.order_id) or
+    monkeypatch.setattr(agent.bidder, "on_cfp", lambda cfp, *_: priced.append(cfp.order_id) or
                         NoBid(sender="r1", msg_id="x", order_id=cfp.order_id, round=cfp.round, robot="r1"))
     real = agent_module.decode
     monkeypatch.setattr(agent_module, "decode", lambda p: decoded.append(p) or real(p))
