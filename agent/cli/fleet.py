@@ -83,20 +83,94 @@ def bench_fleet_cmd(
     tasks: Annotated[int, typer.Option(help="Tasks in the one order.", callback=positive)] = 200,
     seed: Annotated[int, typer.Option(help="Seed of the instance and the agents.")] = 1,
     drop: Drop = 0.0,
+    sweep: Annotated[bool, typer.Option(
+        "--sweep", help="Agents 5/10/20/40 x tasks 100/200/400/1000, what fits the machine (the rest skipped, "
+                        "said why).")] = False,
+    max_work: Annotated[int, typer.Option("--max-work", help="Sweep: skip agents x tasks above this.",
+                                          callback=positive)] = 8000,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Write the figures as JSON here.")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        "--plot", help="Write a PNG here: the histograms (one run) or time and memory against tasks and agents "
+                       "(sweep).")] = None,
 ) -> None:
     """Measure the runtime: N agent processes allocating T tasks over Zenoh on loopback."""
-    from dataclasses import asdict
+    import json
 
-    from tendernet.agent.bench.fleet import bench_fleet
+    from tendernet.agent.bench import fleet as bf
 
+    if sweep:
+        _bench_sweep(seed, max_work, json_out, plot)
+        return
     with err.status(f"{robots} agents negotiating {tasks} tasks ..."):
-        res = bench_fleet(robots, tasks, seed, drop)
-    table = Table(title=f"tendernet bench-fleet: {robots} agents x {tasks} tasks (seed {seed}, drop {drop:g})")
+        res = bf.bench_fleet(robots, tasks, seed, drop)
+    out.print(_figures_table(f"tendernet bench-fleet: {robots} agents x {tasks} tasks (seed {seed}, drop {drop:g})",
+                             res.figures()))
+    out.print("award latency (round opened -> award confirmed):", highlight=False)
+    for line in bf.text_histogram(res.latencies_ms, unit=" ms"):
+        out.print("  " + line, highlight=False, markup=False)
+    out.print("time to settle per job (first round -> its last confirmation):", highlight=False)
+    for line in bf.text_histogram(res.settle_times_s, unit=" s"):
+        out.print("  " + line, highlight=False, markup=False)
+    if json_out is not None:
+        json_out.write_text(json.dumps({**res.figures(), "latencies_ms": res.latencies_ms,
+                                        "settle_times_s": res.settle_times_s}, indent=1))
+    if plot is not None:
+        from tendernet.agent.bench.plots import histograms_png
+
+        out.print(f"wrote {histograms_png(res, plot)}", highlight=False)
+
+
+def _figures_table(title: str, figures: dict) -> Table:
+    table = Table(title=title)
     table.add_column("figure")
     table.add_column("value", justify="right")
-    for key, value in asdict(res).items():
+    for key, value in figures.items():
         table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    return table
+
+
+def _bench_sweep(seed: int, max_work: int, json_out: Path | None, plot: Path | None) -> None:
+    import json
+
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from tendernet.agent.bench import fleet as bf
+
+    points = bf.sweep_plan(max_work=max_work)
+    for p in points:
+        if p.skipped:
+            err.print(f"skipping {p.robots} agents x {p.tasks} tasks: {p.skipped}", highlight=False)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                  TimeElapsedColumn(), console=err) as progress:
+        bar = progress.add_task("bench-fleet sweep", total=len(points))
+
+        def step(p: bf.SweepPoint) -> None:
+            what = "skipped" if p.skipped else f"settled in {p.result.settle_s:.1f} s" if p.result else "?"
+            progress.update(bar, advance=1, description=f"{p.robots} x {p.tasks}: {what}")
+
+        bf.sweep(points, seed, step)
+    table = Table(title=f"tendernet bench-fleet --sweep (seed {seed})")
+    cols = ("agents", "tasks", "allocate s", "settle s", "award p50 ms", "award p99 ms", "msgs/task",
+            "RSS/agent MiB", "objective", "runtime", "in-process", "gap")
+    for c in cols:
+        table.add_column(c, justify="right")
+    for p in points:
+        r = p.result
+        if r is None:
+            table.add_row(str(p.robots), str(p.tasks), f"[dim]{escape(p.skipped)}[/]", *[""] * (len(cols) - 3))
+            continue
+        table.add_row(str(p.robots), str(p.tasks), f"{r.allocate_s:.1f}", f"{r.settle_s:.1f}",
+                      f"{1000 * r.latency_p50_s:.0f}", f"{1000 * r.latency_p99_s:.0f}", f"{r.messages_per_task:.1f}",
+                      f"{r.rss_mib_mean:.0f}", r.objective, f"{r.runtime_value:.2f}", f"{r.in_process_value:.2f}",
+                      f"{r.value_gap:+.1%}")
     out.print(table)
+    if json_out is not None:
+        json_out.write_text(json.dumps([{"robots": p.robots, "tasks": p.tasks, "skipped": p.skipped,
+                                         **(p.result.figures() if p.result else {})} for p in points], indent=1))
+    if plot is not None:
+        from tendernet.agent.bench.plots import sweep_png
+
+        out.print(f"wrote {sweep_png(points, plot)}", highlight=False)
 
 
 @app.command()

@@ -109,6 +109,8 @@ class OrderTender:
     opened_at: float = 0.0
     changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
     latencies: list[float] = field(default_factory=list)  # round opened -> award confirmed, s
+    first_open: float | None = None  # when the first round opened (the benchmarks' time zero)
+    confirmed_at: dict[str, float] = field(default_factory=dict)  # job -> its last confirmation (award or transfer)
     # the audit (reconcile): findings of the last audit, acted on when the next one repeats them
     suspects: set[tuple[str, str, str, str]] = field(default_factory=set)
     repairs: int = 0  # discrepancies the audits repaired (orphans re-tendered, duplicates cancelled ...)
@@ -264,6 +266,8 @@ class OrderTender:
             self.deadline = now + self.timing.retry_idle_s
             return []
         self.round += 1
+        if self.first_open is None:
+            self.first_open = now
         self.phase, self.expected, self.answers = "collecting", eligible, {}
         self.deadline = now + self.timing.bid_deadline_s
         cfp = CallForBids(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
@@ -341,6 +345,7 @@ class OrderTender:
             return []
         if self.pending == (msg.job_id, msg.robot):
             self.assigned[msg.job_id] = msg.robot
+            self.confirmed_at[msg.job_id] = now
             out: list[Send] = []
             if self.transfer_from is not None:  # the new holder confirmed: the old one lets go
                 self.former.setdefault(msg.job_id, set()).add(self.transfer_from)

@@ -314,6 +314,12 @@ class Agent:
             lat = np.array(t.latencies) if t.latencies else np.zeros(1)
             log.info("STATS order=%s awards=%d rounds=%d messages=%d latency_p50=%.4f latency_p99=%.4f",
                      order_id, t.awards, t.round, t.messages_out, np.percentile(lat, 50), np.percentile(lat, 99))
+            # every award's latency and every job's time to settle (first round -> its last
+            # confirmation), for bench-fleet's histograms
+            log.info("STATS latencies order=%s ms=%s", order_id, ",".join(f"{1000 * x:.1f}" for x in t.latencies))
+            zero = t.first_open if t.first_open is not None else 0.0
+            log.info("STATS settle order=%s s=%s", order_id,
+                     ",".join(f"{t.confirmed_at[j] - zero:.3f}" for j in sorted(t.assigned) if j in t.confirmed_at))
         if self.bus is not None:
             bad = sum(self.bad.values())
             log.info("STATS transport sent=%d dropped=%d bad_in=%d faults=%d refused=%d", getattr(self.bus, "sent", 0),
