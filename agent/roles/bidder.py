@@ -21,6 +21,7 @@ from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
+from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import completion_time, route_cost
 from tendernet.agent.planning.stop import Deadline, FirstOf, StopCriterion
@@ -196,7 +197,8 @@ class Bidder:
             return self._decline(award, "not the tenderer of this order")
         if not capable_one(self.robot.capabilities, job.requires):
             return self._decline(award, "not capable")
-        pool = self._price(award.order_id, [job]) if not self._in_fresh_pool(award) else self._pools[award.order_id]
+        fresh = self._in_fresh_pool(award)
+        pool = self._price(award.order_id, [job]) if not fresh else self._pools[award.order_id]
         node = 1 + len(self.held) + pool.order.index(job.job_id)
         k = int(np.flatnonzero(pool.priced.tasks == node)[0])
         order = pool.priced.orders[k]
@@ -205,6 +207,8 @@ class Bidder:
         self._next_pool = (award.order_id, [j for jid, j in pool.jobs.items() if jid != job.job_id])
         head = [self.held[0]] if self.executing and self.held else []
         self.held = head + [new if int(n) == node else by_node[int(n)] for n in order]
+        if not fresh:  # a transfer (or a changed list): nobody priced this order, so tidy it
+            self._tidy()
         self._changed()
         return self._confirm(award)
 
@@ -265,6 +269,23 @@ class Bidder:
         res = order_tasks(dist, np.array([tl.anchor]), tl.pending[None, :], self.rng, self.ga)
         head = self.held[: self.executing]
         self.held = head + [self.held[int(node) - 1] for node in res.orders[0]]
+        self._tidy()
+
+    def _tidy(self) -> None:
+        """Descend the open list with 2-opt and or-opt (the improvement step's own-list moves).
+
+        After a transfer the tenderer's improvement step planned this list in an order the
+        GA, seeded with one insertion, does not always find again: measured at 10 robots x
+        200 jobs, the plan the robots ended with was 3 % later than the one searched.
+        """
+        h = len(self.held)
+        if h - self.executing < 3:
+            return
+        tl = self._list_state()
+        routes = polish_routes(self._dist(self._points([])), [tl.anchor], [tl.pending], np.ones((1, h), dtype=bool),
+                               1, self.rng, retender_rounds=0)
+        head = self.held[: self.executing]
+        self.held = head + [self.held[int(node) - 1] for node in routes[0]]
 
     def contracts(self, tendering: list[str] | None = None) -> Contracts:
         """What this robot holds: the completed contracts (done) then the open list, in order."""

@@ -110,27 +110,27 @@ def search_routes(s: TransferSearch, rng: np.random.Generator,
     return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=s.rounds, stop=stop)
 
 
+def search_key(s: TransferSearch, routes: list[list[int]]) -> tuple[float, float]:
+    """What the search compares plans by: (makespan s, total) or (total, 0); the open lists only."""
+    n, dist = s.n_robots, s.dist
+    lengths = np.array([route_cost(dist, a, c) for a, c in zip(s.anchors, routes, strict=True)])
+    if s.objective != "makespan":
+        return s.committed + float(lengths.sum()), 0.0
+    assert s.speed is not None and s.service is not None
+    service = s.service
+    dwell = np.array([service[np.array(c, dtype=np.intp) - n].sum() if c else 0.0 for c in routes])
+    return plan_key(s.objective, route_times(lengths, s.speed, dwell, s.offset), lengths)
+
+
 def transfers_of(s: TransferSearch, better: list[list[int]]) -> list[Transfer]:
     """The moves from ``s.current`` to ``better``, if it improves by more than ``s.min_gain``."""
-    n, dist = s.n_robots, s.dist
     if s.objective == "makespan":
-        assert s.speed is not None and s.service is not None
-        service = s.service
-
-        def key(routes: list[list[int]]) -> tuple[float, float]:
-            lengths = np.array([route_cost(dist, a, c) for a, c in zip(s.anchors, routes, strict=True)])
-            dwell = np.array([service[np.array(c, dtype=np.intp) - n].sum() if c else 0.0 for c in routes])
-            return plan_key(s.objective, route_times(lengths, s.speed, dwell, s.offset), lengths)
-
-        if not improves(key(better), key(s.current), s.min_gain):
+        if not improves(search_key(s, better), search_key(s, s.current), s.min_gain):
             return []
-    else:
-        before = s.committed + sum(route_cost(dist, a, c) for a, c in zip(s.anchors, s.current, strict=True))
-        after = s.committed + sum(route_cost(dist, a, c) for a, c in zip(s.anchors, better, strict=True))
-        if after > before * (1.0 - s.min_gain):
-            return []
+    elif search_key(s, better)[0] > search_key(s, s.current)[0] * (1.0 - s.min_gain):
+        return []
     holder = {node: s.robots[i] for i, c in enumerate(s.current) for node in c}  # movable jobs only
-    return [(s.job_ids[node - n], holder[node], s.robots[i]) for i, c in enumerate(better) for node in c
+    return [(s.job_ids[node - s.n_robots], holder[node], s.robots[i]) for i, c in enumerate(better) for node in c
             if holder[node] != s.robots[i]]
 
 

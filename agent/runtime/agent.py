@@ -49,7 +49,7 @@ from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.roles.executor import Executor
-from tendernet.agent.roles.improve import TransferSearch, transfer_search, transfers_of
+from tendernet.agent.roles.improve import TransferSearch, search_key, transfer_search, transfers_of
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.tenderer import OrderTender, Timing
 from tendernet.agent.runtime.improver import Improver, InlineImprover, ProcessImprover
@@ -739,8 +739,10 @@ class Agent:
         if tender.assigned != assigned:
             return  # allocated again after a change: the search was on an old plan; the next step asks again
         transfers = [] if routes is None else transfers_of(search, routes)
-        log.info("order %s: improvement step proposes %d transfers (%.2f s, off the loop)", order_id,
-                 len(transfers), now - t0)
+        if routes is not None:
+            log.info("order %s: improvement step proposes %d transfers (%.2f s, off the loop): %s %.3f -> %.3f",
+                     order_id, len(transfers), now - t0, search.objective, search_key(search, search.current)[0],
+                     search_key(search, routes)[0])
         tender.start_transfers(transfers, now)
 
     # --- retention ------------------------------------------------------------------------

@@ -102,3 +102,33 @@ def test_an_award_of_a_transfer_prefetches_nothing(monkeypatch):
     n = len(calls)
     b.prefetch("o")
     assert len(calls) == n
+
+
+def _length(b: Bidder) -> float:
+    pts = np.array([b.robot.start, *[h.job.at for h in b.held]])
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def _two_opt_gain(b: Bidder) -> float:
+    """The best a 2-opt reversal of the open list would save (0: none shortens it)."""
+    pts = np.array([b.robot.start, *[h.job.at for h in b.held]])
+    base, best = _length(b), 0.0
+    for i in range(1, len(pts) - 1):
+        for j in range(i + 1, len(pts)):
+            trial = np.concatenate([pts[:i], pts[i:j + 1][::-1], pts[j + 1:]])
+            best = max(best, base - float(np.linalg.norm(np.diff(trial, axis=0), axis=1).sum()))
+    return best
+
+
+def test_a_list_grown_by_transfers_is_left_without_a_shortening_2_opt_move():
+    rng = np.random.default_rng(5)
+    b = Bidder(RobotSpec("r", (0.0, 0.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0), next_id=nid)
+    for k in range(40):  # awards of jobs never priced here: what the improvement step's transfers are
+        job = JobSpec(job_id=f"t{k}", at=tuple(rng.uniform(0, 100, 2)))
+        assert isinstance(b.on_award(Award(sender="t", msg_id=nid(), order_id="o", round=k, robot="r", job=job)),
+                          Confirm)
+    assert _two_opt_gain(b) < 1e-6
+    from tendernet.protocol.messages import Cancel
+
+    b.on_cancel(Cancel(sender="t", msg_id=nid(), order_id="o", job_id="t7", robot="r"))  # a transfer's giver
+    assert _two_opt_gain(b) < 1e-6
