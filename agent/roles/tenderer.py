@@ -59,6 +59,9 @@ class Timing:
     award_retries: int = 3
     strikes: int = 2  # declines / silences after which a robot is not awarded a job again
     retry_idle_s: float = 0.5  # wait before a new round when nobody eligible is live
+    # transfers of the improvement step in flight at once, each between two robots no other
+    # one in flight involves (one at a time cost ~30 ms each on the 2-core machine: 2 s for 70)
+    parallel_transfers: int = 4
 
     def __post_init__(self) -> None:
         for name in ("bid_deadline_s", "confirm_deadline_s", "retry_idle_s"):
@@ -68,6 +71,18 @@ class Timing:
             raise ValueError(f"award_retries < 1 not understood ({self.award_retries}).")
         if self.strikes < 1:
             raise ValueError(f"strikes < 1 not understood ({self.strikes}).")
+        if self.parallel_transfers < 1:
+            raise ValueError(f"parallel_transfers < 1 not understood ({self.parallel_transfers}).")
+
+
+@dataclass
+class Move:
+    """A transfer in flight: its award to ``new`` is out; ``old`` holds the job until ``new`` confirms."""
+
+    new: str
+    old: str
+    tries: int
+    deadline: float
 
 
 @dataclass
@@ -105,6 +120,7 @@ class OrderTender:
     resend_at: float = 0.0
     transfers: list[tuple[str, str, str]] = field(default_factory=list)  # (job, from, to) still to do
     transfer_from: str | None = None  # the holder a pending award would take the job from
+    moving: dict[str, Move] = field(default_factory=dict)  # job -> its transfer in flight
     improved: bool = False  # the improvement step ran (once per order)
     opened_at: float = 0.0
     changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
@@ -122,7 +138,7 @@ class OrderTender:
             self.pool = dict(self.jobs)
 
     def allocated(self) -> bool:
-        return not self.pool and self.pending is None
+        return not self.pool and self.pending is None and not self.moving
 
     def settled(self) -> bool:
         """Allocated and done improving: the plan will not change unless a robot is lost."""
@@ -172,7 +188,7 @@ class OrderTender:
                     done_by.setdefault(h.job.job_id, robot)
                 else:
                     held.setdefault(h.job.job_id, []).append(robot)
-        busy = {self.pending[0]} if self.pending is not None else set()
+        busy = ({self.pending[0]} if self.pending is not None else set()) | set(self.moving)
         findings: set[tuple[str, str, str, str]] = set()
         for job_id in self.jobs:
             if job_id in busy or job_id in self.unassignable:
@@ -240,8 +256,10 @@ class OrderTender:
                 self.resend_at = now + self.timing.bid_deadline_s / 3
         elif self.phase == "awarding" and now >= self.deadline:
             out += self._award_timeout(now, live)
-        if self.phase in ("idle", "done") and now >= self.deadline and not self.pool and self.transfers:
-            out += self._next_transfer(now, live)
+        if self.moving:
+            out += self._tick_moves(now, live)
+        if self.phase in ("idle", "done") and not self.pool and self.pending is None and self.transfers:
+            out += self._next_transfers(now, live)
         if self.phase == "idle" and now >= self.deadline:
             out += self._open_round(now, live, live if known is None else known)
         self.messages_out += len(out)
@@ -291,14 +309,46 @@ class OrderTender:
         self.pending, self.tries = (win.job_id, win.robot), 0
         return self._send_award(now)
 
-    def _next_transfer(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
-        while self.transfers:
-            job_id, old, new = self.transfers.pop(0)
-            if self.assigned.get(job_id) == old and new in live and old in live and job_id not in self.started:
-                self.pending, self.transfer_from, self.tries = (job_id, new), old, 0
-                return self._send_award(now)
-        self.phase = "done" if not self.pool else "idle"
-        return []
+    def _next_transfers(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
+        """Start transfers, in their order, up to ``parallel_transfers`` in flight, no robot in two."""
+        out: list[Send] = []
+        busy = {r for m in self.moving.values() for r in (m.new, m.old)}
+        keep: list[tuple[str, str, str]] = []
+        for job_id, old, new in self.transfers:
+            if not (self.assigned.get(job_id) == old and new in live and old in live and job_id not in self.started
+                    and job_id not in self.moving):
+                continue  # moved, lost or started meanwhile: dropped
+            if len(self.moving) >= self.timing.parallel_transfers or old in busy or new in busy:
+                keep.append((job_id, old, new))  # waits for its robots
+                continue
+            self.moving[job_id] = Move(new, old, 0, now)
+            busy |= {old, new}
+            out += self._move_award(job_id, now)
+        self.transfers = keep
+        return out
+
+    def _move_award(self, job_id: str, now: float) -> list[Send]:
+        move = self.moving[job_id]
+        move.tries += 1
+        move.deadline = now + self.timing.confirm_deadline_s
+        return [Send("inbox", move.new, Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
+                                              round=self.round, robot=move.new, job=self.jobs[job_id]))]
+
+    def _tick_moves(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
+        """Awards of transfers not confirmed in time: sent again, or given up (the old holder keeps the job)."""
+        out: list[Send] = []
+        for job_id, move in list(self.moving.items()):
+            if now < move.deadline:
+                continue
+            if move.new in live and move.tries < self.timing.award_retries:
+                out += self._move_award(job_id, now)
+                continue
+            self._strike(job_id, move.new)
+            del self.moving[job_id]
+            # it may have confirmed into a lost message: make sure it lets the job go
+            out.append(Send("inbox", move.new, Cancel(sender=self.me, msg_id=self.next_id(),
+                                                      order_id=self.order.order_id, job_id=job_id, robot=move.new)))
+        return out
 
     def _send_award(self, now: float) -> list[Send]:
         assert self.pending is not None
@@ -332,7 +382,9 @@ class OrderTender:
     def state(self) -> OrderState:
         return OrderState(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, tenderer=self.me,
                           assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable),
-                          settled=self.settled(), pending=dict([self.pending]) if self.pending else {},
+                          settled=self.settled(),
+                          pending={**(dict([self.pending]) if self.pending else {}),
+                                   **{j: m.new for j, m in self.moving.items()}},
                           epoch=self.epoch)
 
     def on_answer(self, msg: Bid | NoBid) -> None:
@@ -343,6 +395,20 @@ class OrderTender:
         owner = self.assigned.get(msg.job_id)
         if owner == msg.robot:  # duplicate confirmation
             return []
+        move = self.moving.get(msg.job_id)
+        if move is not None and move.new == msg.robot:  # a transfer's new holder: the old one lets go
+            del self.moving[msg.job_id]
+            self.assigned[msg.job_id] = msg.robot
+            self.confirmed_at[msg.job_id] = now
+            self.former.setdefault(msg.job_id, set()).add(move.old)
+            self.changed_at = now
+            out = [Send("inbox", move.old, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
+                                                  job_id=msg.job_id, robot=move.old)),
+                   Send("news", self.order.order_id, Awarded(sender=self.me, msg_id=self.next_id(),
+                                                             order_id=self.order.order_id, round=msg.round,
+                                                             job_id=msg.job_id, robot=msg.robot))]
+            self.messages_out += len(out)
+            return out
         if self.pending == (msg.job_id, msg.robot):
             self.assigned[msg.job_id] = msg.robot
             self.confirmed_at[msg.job_id] = now
@@ -371,6 +437,10 @@ class OrderTender:
                                              job_id=msg.job_id, robot=msg.robot))]
 
     def on_decline(self, msg: Decline, now: float) -> None:
+        move = self.moving.get(msg.job_id)
+        if move is not None and move.new == msg.robot:
+            self._strike(msg.job_id, msg.robot)
+            del self.moving[msg.job_id]
         if self.pending == (msg.job_id, msg.robot):
             self._strike(msg.job_id, msg.robot)
             self.pending, self.transfer_from, self.phase, self.deadline = None, None, "idle", now
@@ -385,6 +455,7 @@ class OrderTender:
         if self.pending is not None and (self.pending[1] == robot or self.transfer_from == robot):
             self.pending, self.transfer_from, self.phase = None, None, "idle"
         self.transfers = [t for t in self.transfers if robot not in (t[1], t[2])]
+        self.moving = {j: m for j, m in self.moving.items() if robot not in (m.new, m.old)}
         if self.pool and self.phase == "done":
             self.phase = "idle"
         self.deadline = min(self.deadline, now)
@@ -393,8 +464,10 @@ class OrderTender:
     def may_report(self, robot: str, job_id: str) -> bool:
         """Whether ``robot`` may report on ``job_id``: its holder, a former holder, or an
         award or transfer to it in flight (its confirmation may still be on the way)."""
+        move = self.moving.get(job_id)
         return (self.assigned.get(job_id) == robot or robot in self.former.get(job_id, ())
-                or self.pending == (job_id, robot) or job_id not in self.jobs)
+                or self.pending == (job_id, robot) or job_id not in self.jobs
+                or (move is not None and move.new == robot))
 
     def on_progress(self, msg: Progress) -> None:
         if msg.job_id in self.jobs and self.assigned.get(msg.job_id) == msg.robot:
@@ -416,6 +489,7 @@ class OrderTender:
                                                     order_id=self.order.order_id, job_id=msg.job_id, robot=holder)))
             if self.pending is not None and self.pending[0] == msg.job_id:
                 self.pending, self.transfer_from, self.phase = None, None, "idle"
+            self.moving.pop(msg.job_id, None)
             self.pool.pop(msg.job_id, None)
             self.assigned[msg.job_id] = msg.robot
             self.changed_at = max(self.changed_at, now)
