@@ -43,6 +43,9 @@ SWEEP_TASKS = (100, 200, 400, 1000)
 # with the product), and at most this many agent processes (each ~60 MiB).
 SWEEP_MAX_WORK = 8000
 SWEEP_MAX_AGENTS = 40
+# ... and at most this many tasks: the in-process reference plan (the same instance planned
+# by aga-cnp in one process, makespan objective) of 5 x 1000 ran over 7 minutes there
+SWEEP_MAX_TASKS = 400
 
 _STATS_ORDER = re.compile(r"STATS order=\S+ awards=(\d+) rounds=(\d+) messages=(\d+) "
                           r"latency_p50=([\d.]+) latency_p99=([\d.]+)")
@@ -181,7 +184,8 @@ class SweepPoint:
 
 
 def sweep_plan(agents: Iterable[int] = SWEEP_AGENTS, tasks: Iterable[int] = SWEEP_TASKS,
-               max_work: int = SWEEP_MAX_WORK, max_agents: int = SWEEP_MAX_AGENTS) -> list[SweepPoint]:
+               max_work: int = SWEEP_MAX_WORK, max_agents: int = SWEEP_MAX_AGENTS,
+               max_tasks: int = SWEEP_MAX_TASKS) -> list[SweepPoint]:
     """The sweep's points, those that do not fit marked skipped with the reason."""
     points = []
     for n in agents:
@@ -189,6 +193,9 @@ def sweep_plan(agents: Iterable[int] = SWEEP_AGENTS, tasks: Iterable[int] = SWEE
             why = ""
             if n > max_agents:
                 why = f"{n} agent processes > {max_agents} (memory and a 2-core machine)"
+            elif m > max_tasks:
+                why = (f"{m} tasks > {max_tasks}: the in-process reference plan alone runs over 7 min "
+                       f"on the 2-core machine (5 x 1000)")
             elif n * m > max_work:
                 why = (f"{n} x {m} = {n * m} agent-rounds > {max_work}: every round wakes every agent, "
                        f"~{n * m / 8000 * 2:.0f}+ min on the 2-core machine")

@@ -88,6 +88,8 @@ def bench_fleet_cmd(
                         "said why).")] = False,
     max_work: Annotated[int, typer.Option("--max-work", help="Sweep: skip agents x tasks above this.",
                                           callback=positive)] = 8000,
+    max_tasks: Annotated[int, typer.Option("--max-tasks", help="Sweep: skip more tasks than this.",
+                                           callback=positive)] = 400,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the figures as JSON here.")] = None,
     plot: Annotated[Path | None, typer.Option(
         "--plot", help="Write a PNG here: the histograms (one run) or time and memory against tasks and agents "
@@ -99,7 +101,7 @@ def bench_fleet_cmd(
     from tendernet.agent.bench import fleet as bf
 
     if sweep:
-        _bench_sweep(seed, max_work, json_out, plot)
+        _bench_sweep(seed, max_work, max_tasks, json_out, plot)
         return
     with err.status(f"{robots} agents negotiating {tasks} tasks ..."):
         res = bf.bench_fleet(robots, tasks, seed, drop)
@@ -129,14 +131,14 @@ def _figures_table(title: str, figures: dict) -> Table:
     return table
 
 
-def _bench_sweep(seed: int, max_work: int, json_out: Path | None, plot: Path | None) -> None:
+def _bench_sweep(seed: int, max_work: int, max_tasks: int, json_out: Path | None, plot: Path | None) -> None:
     import json
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from tendernet.agent.bench import fleet as bf
 
-    points = bf.sweep_plan(max_work=max_work)
+    points = bf.sweep_plan(max_work=max_work, max_tasks=max_tasks)
     for p in points:
         if p.skipped:
             err.print(f"skipping {p.robots} agents x {p.tasks} tasks: {p.skipped}", highlight=False)

@@ -21,11 +21,12 @@ def test_the_text_histogram_counts_every_value_once_and_scales_its_bars():
 
 
 def test_the_sweep_skips_what_does_not_fit_and_says_why():
-    points = sweep_plan(agents=(5, 40, 80), tasks=(100, 1000), max_work=8000, max_agents=40)
+    points = sweep_plan(agents=(5, 40, 80), tasks=(100, 1000), max_work=8000, max_agents=40, max_tasks=1000)
     skipped = {(p.robots, p.tasks): p.skipped for p in points}
     assert skipped[(5, 100)] == "" and skipped[(5, 1000)] == "" and skipped[(40, 100)] == ""
     assert "40 x 1000" in skipped[(40, 1000)] and "8000" in skipped[(40, 1000)]
     assert "80 agent processes" in skipped[(80, 100)]
+    assert "1000 tasks > 400" in sweep_plan(agents=(5,), tasks=(1000,))[0].skipped
 
 
 def _result(n: int, m: int) -> FleetBench:
