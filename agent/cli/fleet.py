@@ -151,21 +151,27 @@ def _bench_sweep(seed: int, max_work: int, max_tasks: int, json_out: Path | None
             progress.update(bar, advance=1, description=f"{p.robots} x {p.tasks}: {what}")
 
         bf.sweep(points, seed, step)
-    table = Table(title=f"tendernet bench-fleet --sweep (seed {seed})")
-    cols = ("agents", "tasks", "allocate s", "settle s", "award p50 ms", "award p99 ms", "msgs/task",
-            "RSS/agent MiB", "objective", "runtime", "in-process", "gap")
+    objectives = sorted({p.result.objective for p in points if p.result is not None}) or ["-"]
+    table = Table(title=f"tendernet bench-fleet --sweep (seed {seed}; objective {', '.join(objectives)}: the "
+                        f"runtime plan's against the in-process plan's on the same instance)")
+    cols = ("agents", "tasks", "alloc s", "settle s", "p50 ms", "p99 ms", "msg/task", "MiB/agent", "runtime",
+            "in-proc", "gap")
     for c in cols:
-        table.add_column(c, justify="right")
+        table.add_column(c, justify="right", no_wrap=True)
     for p in points:
         r = p.result
-        if r is None:
-            table.add_row(str(p.robots), str(p.tasks), f"[dim]{escape(p.skipped)}[/]", *[""] * (len(cols) - 3))
+        if r is None:  # the reason was printed when the sweep began
+            table.add_row(str(p.robots), str(p.tasks), "[red]failed[/]" if p.skipped.startswith("failed")
+                          else "[dim]skipped[/]", *[""] * (len(cols) - 3))
             continue
         table.add_row(str(p.robots), str(p.tasks), f"{r.allocate_s:.1f}", f"{r.settle_s:.1f}",
                       f"{1000 * r.latency_p50_s:.0f}", f"{1000 * r.latency_p99_s:.0f}", f"{r.messages_per_task:.1f}",
-                      f"{r.rss_mib_mean:.0f}", r.objective, f"{r.runtime_value:.2f}", f"{r.in_process_value:.2f}",
+                      f"{r.rss_mib_mean:.0f}", f"{r.runtime_value:.2f}", f"{r.in_process_value:.2f}",
                       f"{r.value_gap:+.1%}")
     out.print(table)
+    for p in points:
+        if p.skipped.startswith("failed"):
+            err.print(f"{p.robots} agents x {p.tasks} tasks {escape(p.skipped)}", highlight=False)
     if json_out is not None:
         json_out.write_text(json.dumps([{"robots": p.robots, "tasks": p.tasks, "skipped": p.skipped,
                                          **(p.result.figures() if p.result else {})} for p in points], indent=1))
