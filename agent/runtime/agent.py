@@ -239,6 +239,7 @@ class Agent:
         self.epochs: dict[str, int] = {}  # order -> epoch of the tenderer this robot believes (OrderState.epoch)
         self._own_bus = False
         self._batch_at = 0.0  # when the step's batch of events began (see step)
+        self._said_settled: set[str] = set()  # tendered orders whose settled state was published
         self._improving: dict[str, tuple[TransferSearch, dict[str, str], float]] = {}  # order -> search in flight
         # (order, job) -> (tenderer, sequence number) of the award this robot last confirmed: an
         # order state that tenderer stamped before it is older than the award, and must not take
@@ -460,6 +461,12 @@ class Agent:
         if tender.wants_improvement() and not self._querying("improve", order_id) \
                 and order_id not in self._improving:
             self._guard("improve", self._start_query, "improve", order_id, now)
+        settled = tender.settled()
+        if settled != (order_id in self._said_settled):
+            # the plan just settled (or unsettled): say so now, not at the next repeat (up to
+            # STATE_EVERY_S later): feeders and bench-fleet wait for it
+            self._said_settled ^= {order_id}
+            publish_state = publish_state or settled
         if publish_state and tender.state_worth_repeating(now):
             self._send([Send("news", order_id, tender.state())])
 
@@ -768,6 +775,7 @@ class Agent:
         tendered = order_id in self.tenders
         for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since, self.epochs):
             table.pop(order_id, None)  # type: ignore[attr-defined]
+        self._said_settled.discard(order_id)
         self._stated.discard(order_id)
         if tendered:
             self._journal_orders()

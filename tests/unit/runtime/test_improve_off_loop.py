@@ -161,3 +161,23 @@ def test_a_tenderer_state_stamped_before_an_award_does_not_take_the_awarded_job_
     peers[tenderer].put(keys.news(FLEET, tenderer, order_id), encode(newer))
     agent.step(0)
     assert not agent.bidder.holds(order_id, "j1")  # a state after the award is the truth
+
+
+def test_the_tenderer_says_settled_in_the_step_the_plan_settles():
+    from tendernet.protocol.messages import OrderState, decode
+
+    rig = Rig()
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(_order("o1", 9))
+    rig.run_until(lambda: rig.tender("o1") is not None)
+    tender = rig.tender("o1")
+    bus = rig.agents[tender.me].bus
+    for _ in range(2000):
+        before = len(bus.puts)
+        rig.sweep(0.01)  # a hundredth of the state's repeat period per step
+        if tender.settled():
+            break
+    assert tender.settled()
+    states = [m for m in (decode(p) for _, p in bus.puts[before:]) if isinstance(m, OrderState)]
+    assert states and states[-1].settled
