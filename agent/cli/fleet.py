@@ -24,6 +24,7 @@ from tendernet.agent.cli.app import (
     fleet_name,
     out,
     positive,
+    speedup_range,
 )
 from tendernet.agent.cli.planning import plan_summary, print_plan_json
 
@@ -122,17 +123,30 @@ def up(
     seed: Seed = 0,
     fresh: Annotated[bool, typer.Option(help="Forget the contracts journaled by an earlier run.")] = False,
     as_: As = None,
+    twin: Annotated[bool, typer.Option("--twin", help="Also start the digital twin; robots execute in it.")] = False,
+    layout: Annotated[str | None, typer.Option(help="The twin's layout (name or file; default: the fleet file's).")]
+    = None,
+    speedup: Annotated[float | None, typer.Option(help="The twin's simulated seconds per wall second.",
+                                                  callback=speedup_range)] = None,
 ) -> None:
-    """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
+    """Start one agent process per robot of a fleet file (and the twin, with --twin); Ctrl-C stops them all."""
     from tendernet.agent.catalog import load_instance
-    from tendernet.agent.runtime.fleetctl import run_up, state_dir
+    from tendernet.agent.runtime.fleetctl import run_up, state_dir, with_twin
     from tendernet.protocol.fleet import load_fleet
+    from tendernet.sim2d.layout import load_layout
 
     cfg = load_fleet(fleet_file)
+    if (layout is not None or speedup is not None) and not twin:
+        raise typer.BadParameter("--layout and --speedup are the twin's: add --twin", param_hint="--layout")
+    config_path: Path | None = fleet_file
+    if twin:
+        cfg = with_twin(cfg, layout, speedup)
+        load_layout(cfg.twin.layout)  # a bad layout is one line now, not a dead twin later
+        config_path = None  # the agents read the fleet file with the twin's endpoint (written to the log dir)
     inst = load_instance(orders) if orders else None
     logdir = logs or state_dir(cfg.name) / "logs"
-    code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed,
-                  fresh=fresh, identity=as_)
+    code = run_up(cfg, config_path, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop,
+                  seed, fresh=fresh, identity=as_, twin=twin)
     raise typer.Exit(code)
 
 

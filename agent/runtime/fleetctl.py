@@ -13,6 +13,8 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import msgspec
+
 from tendernet.agent.runtime.feeder import READY_TIMEOUT_S, FleetClient, Wave, holders
 from tendernet.agent.runtime.journal import peek
 from tendernet.agent.runtime.procs import Fleet
@@ -42,6 +44,20 @@ def resolve_fleet(fleet: str | None, config: Path | None) -> FleetConfig:
     return cfg
 
 
+def with_twin(config: FleetConfig, layout: str | None = None, speedup: float | None = None) -> FleetConfig:
+    """The fleet with a digital twin (``up --twin``): its ``[twin]`` endpoint, else a free loopback port.
+
+    ``layout`` / ``speedup`` override the fleet file's.  Robots whose driver is ``auto``
+    then drive through the twin (protocol/fleet.py, ``driver_of``).
+    """
+    from tendernet.agent.runtime.procs import free_ports
+
+    listen = config.twin.listen or f"tcp/127.0.0.1:{free_ports(1)[0]}"
+    twin = msgspec.structs.replace(config.twin, listen=listen, layout=layout or config.twin.layout,
+                                   speedup=speedup or config.twin.speedup)
+    return msgspec.structs.replace(config, twin=twin)
+
+
 def journaled(logdir: Path) -> list[tuple[Path, int | None, str]]:
     """Each journal in ``logdir`` with what its agent would resume (see journal.peek).
 
@@ -53,11 +69,15 @@ def journaled(logdir: Path) -> list[tuple[Path, int | None, str]]:
     return [(logdir / name, *peek(logdir / name, name.removesuffix(".journal.json"))) for name in names]
 
 
-def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[str], None],
+def run_up(config: FleetConfig, config_path: Path | None, logdir: Path, say: Callable[[str], None],
            orders: Instance | None = None, drop: float = 0.0, seed: int = 0,
            stop: threading.Event | None = None, max_s: float | None = None, fresh: bool = False,
-           identity: str | None = None) -> int:
-    """Start the fleet and watch it; returns the exit status (1 if an agent died).
+           identity: str | None = None, twin: bool = False) -> int:
+    """Start the fleet and watch it; returns the exit status (1 if an agent or the twin died).
+
+    ``twin``: also start the digital twin (``config`` already has its endpoint, see
+    :func:`with_twin`); the robots then execute what they hold, and the twin writes its
+    ground-truth event log and record (for ``tendernet replay``) into ``logdir`` as it stops.
 
     Agents resume the contracts their journals hold, and ``up`` says so, one line per
     journal; ``fresh`` deletes the journals first.  ``identity``: the feeder's name in a
@@ -76,18 +96,22 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
             else:
                 say(f"resuming {n} contracts from {path} (--fresh forgets them)")
     state_dir(config.name).mkdir(parents=True, exist_ok=True)  # also when the logs live elsewhere
-    dump_fleet(config, state_dir(config.name) / "fleet.json")  # for status / order / logs
+    dump_fleet(config, state_dir(config.name) / "fleet.json")  # for status / order / logs / top
     fleet = Fleet(config, logdir, drop=drop, seed=seed, config_path=config_path)
     stop = stop or threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     status = 0
     try:
+        if twin:
+            proc = fleet.start_twin(logdir / "twin-events.jsonl", logdir / "twin-record.json")
+            say(f"started the twin (pid {proc.pid}, layout {config.twin.layout}, {config.twin.speedup:g}x), "
+                f"log {fleet.log_path(fleet.TWIN)}")
         for r in config.robots:
             proc = fleet.start_one(r.id)
             say(f"started {r.id} (pid {proc.pid}), log {fleet.log_path(r.id)}")
         with FleetClient(config, supervisor=fleet, identity=identity) as client:
-            client.wait_ready(timeout_s=READY_TIMEOUT_S)
-            say(f"fleet {config.name}: {len(config.robots)} robots live")
+            client.wait_ready(timeout_s=READY_TIMEOUT_S, twin=twin)
+            say(f"fleet {config.name}: {len(config.robots)} robots live" + (", the twin live" if twin else ""))
             if orders is not None:
                 client.submit_waves(orders, lambda w: f"{orders.name}-w{w}", UP_ORDER_TIMEOUT_S,
                                     on_wave=lambda wave: say(wave.describe()))
@@ -98,11 +122,15 @@ def run_up(config: FleetConfig, config_path: Path, logdir: Path, say: Callable[[
                     if robot not in reported:
                         reported.add(robot)
                         status = 1
-                        say(f"agent {robot} exited with status {code} (not restarted; see its log)")
+                        what = "the twin" if robot == fleet.TWIN else f"agent {robot}"
+                        say(f"{what} exited with status {code} (not restarted; see its log)")
                 stop.wait(WATCH_EVERY_S)
     finally:
         say("stopping the fleet")
         fleet.stop()
+        if twin and (logdir / "twin-record.json").exists():
+            say(f"the twin's record: {logdir / 'twin-record.json'} (tendernet replay draws it), "
+                f"events: {logdir / 'twin-events.jsonl'}")
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return status

@@ -130,3 +130,38 @@ def test_the_console_script_works_beside_the_users_own_top_level_names(tmp_path)
                              text=True, timeout=240)
         assert res.returncode == 0, (command, res.stderr[-2000:])
         assert '"routes"' in res.stdout, command
+
+
+def test_up_with_the_twin_executes_what_the_fleet_is_ordered(tmp_path):
+    """Issue 11, part 5: `up --twin` starts the twin as well; an order is then driven, not only held."""
+    from tendernet.agent.runtime.feeder import FleetClient, jobs_of
+    from tendernet.protocol.fleet import load_fleet
+    from tendernet.protocol.twinlog import read_events
+
+    inst = load_instance("paper-fig10")
+    name = f"tw{os.getpid()}"
+    fleet_file = dump_fleet(fleet_for(inst, name, free_ports(3), FAST), tmp_path / "fleet.json")
+    logs = tmp_path / "logs"
+    up, reader = start_up(str(fleet_file), "--twin", "--speedup", "60", "--logs", str(logs), cwd=tmp_path)
+    try:
+        reader.until(lambda ln: "robots live" in ln, timeout_s=60)
+        assert any("the twin live" in ln for ln in reader.lines), reader.lines
+        cfg = load_fleet(logs / "fleet.json")  # what the agents read: the twin's endpoint added
+        assert cfg.twin.listen is not None
+        with FleetClient(cfg) as client:
+            order = client.order("o1", jobs_of(inst, 0))
+            client.submit(order)
+            contracts = client.wait_done({"o1": [j.job_id for j in order.jobs]}, 120.0)
+        assert sum(h.done for c in contracts.values() for h in c.contracts) == len(order.jobs)
+    finally:
+        rest = stop_up(up, reader)
+    assert "the twin's record" in rest
+    arrived = {e.job_id for e in read_events(logs / "twin-events.jsonl") if e.kind == "arrived"}
+    assert arrived == {j.job_id for j in order.jobs}  # every job driven to, in the twin
+
+
+def test_up_refuses_twin_options_without_the_twin(tmp_path):
+    inst = load_instance("paper-fig10")
+    fleet_file = dump_fleet(fleet_for(inst, "x", free_ports(3), FAST), tmp_path / "fleet.json")
+    res = cli("up", str(fleet_file), "--layout", "paper-warehouse", cwd=tmp_path)
+    assert res.returncode == 2 and "add --twin" in res.stderr and "Traceback" not in res.stderr
