@@ -49,6 +49,21 @@ def fleet_root(fleet: str) -> str:
     return f"{ROOT}/{_check('fleet', fleet)}"
 
 
+def everything(fleet: str) -> str:
+    """Every key of the fleet (``tendernet top`` counts what flows; nothing acts on it)."""
+    return f"{fleet_root(fleet)}/**"
+
+
+def channel_of(key: str) -> str:
+    """What a fleet key carries, from its shape alone: ``alive``, ``caps``, ``to``, ``news``, ``body``, ..."""
+    parts = key.split("/")
+    return parts[4] if len(parts) >= 5 and parts[0] == ROOT and parts[2] == FROM else "?"
+
+
+def twin_state_all(fleet: str) -> str:
+    return f"{_from(fleet, TWIN)}/body/*/state"
+
+
 def space_of(fleet: str, sender: str) -> str:
     """Everything ``sender`` may publish: what a secured fleet's ACL grants its certificate."""
     return f"{fleet_root(fleet)}/{FROM}/{_check('sender', sender)}/**"

@@ -153,6 +153,10 @@ def test_up_with_the_twin_executes_what_the_fleet_is_ordered(tmp_path):
             client.submit(order)
             contracts = client.wait_done({"o1": [j.job_id for j in order.jobs]}, 120.0)
         assert sum(h.done for c in contracts.values() for h in c.contracts) == len(order.jobs)
+        res = cli("top", "--fleet", name, "--once", cwd=tmp_path)  # the live view, one frame of it
+        assert res.returncode == 0, res.stderr
+        assert "3 of 3 robots live" in res.stdout and "sim s" in res.stdout, res.stdout
+        assert "1 delivered" in res.stdout, res.stdout
     finally:
         rest = stop_up(up, reader)
     assert "the twin's record" in rest
