@@ -57,6 +57,7 @@ from typing import Annotated, Literal
 import msgspec
 
 from tendernet.protocol import keys
+from tendernet.protocol.energy import BatterySettings
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.instance import MAX_ROBOTS, Credit
 from tendernet.protocol.types import ENDPOINT_PATTERN, Endpoint, Id, Objective, Point, Quantities, Speed, explain
@@ -140,6 +141,9 @@ class FleetConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
     # what the tenderers' scoring (16)-(17), the bidders' prices and the improvement step
     # minimise: the latest completion time (ties: total distance) or the total distance
     objective: Objective = "makespan"
+    # robots with batteries (protocol/energy.py): the twin drains them, bidders keep a
+    # reserve, a robot low on charge goes to a charger; None: no battery accounting
+    battery: BatterySettings | None = None
 
     def driver_of(self, robot_id: str) -> DriverSettings:
         """The robot's driver settings, ``auto`` resolved: the twin if there is one, else none."""
