@@ -99,6 +99,8 @@ class Capabilities(Msg, frozen=True, tag="caps"):
     # the robots whose liveliness tokens this one sees (itself included), so that a feeder
     # can wait until every peer sees every peer before the first order (bounded, like all input)
     sees: Annotated[list[Id], msgspec.Meta(max_length=1024)] = []
+    # state of charge, 0..1 (protocol/energy.py), when the fleet has a [battery]; None: not measured
+    soc: Annotated[float, msgspec.Meta(ge=0, le=1)] | None = None
 
 
 # --- orders and tenders ---------------------------------------------------------------
@@ -249,6 +251,7 @@ class DriveState(Msg, frozen=True, tag="drive_state"):
     mode: Literal["idle", "moving", "dwell"] = "idle"
     cmd_id: str = ""
     load: Count = 0
+    soc: Annotated[float, msgspec.Meta(ge=0, le=1)] | None = None  # the body's state of charge, if it has a battery
 
 
 class DriveEvent(Msg, frozen=True, tag="drive_event"):

@@ -143,7 +143,7 @@ class FleetWatch:
             state = {"moving": "driving", "dwell": "arm"}.get(body.mode, "idle")
         else:
             state = "executing" if held.executing else "idle"
-        battery = getattr(cap, "soc", None) if cap is not None else None
+        battery = cap.soc if cap is not None else None
         credit = " ".join(f"{k}={v:.3g}" for k, v in sorted(held.credit.items())) or "initial"
         return RobotRow(robot, True, state, current, len(open_), len(held.contracts) - len(open_), battery, credit)
 
