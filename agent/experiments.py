@@ -211,4 +211,13 @@ def fig11(out: Path, seed: int = 0, quiet: bool = False) -> dict:
     return data
 
 
-EXPERIMENTS: dict[str, Callable[..., dict]] = {"fig7": fig7, "fig8-9": fig8_9, "fig10": fig10, "fig11": fig11}
+def fig13(out: Path, seeds: int | None = None, quiet: bool = False) -> dict:
+    """Section 4.3's Figure 13: completion time vs 50-200 orders (tendernet.agent.warehouse.experiment)."""
+    from tendernet.agent.warehouse.experiment import FIG13_SEEDS
+    from tendernet.agent.warehouse.experiment import fig13 as run
+
+    return run(out, seeds=FIG13_SEEDS if seeds is None else seeds, quiet=quiet)
+
+
+EXPERIMENTS: dict[str, Callable[..., dict]] = {"fig7": fig7, "fig8-9": fig8_9, "fig10": fig10, "fig11": fig11,
+                                               "fig13": fig13}

@@ -105,3 +105,14 @@ def decode_orders(data: bytes, label: str = "orders", skus: Container[str] | Non
 def encode_orders(orders: Iterable[Order]) -> bytes:
     """The order file: one compact JSON object a line."""
     return b"".join(msgspec.json.encode(o) + b"\n" for o in orders)
+
+
+def read_orders(path, skus: Container[str] | None = None) -> list[Order]:
+    """Read an order file; :class:`OrderError` names the file (and the line) of a fault."""
+    from pathlib import Path
+
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise OrderError(f"{path}: cannot read ({exc.strerror})") from None
+    return decode_orders(data, str(path), skus)

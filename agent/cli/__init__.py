@@ -16,7 +16,7 @@ import sys
 import typer
 from typer.exceptions import TyperException
 
-from tendernet.agent.cli import certs, chaos, fleet, planning, top, twin  # noqa: F401 - they register their commands
+from tendernet.agent.cli import certs, chaos, fleet, orders, planning, top, twin  # noqa: F401 - they register their commands
 from tendernet.agent.cli.app import app, err
 from tendernet.protocol.errors import RunError, TendernetError
 

@@ -26,6 +26,7 @@ class ExperimentName(enum.StrEnum):
     fig8_9 = "fig8-9"
     fig10 = "fig10"
     fig11 = "fig11"
+    fig13 = "fig13"
 
 
 def plan_table(result, title: str) -> Table:
@@ -105,14 +106,15 @@ def examples() -> None:
 def experiment(
     name: Annotated[ExperimentName, typer.Argument(help="Which of the paper's experiments.")],
     out_dir: Annotated[Path, typer.Option("--out", help="Directory for the PNGs and JSON.")] = Path("out"),
-    seeds: Annotated[int | None, typer.Option(help="Seeds to average over (fig7, fig10).", callback=positive)] = None,
+    seeds: Annotated[int | None, typer.Option(help="Seeds to average over (fig7, fig10, fig13).",
+                                                  callback=positive)] = None,
     populations: Annotated[str | None, typer.Option(help="fig7: comma-separated population sizes.")] = None,
 ) -> None:
-    """Reproduce one of the paper's section 4.2 experiments (PNGs + JSON)."""
+    """Reproduce one of the paper's section 4.2 / 4.3 experiments (PNGs + JSON)."""
     from tendernet.agent import experiments
 
     kwargs: dict = {}
-    if seeds is not None and name.value in ("fig7", "fig10"):
+    if seeds is not None and name.value in ("fig7", "fig10", "fig13"):
         kwargs["seeds"] = seeds
     if populations is not None:
         if name.value != "fig7":
