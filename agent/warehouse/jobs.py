@@ -90,6 +90,11 @@ def _fits(mass: float, vol: float, limits: Limits) -> bool:
     return mass <= limits.payload_kg + 1e-9 and vol <= limits.tote_l + 1e-9
 
 
+def _room(cap: float, used: float, per: float) -> int | float:
+    """Pieces of ``per`` each that still fit under ``cap`` with ``used`` taken (inf: no limit)."""
+    return math.inf if math.isinf(cap) else math.floor((cap - used) / per + 1e-9)
+
+
 def _split(order: Order, skus: dict[str, Sku], storage: Storage, limits: Limits) -> list[list[tuple[str, int]]]:
     """The order's lines cut into trips that fit ``limits``, along the order's own shortest route."""
     lines = [(ln.sku, ln.qty) for ln in order.lines]
@@ -111,12 +116,12 @@ def _split(order: Order, skus: dict[str, Sku], storage: Storage, limits: Limits)
             if len(cur) == limits.max_picks:
                 trips.append(cur)
                 cur, m, v = [], 0.0, 0.0
-            room = min(left, *(math.floor((cap - used) / per + 1e-9) for cap, used, per in
-                               ((limits.payload_kg, m, item.mass_kg), (limits.tote_l, v, item.volume_l))))
+            room = min(left, _room(limits.payload_kg, m, item.mass_kg), _room(limits.tote_l, v, item.volume_l))
             if room <= 0:
                 trips.append(cur)
                 cur, m, v = [], 0.0, 0.0
                 continue
+            room = int(room)
             cur.append((sku, room))
             m, v, left = m + room * item.mass_kg, v + room * item.volume_l, left - room
     if cur:

@@ -57,6 +57,9 @@ class Storage:
     def station_rows(self) -> np.ndarray:
         return np.arange(len(self.slots), len(self.slots) + len(self.stations))
 
+    def row_of_station(self, at: tuple[float, float]) -> int:
+        return len(self.slots) + self.stations.index(tuple(at))
+
 
 def _faces(rect, towards: tuple[float, float], off: float) -> list[tuple[str, float]]:
     """The shelf's long sides, the one facing ``towards`` first: (axis along the side, offset coordinate)."""
