@@ -66,12 +66,10 @@ def _faces(rect, towards: tuple[float, float], off: float) -> list[tuple[str, fl
     (x0, y0), (x1, y1) = rect.min, rect.max
     if x1 - x0 >= y1 - y0:  # long in x: the robot stands below or above it
         sides = [("x", y0 - off), ("x", y1 + off)]
-        near = abs(towards[1] - (y0 + y1) / 2)
-        sides.sort(key=lambda s: abs(towards[1] - s[1]) - near)
+        sides.sort(key=lambda s: abs(towards[1] - s[1]))
     else:
         sides = [("y", x0 - off), ("y", x1 + off)]
-        near = abs(towards[0] - (x0 + x1) / 2)
-        sides.sort(key=lambda s: abs(towards[0] - s[1]) - near)
+        sides.sort(key=lambda s: abs(towards[0] - s[1]))
     return sides
 
 

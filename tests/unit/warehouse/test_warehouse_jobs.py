@@ -209,3 +209,15 @@ def test_no_plan_beats_the_lower_bound(cat, storage):
     for method in ("auction", "cnp"):
         plan, _, _ = plan_instance(inst, method, 0)
         assert max(completion_times(plan, inst, jobs).values()) >= bound
+
+
+def test_an_order_with_more_pick_points_than_a_job_carries_is_split_within_the_wire_s_stops(cat, storage):
+    """40 models: two jobs of at most 32 pick points, each with at most MAX_STOPS stops, so each can be ordered."""
+    from tendernet.protocol.types import MAX_STOPS
+
+    order = _order(*[(s.id, 1) for s in cat.skus[:40]], oid="wide")
+    jobs = order_jobs(order, cat, storage)
+    assert len(jobs) == 2 and sum(j.pieces for j in jobs) == 40
+    assert all(len(j.task.stops) <= MAX_STOPS for j in jobs)
+    inst = orders_instance("wide", list(PAPER_ROBOTS), jobs, storage)
+    assert decode_instance(encode(inst)) == inst
