@@ -40,3 +40,9 @@ def test_figure_13_uses_the_fleet_file_s_robots():
     cfg = load_fleet(FLEET)
     got = [(r.id, tuple(r.start), r.speed, dict(r.capabilities)) for r in cfg.robots]
     assert got == [(r.id, tuple(r.start), r.speed, dict(r.capabilities)) for r in PAPER_ROBOTS]
+
+
+def test_the_battery_is_table_7_s():
+    cfg = load_fleet(FLEET)
+    assert cfg.battery is not None
+    assert (cfg.battery.life_empty_h, cfg.battery.life_full_h, cfg.battery.max_load_kg) == (16.5, 9.5, 300.0)
