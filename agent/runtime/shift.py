@@ -1,0 +1,183 @@
+"""A warehouse shift: customer orders fed to a running fleet on the twin's clock, and what it did.
+
+:class:`OrderFeed` submits each customer order (docs/order-format.md) as one fleet order
+(its jobs: one pick-by-order job, or several when it was split, agent/warehouse/jobs.py)
+once the twin's simulated clock has passed its ``arrival_s``, counted from when the feed
+started.  :func:`shift_report` reads the twin's ground-truth event log afterwards: when
+each order was delivered (the last place of its last job), lead times, what every robot
+spent its time on, the pieces picked, contacts.  Pure bookkeeping over typed events
+(protocol/twinlog.py); the processes are started by agent/runtime/run.py.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from tendernet.protocol.messages import JobSpec
+from tendernet.protocol.orders import Order as CustomerOrder
+from tendernet.protocol.twinlog import TwinEvent
+
+ARM_KINDS = ("pick", "place")
+
+
+def job_spec(task) -> JobSpec:
+    """A planning task (protocol.instance.Task) as the job that travels in a fleet order."""
+    return JobSpec(job_id=task.id, kind=task.kind, at=task.at, requires=dict(task.requires), service_s=task.service_s,
+                   pieces=getattr(task, "pieces", 1), stops=list(task.stops))
+
+
+@dataclass
+class OrderFeed:
+    """Submit customer orders at their arrival times on the twin's clock (bounded by the order list)."""
+
+    orders: list[CustomerOrder]
+    jobs: dict[str, list[JobSpec]]  # customer order id -> its jobs
+    submit: Callable[[str, list[JobSpec]], None]  # (order id, jobs) -> submitted to the fleet
+    t0: float | None = None  # the twin's time when the feed started
+    submitted_at: dict[str, float] = field(default_factory=dict)  # order -> twin time it was submitted
+    _next: int = 0
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def __post_init__(self) -> None:
+        self.orders = sorted(self.orders, key=lambda o: (o.arrival_s, o.id))
+
+    def pump(self, twin_t: float | None) -> int:
+        """Submit what is due at twin time ``twin_t`` (None: the twin's clock not heard yet); how many."""
+        if twin_t is None:
+            return 0
+        with self._lock:
+            if self.t0 is None:
+                self.t0 = twin_t
+            n = 0
+            while self._next < len(self.orders) and self.orders[self._next].arrival_s <= twin_t - self.t0:
+                o = self.orders[self._next]
+                self.submit(o.id, self.jobs[o.id])
+                self.submitted_at[o.id] = twin_t
+                self._next += 1
+                n += 1
+            return n
+
+    @property
+    def done(self) -> bool:
+        return self._next >= len(self.orders)
+
+    def next_due(self) -> float | None:
+        """Simulated seconds after the feed's start when the next order is due (None: all fed)."""
+        return self.orders[self._next].arrival_s if not self.done else None
+
+
+@dataclass(frozen=True)
+class Utilisation:
+    driving_s: float
+    arm_s: float
+    charging_s: float
+    idle_s: float
+
+    def shares(self) -> dict[str, float]:
+        total = self.driving_s + self.arm_s + self.charging_s + self.idle_s
+        return {k: (v / total if total > 0 else 0.0) for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class ShiftReport:
+    orders: int
+    delivered: int
+    completion_s: float  # the first arrival to the last delivery, simulated seconds
+    lead_p50_s: float
+    lead_p95_s: float
+    lead_max_s: float
+    orders_per_hour: float
+    pieces_ordered: int
+    pieces_picked: int
+    pieces_placed: int
+    picks_repeated: int  # pick commands of one job at one point done more than once (should be 0)
+    undelivered: list[str]
+    utilisation: dict[str, Utilisation]
+    contacts: int
+    lead_s: dict[str, float]
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out["utilisation"] = {r: {**asdict(u), "shares": u.shares()} for r, u in self.utilisation.items()}
+        return out
+
+
+def _intervals(events: Iterable[TwinEvent]) -> dict[str, list[tuple[float, float, str, str]]]:
+    """Per robot: (start, end, what, job) of every command that finished; what = goto, pick, place, charge."""
+    started: dict[tuple[str, str], tuple[float, str, str]] = {}
+    out: dict[str, list[tuple[float, float, str, str]]] = {}
+    for e in events:
+        key = (e.robot, e.cmd_id)
+        if e.kind in ("goto", "pick", "place", "charge"):
+            started.setdefault(key, (e.t, e.kind, e.job_id))
+        elif e.kind in ("arrived", "done", "charged") and key in started:
+            t, what, job = started.pop(key)
+            out.setdefault(e.robot, []).append((t, e.t, what, job))
+    return out
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else 0.0
+
+
+def shift_report(events: list[TwinEvent], orders: list[CustomerOrder], job_order: dict[str, str],
+                 submitted_at: dict[str, float], robots: list[str]) -> ShiftReport:
+    """What the shift did, from the twin's event log.
+
+    ``job_order``: job id -> customer order; ``submitted_at``: order -> the twin time it
+    was fed (its arrival).  An order is delivered when every one of its jobs has had its
+    last place done; its lead time runs from its arrival to then.
+    """
+    spans = _intervals(events)
+    last_place: dict[str, float] = {}
+    picked = placed = repeated = 0
+    seen_picks: set[tuple[str, str, str]] = set()
+    for items in spans.values():
+        for _t, end, what, job in items:
+            if what == "place" and job:
+                last_place[job] = max(last_place.get(job, 0.0), end)
+    by_cmd = {(e.robot, e.cmd_id): e for e in events if e.kind in ARM_KINDS}
+    for e in events:
+        if e.kind == "done" and (e.robot, e.cmd_id) in by_cmd:
+            arm = by_cmd[(e.robot, e.cmd_id)]
+            mark = (arm.job_id, arm.kind, f"{arm.x:.1f},{arm.y:.1f}")
+            if arm.kind == "pick":
+                if mark in seen_picks:
+                    repeated += 1
+                seen_picks.add(mark)
+                picked += arm.pieces
+            else:
+                placed += arm.pieces
+    jobs_of: dict[str, list[str]] = {}
+    for job, order in job_order.items():
+        jobs_of.setdefault(order, []).append(job)
+    lead: dict[str, float] = {}
+    undelivered = []
+    for o in orders:
+        js = jobs_of.get(o.id, [])
+        if o.id in submitted_at and js and all(j in last_place for j in js):
+            lead[o.id] = max(last_place[j] for j in js) - submitted_at[o.id]
+        else:
+            undelivered.append(o.id)
+    start = min(submitted_at.values(), default=0.0)
+    end = max((last_place[j] for j in last_place), default=start)
+    completion = max(end - start, 0.0)
+    util = {}
+    for r in robots:
+        busy = {"goto": 0.0, "pick": 0.0, "place": 0.0, "charge": 0.0}
+        for t, e, what, _job in spans.get(r, []):
+            busy[what] += max(min(e, end) - max(t, start), 0.0)
+        driving, arm, charging = busy["goto"], busy["pick"] + busy["place"], busy["charge"]
+        util[r] = Utilisation(driving, arm, charging, max(completion - driving - arm - charging, 0.0))
+    leads = list(lead.values())
+    return ShiftReport(
+        orders=len(orders), delivered=len(lead), completion_s=completion, lead_p50_s=_percentile(leads, 50),
+        lead_p95_s=_percentile(leads, 95), lead_max_s=max(leads, default=0.0),
+        orders_per_hour=len(lead) / (completion / 3600.0) if completion > 0 else 0.0,
+        pieces_ordered=sum(ln.qty for o in orders for ln in o.lines), pieces_picked=picked, pieces_placed=placed,
+        picks_repeated=repeated, undelivered=undelivered, utilisation=util,
+        contacts=sum(1 for e in events if e.kind == "contact"), lead_s=lead)
