@@ -30,6 +30,7 @@ from tendernet.agent.planning.auction import AuctionParams
 from tendernet.agent.planning.capability import capability_matrix, capable
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.planning.jobs import job_dwell, job_route, node_matrix
 from tendernet.agent.planning.objective import check_objective
 from tendernet.agent.planning.problem import Problem, problem_from_arrays
 from tendernet.agent.planning.route import completion_time, route_cost
@@ -91,12 +92,16 @@ def problem_from_instance(inst: Instance) -> Problem:
 
     With a ``layout`` the travel costs are the shortest paths around its obstacles
     (:func:`tendernet.agent.costs.travel_costs`, the same the bidders price with); else
-    the instance's metric.
+    the instance's metric.  A task with ``stops`` is one node whose internal route
+    (``at`` then its stops) is folded into the matrix and whose dwell is all of its
+    stops' (:mod:`tendernet.agent.planning.jobs`), so the route cost (8) and the
+    completion times count them.
     """
     b, q, _ = capability_matrix([r.capabilities for r in inst.robots], [t.requires for t in inst.tasks])
     starts = np.array([r.start for r in inst.robots], dtype=np.float64).reshape(-1, 2)
     points = np.array([t.at for t in inst.tasks], dtype=np.float64).reshape(-1, 2)
-    dist = travel_costs(inst.metric, inst.layout or None)(np.vstack([starts, points]))
+    routes = [starts[i : i + 1] for i in range(len(starts))] + [job_route(t.at, t.stops) for t in inst.tasks]
+    dist, internal = node_matrix(travel_costs(inst.metric, inst.layout or None), routes)
     return problem_from_arrays(
         starts,
         points,
@@ -105,11 +110,12 @@ def problem_from_instance(inst: Instance) -> Problem:
         speed=np.array([r.speed for r in inst.robots]),
         capable_mask=capable(b, q),
         wave=np.array([t.wave for t in inst.tasks], dtype=np.intp),
-        service=np.array([t.service_s for t in inst.tasks]),
+        service=np.array([job_dwell(t.service_s, t.stops) for t in inst.tasks]),
         task_kind=[t.kind for t in inst.tasks],
         waves_after=inst.waves_after,
         robot_ids=[r.id for r in inst.robots],
         task_ids=[t.id for t in inst.tasks],
+        internal=internal,
     )
 
 
@@ -153,7 +159,9 @@ def route_lengths(problem: Problem, routes: list[list[int]]) -> np.ndarray:
 
 
 def route_times(problem: Problem, routes: list[list[int]]) -> np.ndarray:
-    """Completion time per robot: distance / speed plus the dwell of each task (as in (16))."""
+    """Completion time per robot: distance / speed plus the dwell of each task (as in (16)).
+
+    The distance includes the jobs' internal routes and the dwell all of their stops'."""
     lengths = route_lengths(problem, routes)
     dwell = np.array([problem.service[[problem.task_of(n) for n in r]].sum() for r in routes])
     return completion_time(lengths, problem.speed, dwell)

@@ -168,7 +168,7 @@ def allocate_improved(
                 offset=np.array([committed_time(problem, tl) for tl in lists]))
             new_pending = polish_routes(
                 problem.dist, [tl.anchor for tl in lists], [tl.pending for tl in lists],
-                problem.capable, problem.n_robots, rng, **timing)
+                problem.capable, problem.n_robots, rng, internal=problem.internal, **timing)
             for tl, pend in zip(lists, new_pending, strict=True):
                 tl.pending = np.asarray(pend, dtype=np.intp)
         snapshots.append([tl.full_route() for tl in lists])

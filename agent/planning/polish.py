@@ -12,7 +12,16 @@ within what the protocol lets robots do with the contracts they hold:
   cheapest insertion, kept only if the fleet's total distance (9) falls.
 
 Moves are evaluated vectorised over granular neighbourhoods (each task's nearest
-nodes), best improvement first.  The objective is the caller's
+nodes), best improvement first.
+
+Costs may be asymmetric: a job with stops enters at its start and leaves from its end,
+its internal route folded into the arcs that enter it (:mod:`~tendernet.agent.planning.jobs`),
+so D[a, b] != D[b, a].  Every move's delta is a sum of arcs it adds and removes, which
+stays exact, except for the moves that reverse a stretch of jobs (2-opt, a relocated
+stretch put back reversed): the stretch is then driven the other way, and its own arcs
+change too.  With an asymmetric matrix those deltas add the stretch's backward minus
+forward cost (prefix sums along each route, :func:`_prefixes`); with a symmetric one
+that term is zero and is not computed, so point-task plans are the same as before.  The objective is the caller's
 (:mod:`~tendernet.agent.planning.objective`):
 
 * ``"distance"``: the total distance (9), as before the objective existed (same moves,
@@ -34,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tendernet.agent.planning.jobs import is_symmetric
 from tendernet.agent.planning.objective import TIE, better, check_objective, plan_key, route_times
 from tendernet.agent.planning.route import route_cost
 
@@ -59,6 +69,63 @@ class _Routes:
             self.pred[arr[1:]] = arr[:-1]
 
 
+def _prefixes(d: np.ndarray, anchors: list[int], routes: list[list[int]], size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per node: cost from its route's anchor to it driven forwards, and the same arcs driven backwards.
+
+    The cost of the stretch a..b (a before b in one route) is ``fwd[b] - fwd[a]``; reversed,
+    ``bwd[b] - bwd[a]``.  Only needed for asymmetric costs.
+    """
+    fwd = np.zeros(size + 1)
+    bwd = np.zeros(size + 1)
+    for a, route in zip(anchors, routes, strict=True):
+        if not route:
+            continue
+        chain = np.array([a, *route], dtype=np.intp)
+        fwd[chain[1:]] = np.cumsum(d[chain[:-1], chain[1:]])
+        bwd[chain[1:]] = np.cumsum(d[chain[1:], chain[:-1]])
+    return fwd, bwd
+
+
+def _reversal(pre: tuple[np.ndarray, np.ndarray] | None, a: np.ndarray, b: np.ndarray) -> np.ndarray | float:
+    """Extra cost of driving the stretch a..b (a first) backwards: 0 for symmetric costs (``pre`` None)."""
+    if pre is None:
+        return 0.0
+    fwd, bwd = pre
+    return (bwd[b] - bwd[a]) - (fwd[b] - fwd[a])
+
+
+def _two_opt_delta(d: np.ndarray, st: _Routes, q: np.ndarray, y: np.ndarray,
+                   pre: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+    """Change of route cost (8) when the stretch between q and y of one route is reversed.
+
+    Symmetric costs: the classic two arcs out, two in.  Asymmetric: the move is the same
+    (the stretch after the earlier of the two up to the later is reversed, ``_apply``),
+    but which arcs it adds depends on which comes first, and the reversed stretch costs
+    what it costs backwards.
+    """
+    succ = st.succ
+    if pre is None:
+        return d[q, y] + d[succ[q], succ[y]] - d[q, succ[q]] - d[y, succ[y]]
+    first = st.pos[q] < st.pos[y]
+    lo, hi = np.where(first, q, y), np.where(first, y, q)
+    slo, shi = succ[lo], succ[hi]
+    return d[lo, hi] + d[slo, shi] - d[lo, slo] - d[hi, shi] + _reversal(pre, slo, hi)
+
+
+def _proximity(d: np.ndarray, play: np.ndarray, internal: np.ndarray | None, asym: bool) -> np.ndarray:
+    """Closeness between the nodes that moves start from (a copy: the caller masks it).
+
+    Symmetric: the matrix itself.  Asymmetric: the travel between two jobs in either
+    direction, their internal routes left out (they are paid wherever a job goes).
+    """
+    sub = d[np.ix_(play, play)].copy()
+    if not asym:
+        return sub
+    if internal is not None:
+        sub -= np.append(internal, 0.0)[play][None, :]
+    return np.minimum(sub, sub.T)
+
+
 def _extended(dist: np.ndarray) -> np.ndarray:
     n = dist.shape[0]
     ext = np.zeros((n + 1, n + 1))
@@ -78,8 +145,10 @@ def _tail_capable(cap_n: np.ndarray, routes: list[list[int]], size: int) -> np.n
 
 
 def _best_move(d: np.ndarray, st: _Routes, tasks: np.ndarray, play: np.ndarray, nb: np.ndarray,
-               cap_n: np.ndarray, tail: np.ndarray):
-    """Best improving move over all neighbourhoods, or None at a local optimum."""
+               cap_n: np.ndarray, tail: np.ndarray, pre: tuple[np.ndarray, np.ndarray] | None = None):
+    """Best improving move over all neighbourhoods, or None at a local optimum.
+
+    ``pre``: the routes' prefix costs (:func:`_prefixes`) for asymmetric costs, else None."""
     end = st.end
     succ, pred, rid = st.succ, st.pred, st.rid
     best = (-_IMPROVE, None)
@@ -108,7 +177,7 @@ def _best_move(d: np.ndarray, st: _Routes, tasks: np.ndarray, play: np.ndarray, 
         s = succ[w]
         rem = d[p, u] + d[w, s] - d[p, s]
         ins_f = d[cand_safe, u] + d[w, sv] - d[cand_safe, sv]
-        ins_r = d[cand_safe, w] + d[u, sv] - d[cand_safe, sv]
+        ins_r = d[cand_safe, w] + d[u, sv] - d[cand_safe, sv] + _reversal(pre, u, w)
         ok = valid_v & seg_ok & ~in_seg & (cand_safe != p) & cap_ok
         for rev, ins in ((False, ins_f), (True, ins_r)):
             delta = np.where(ok, ins - rem, np.inf)
@@ -134,7 +203,8 @@ def _best_move(d: np.ndarray, st: _Routes, tasks: np.ndarray, play: np.ndarray, 
     y = nb
     sq, sy = succ[q], succ[y]
     same = (rid[y] == rid[q]) & (y != q) & (y != sq) & (y != pred[q])
-    delta = np.where(same, d[q, y] + d[sq, sy] - d[q, sq] - d[y, sy], np.inf)
+    delta = np.where(same, d[q, y] + d[sq, sy] - d[q, sq] - d[y, sy] if pre is None
+                     else _two_opt_delta(d, st, q, y, pre), np.inf)
     i = np.unravel_index(np.argmin(delta), delta.shape)
     if delta[i] < best[0]:
         best = (delta[i], ("two_opt", int(play[i[0]]), int(y[i])))
@@ -184,8 +254,11 @@ def _apply(move: tuple, st: _Routes, routes: list[list[int]]) -> None:
 
 
 def local_search(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
-                 max_moves: int = 100_000) -> list[list[int]]:
-    """Best-improvement descent to a local optimum of the total distance; ``d`` is extended."""
+                 max_moves: int = 100_000, *, asym: bool = False,
+                 internal: np.ndarray | None = None) -> list[list[int]]:
+    """Best-improvement descent to a local optimum of the total distance; ``d`` is extended.
+
+    ``asym``: ``d`` is not symmetric (jobs with stops): reversals are priced as driven."""
     routes = [list(r) for r in routes]
     tasks = np.array(sorted(t for r in routes for t in r), dtype=np.intp)
     if tasks.size == 0:
@@ -193,13 +266,14 @@ def local_search(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap
     size = d.shape[0] - 1
     play = np.concatenate([np.array(anchors, dtype=np.intp), tasks])
     k = min(_K_NEIGHBOURS, play.size - 1)
-    sub = d[np.ix_(play, play)].copy()
+    sub = _proximity(d, play, internal, asym)
     np.fill_diagonal(sub, np.inf)
     sub[:, : len(anchors)] = np.inf  # nothing is inserted before an anchor
     nb = play[np.argsort(sub, axis=1)[:, :k]] if k > 0 else np.zeros((play.size, 0), np.intp)
     for _ in range(max_moves):
         st = _Routes(anchors, routes, size)
-        move = _best_move(d, st, tasks, play, nb, cap_n, _tail_capable(cap_n, routes, size))
+        pre = _prefixes(d, anchors, routes, size) if asym else None
+        move = _best_move(d, st, tasks, play, nb, cap_n, _tail_capable(cap_n, routes, size), pre)
         if move is None:
             break
         _apply(move, st, routes)
@@ -260,8 +334,13 @@ def polish_routes(
     speed: np.ndarray | None = None,
     service: np.ndarray | None = None,
     offset: np.ndarray | None = None,
+    internal: np.ndarray | None = None,
 ) -> list[list[int]]:
     """Improve the pending lists (after each anchor) for ``objective``; returns new lists.
+
+    ``dist`` may be asymmetric (jobs with stops, :mod:`~tendernet.agent.planning.jobs`);
+    ``internal`` (N,), the internal lengths folded into it, only sharpens the
+    neighbourhoods then (None: taken as 0).
 
     ``capable_tasks`` is the (n, m) mask of (4); task node = n_robots + task index.
     ``retender_rounds`` defaults to a budget that grows with the number of tasks (for the
@@ -273,6 +352,7 @@ def polish_routes(
     """
     objective = check_objective(objective)
     size = dist.shape[0]
+    asym = not is_symmetric(dist)
     d = _extended(dist)
     cap_n = np.zeros((capable_tasks.shape[0], size + 1), dtype=bool)
     cap_n[:, n_robots:size] = capable_tasks
@@ -288,13 +368,14 @@ def polish_routes(
             speed=np.ones(n) if speed is None else np.asarray(speed, dtype=np.float64),
             svc=_node_service(service, n_robots, size),
             offset=np.zeros(n) if offset is None else np.asarray(offset, dtype=np.float64))
-        return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet, patience)
-    routes = local_search(d, anchors, routes, cap_n)
+        return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet, patience, asym, internal)
+    shape = {"asym": asym, "internal": internal}
+    routes = local_search(d, anchors, routes, cap_n, **shape)
     if n_tasks < 3:
         return routes
     best, best_cost = routes, _total(d, anchors, routes)
     for _ in range(rounds):
-        trial = local_search(d, anchors, _retender(d, anchors, best, cap_n, rng, size), cap_n)
+        trial = local_search(d, anchors, _retender(d, anchors, best, cap_n, rng, size), cap_n, **shape)
         cost = _total(d, anchors, trial)
         if cost < best_cost - _IMPROVE:
             best, best_cost = trial, cost
@@ -403,7 +484,7 @@ def _suffixes(d: np.ndarray, anchors: list[int], routes: list[list[int]], svc: n
 
 
 def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarray, cand: np.ndarray, best,
-                 max_k: int = 3):
+                 max_k: int = 3, pre: tuple[np.ndarray, np.ndarray] | None = None):
     """Relocate stretches of 1-``max_k`` tasks starting at ``tasks`` after the nodes ``cand`` (rows)."""
     end, succ, pred, rid = st.end, st.succ, st.pred, st.rid
     t, s, svc = span.t, fleet.speed, fleet.svc
@@ -440,7 +521,7 @@ def _relocate_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.nd
             continue
         out_a = t_u - (rem + seg_d) / s_u - seg_s
         for rev in (False, True) if k > 1 else (False,):  # one task reversed is the same task
-            ins = (d[cand_safe, w] + d[u, sv] if rev else d[cand_safe, u] + d[w, sv]) - d_vs
+            ins = (d[cand_safe, w] + d[u, sv] + _reversal(pre, u, w) if rev else d[cand_safe, u] + d[w, sv]) - d_vs
             in_same = t_u + (ins - rem) / s_u
             new_a = np.where(same, in_same, out_a)
             new_b = np.where(same, in_same, t_v + (ins + seg_d) / s_v + seg_s)
@@ -474,7 +555,7 @@ def _swap_ms(d, st: _Routes, span: _Span, fleet: _Fleet, cap_n, tasks: np.ndarra
 
 
 def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, cap_n, tail, suf,
-                  active: np.ndarray):
+                  active: np.ndarray, pre: tuple[np.ndarray, np.ndarray] | None = None):
     """Best move for (makespan, total distance) over every neighbourhood, or None.
 
     Moves start from the tasks of the ``active`` routes (n,) only (a re-tender disturbs a
@@ -488,7 +569,8 @@ def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, c
     all_tasks = tasks
     tasks, nb_t = tasks[on_t], nb[n_anchor:][on_t]
     if tasks.size:
-        best = _relocate_ms(d, st, span, fleet, cap_n, tasks, np.concatenate([nb_t, pred[nb_t]], axis=1), best)
+        best = _relocate_ms(d, st, span, fleet, cap_n, tasks, np.concatenate([nb_t, pred[nb_t]], axis=1), best,
+                            pre=pre)
         best = _swap_ms(d, st, span, fleet, cap_n, tasks, nb_t, best)
     # the critical route's tasks: anywhere in the fleet, swapped with any task
     crit = all_tasks[rid[all_tasks] == span.critical]
@@ -509,7 +591,7 @@ def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, c
     y = nb
     sy = succ[y]
     same = (rid[y] == rq) & (y != q) & (y != sq) & (y != pred[q])
-    delta = d[q, y] + d[sq, sy] - d[q, sq] - d[y, sy]
+    delta = d[q, y] + d[sq, sy] - d[q, sq] - d[y, sy] if pre is None else _two_opt_delta(d, st, q, y, pre)
     new = t[rq] + delta / s[rq]
     got = _pick(span, same, new, new, span.without(rq, rq), delta)
     if got is not None and _better_move(got[:2], best[0], TIE * span.m):
@@ -540,7 +622,8 @@ def _best_move_ms(d, st: _Routes, span: _Span, fleet: _Fleet, tasks, play, nb, c
 def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
                           fleet: _Fleet, max_moves: int = 100_000,
                           active: np.ndarray | None = None,
-                          cache: dict | None = None) -> list[list[int]]:
+                          cache: dict | None = None, *, asym: bool = False,
+                          internal: np.ndarray | None = None) -> list[list[int]]:
     """Best-improvement descent to a local optimum of (makespan, total distance); ``d`` is extended.
 
     ``active`` (n,): the routes whose tasks moves start from (None = all); a route a move
@@ -557,7 +640,7 @@ def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[i
     cache = {} if cache is None else cache
     if "nb" not in cache or not np.array_equal(cache["play"], play):
         k = min(_K_NEIGHBOURS, play.size - 1)
-        sub = d[np.ix_(play, play)].copy()
+        sub = _proximity(d, play, internal, asym)
         np.fill_diagonal(sub, np.inf)
         sub[:, : len(anchors)] = np.inf
         cache["play"] = play
@@ -567,8 +650,9 @@ def local_search_makespan(d: np.ndarray, anchors: list[int], routes: list[list[i
         st = _Routes(anchors, routes, size)
         span = _Span(_times(d, anchors, routes, fleet))
         suf = _suffixes(d, anchors, routes, fleet.svc, size)
+        pre = _prefixes(d, anchors, routes, size) if asym else None
         move = _best_move_ms(d, st, span, fleet, tasks, play, nb, cap_n, _tail_capable(cap_n, routes, size), suf,
-                             active | (np.arange(len(anchors)) == span.critical))
+                             active | (np.arange(len(anchors)) == span.critical), pre)
         if move is None:
             break
         before = [r[:] for r in routes]
@@ -645,13 +729,15 @@ def _retender_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]
 
 
 def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n: np.ndarray,
-                     rng: np.random.Generator, rounds: int, fleet: _Fleet, patience: int) -> list[list[int]]:
+                     rng: np.random.Generator, rounds: int, fleet: _Fleet, patience: int,
+                     asym: bool = False, internal: np.ndarray | None = None) -> list[list[int]]:
     """Descent, then ``rounds`` re-tenders from the best plan so far; past ``patience``
     rounds, it stops once ``patience`` rounds in a row found nothing better."""
     size = d.shape[0] - 1
     best, best_key = [list(r) for r in routes], _key(d, anchors, routes, fleet)
     cache: dict = {}
-    routes = local_search_makespan(d, anchors, routes, cap_n, fleet, cache=cache)
+    shape = {"asym": asym, "internal": internal}
+    routes = local_search_makespan(d, anchors, routes, cap_n, fleet, cache=cache, **shape)
     key = _key(d, anchors, routes, fleet)
     if not better(best_key, key, 0.0):  # a descent never is worse than what came in; be sure
         best, best_key = routes, key
@@ -662,7 +748,7 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
         if k >= patience and k - last >= patience:
             break
         trial, touched = _retender_makespan(d, anchors, best, cap_n, rng, size, fleet)
-        trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched, cache=cache)
+        trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched, cache=cache, **shape)
         key = _key(d, anchors, trial, fleet)
         if better(key, best_key):
             best, best_key, last = trial, key, k

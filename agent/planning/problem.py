@@ -2,7 +2,9 @@
 
 Node numbering: robots' start points are nodes 0..n-1, tasks are nodes n..n+m-1, so a
 single distance matrix serves every formula.  Task j (0-based in the instance) is node
-``n + j``.
+``n + j``.  A job with stops is one node too: ``dist[i, j]`` is the travel from the end
+of i to the start of j plus j's internal route (:mod:`~tendernet.agent.planning.jobs`),
+so the matrix is asymmetric when any task has stops; ``service`` is all of a job's dwell.
 
 Planning is pure: arrays in, arrays out.  Reading an instance file, and pricing travel
 around a layout's shelves, happen outside (``tendernet.agent.planner`` and
@@ -32,6 +34,7 @@ class Problem:
     task_ids: list[str]
     metric: Metric = "euclidean"
     waves_after: str = "allocated"
+    internal: np.ndarray | None = None  # (N,) internal route length per node (jobs.py), None = all points
 
     @property
     def n_robots(self) -> int:
@@ -62,6 +65,7 @@ def problem_from_arrays(
     waves_after: str = "allocated",
     robot_ids: list[str] | None = None,
     task_ids: list[str] | None = None,
+    internal: np.ndarray | None = None,
 ) -> Problem:
     """A :class:`Problem` from robot start points (n, 2) and task points (m, 2).
 
@@ -69,6 +73,8 @@ def problem_from_arrays(
     e.g. shortest paths around obstacles computed by the caller; None = ``metric`` on the
     points (formula (5), or the straight line).  ``capable_mask`` (n, m) is formula (4)
     (default: everyone can do everything).  Ids default to ``Robot1..`` and ``0..``.
+    ``internal`` (n + m,): the internal route length folded into ``dist`` per node, for
+    jobs with stops (``jobs.node_matrix``); None = every node is a point.
     """
     starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -96,6 +102,7 @@ def problem_from_arrays(
         task_ids=[str(j) for j in range(m)] if task_ids is None else list(task_ids),
         metric=metric,
         waves_after=waves_after,
+        internal=None if internal is None else np.asarray(internal, dtype=np.float64),
     )
 
 

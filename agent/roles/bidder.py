@@ -21,6 +21,7 @@ from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
+from tendernet.agent.planning.jobs import job_dwell, job_end, job_route, node_matrix
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import completion_time, route_cost
 from tendernet.agent.planning.stop import Deadline, FirstOf, StopCriterion
@@ -98,8 +99,14 @@ class Bidder:
         return self.cost_fn(points) if self.cost_fn is not None else distance_matrix(points, metric=self.metric)
 
     def _points(self, extra: list[JobSpec]) -> np.ndarray:
-        pts = [self.robot.start, *[h.job.at for h in self.held], *[j.at for j in extra]]
-        return np.array(pts, dtype=np.float64).reshape(-1, 2)
+        """The planning node matrix: the robot (node 0), the held jobs, then ``extra``.
+
+        A job with stops is one node entered at its ``at`` and left from its last stop,
+        its internal route folded in (``planning.jobs.node_matrix``, as the planner does).
+        """
+        jobs = [*[h.job for h in self.held], *extra]
+        routes = [np.array([self.robot.start], dtype=np.float64), *[job_route(j.at, j.stops) for j in jobs]]
+        return node_matrix(self._dist, routes)[0]
 
     def _list_state(self) -> TaskList:
         """The held list as planning's S_i: the robot is node 0, the held jobs nodes 1..H."""
@@ -117,12 +124,12 @@ class Bidder:
     def current_cost(self) -> float:
         if not self.held:
             return 0.0
-        dist = self._dist(self._points([]))
+        dist = self._points([])
         return route_cost(dist, 0, np.arange(1, len(self.held) + 1))
 
     def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
         """Completion time of a list of route cost ``cost`` with ``jobs``' dwell, as (16) uses it."""
-        return completion_time(cost, self.robot.speed, sum(j.service_s for j in jobs))
+        return completion_time(cost, self.robot.speed, sum(job_dwell(j.service_s, j.stops) for j in jobs))
 
     def current_s(self) -> float:
         return self.time_for(self.current_cost(), [h.job for h in self.held])
@@ -135,14 +142,15 @@ class Bidder:
             for jid in [jid for jid in cached.jobs if jid not in keep]:
                 self._drop(cached, jid)
             return cached
-        dist = self._dist(self._points(mine))
+        dist = self._points(mine)
         base = 1 + len(self.held)
         tasks = np.arange(base, base + len(mine))
         cp = self.credit_params
         credit = np.array([self.credit.get(j.kind, cp.initial) for j in mine]) / cp.beta
         timing = {} if self.objective == "distance" else dict(
             objective=self.objective, speed=self.robot.speed, ref_speed=1.0,
-            dwell=float(sum(h.job.service_s for h in self.held)), task_dwell=np.array([j.service_s for j in mine]))
+            dwell=float(sum(job_dwell(h.job.service_s, h.job.stops) for h in self.held)),
+            task_dwell=np.array([job_dwell(j.service_s, j.stops) for j in mine]))
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
                             stop=self._pricing_stop(), **timing)
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
@@ -244,7 +252,7 @@ class Bidder:
         h = len(self.held)
         if h - self.executing < 3:
             return
-        dist = self._dist(self._points([]))
+        dist = self._points([])
         tl = self._list_state()
         res = order_tasks(dist, np.array([tl.anchor]), tl.pending[None, :], self.rng, self.ga)
         head = self.held[: self.executing]
@@ -276,12 +284,12 @@ class Bidder:
         return False
 
     def complete(self, contract: HeldContract) -> None:
-        """A contract was executed: the robot now stands at its job's point."""
+        """A contract was executed: the robot now stands where its job ends (its last stop)."""
         if self._take(contract):
             self.completed.append(HeldContract(order_id=contract.order_id, job=contract.job,
                                                tenderer=contract.tenderer, done=True))
             del self.completed[:-COMPLETED_KEPT]
-        self.robot.start = tuple(contract.job.at)
+        self.robot.start = job_end(contract.job.at, contract.job.stops)
         self.executing = 0
         self._changed()
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.distance import Metric, distance_matrix
+from tendernet.agent.planning.jobs import job_dwell, job_route, node_matrix
 from tendernet.agent.planning.objective import better as improves
 from tendernet.agent.planning.objective import plan_key, route_times
 from tendernet.agent.planning.polish import polish_routes
@@ -58,8 +59,10 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     def costs(points: np.ndarray) -> np.ndarray:  # the same travel costs the bidders price with
         return distance_matrix(points, metric=metric) if cost_fn is None else cost_fn(points)
 
-    prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask,
-                               dist=costs(np.vstack([starts, points])))
+    # jobs with stops: entered at `at`, left from the last stop, internal route folded in (planning.jobs)
+    dist, internal = node_matrix(costs, [starts[i : i + 1] for i in range(n)] + [job_route(j.at, j.stops)
+                                                                                 for j in jobs])
+    prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask, dist=dist, internal=internal)
     node_of = {j.job_id: n + k for k, j in enumerate(jobs)}
     nodes = {r: [node_of[h.job.job_id] for h in open_lists[r]] for r in robots}
     fixed = {r: 1 if contracts[r].executing and nodes[r] else 0 for r in robots}
@@ -69,7 +72,7 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
     pending = [np.array(c, dtype=np.intp) for c in current]
     if objective == "makespan":
         speed = np.array([caps[r].speed for r in robots], dtype=np.float64)
-        service = np.array([j.service_s for j in jobs], dtype=np.float64)
+        service = np.array([job_dwell(j.service_s, j.stops) for j in jobs], dtype=np.float64)
         offset = np.array([prob.dist[i, nodes[r][0]] / speed[i] + service[nodes[r][0] - n] if fixed[r] else 0.0
                            for i, r in enumerate(robots)])
 
@@ -83,12 +86,13 @@ def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict
         # budget here, until the step runs off the loop (issue 10, part 3)
         budget = rounds if rounds is not None else int(min(400, 40 + 2 * len(jobs)))
         better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=budget,
-                               objective=objective, speed=speed, service=service, offset=offset)
+                               objective=objective, speed=speed, service=service, offset=offset,
+                               internal=internal)
         if not improves(key(better), key(current), min_gain):
             return []
     else:
         before = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, current, strict=True))
-        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=rounds)
+        better = polish_routes(prob.dist, anchors, pending, mask, n, rng, retender_rounds=rounds, internal=internal)
         after = committed + sum(route_cost(prob.dist, a, c) for a, c in zip(anchors, better, strict=True))
         if after > before * (1.0 - min_gain):
             return []

@@ -1,0 +1,87 @@
+"""Jobs with an internal route: a start node, an end node, a fixed internal length and dwell.
+
+A job visits its ``at``, then each of its ``stops`` in the order given, and ends at its
+last stop (``protocol.types.Stop``); a point task ends where it starts.  Planners
+sequence jobs, never the points inside one, so a job stays one node of the planning
+problem, with
+
+* its start (``at``) and its end (the last stop, or ``at``);
+* its internal length: the path ``at -> stop_1 -> ... -> stop_k`` under the travel costs
+  (the instance's metric, or paths around a layout's shelves, ``agent/costs.py``);
+* its dwell: its own ``service_s`` plus every stop's.
+
+The node matrix folds the internal length into the arc that enters a job::
+
+    D[i, j] = travel(end_i, start_j) + internal_j    (i != j),    D[i, i] = 0
+
+so the route cost (8) of a robot, ``sum_k D[t_{k-1}, t_k]``, is its legs between jobs
+plus the internal routes of its jobs, and the total distance (9) follows.  Every formula
+that sums D along a route (insertion deltas, the GA's fitness (10), the improvement
+step, the OR-Tools reference) is then right without a second formula; what is no longer
+true once a job has stops is symmetry, D[i, j] != D[j, i], which only the moves that
+reverse a stretch of jobs must know about (``polish.py``).  A robot's start node is a
+point: end = start, internal 0.  Without stops D is the travel matrix between the
+points themselves, computed by the same single call as before.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+CostFn = Callable[[np.ndarray], np.ndarray]  # points (k, 2) -> travel costs (k, k)
+
+
+def job_route(at: Sequence[float], stops: Sequence[object] = ()) -> np.ndarray:
+    """The points a job visits, in order: ``at`` then each stop's ``at``; shape (1 + k, 2)."""
+    pts = [tuple(at), *(tuple(s.at) for s in stops)]  # type: ignore[attr-defined]
+    return np.array(pts, dtype=np.float64).reshape(-1, 2)
+
+
+def job_end(at: Sequence[float], stops: Sequence[object] = ()) -> tuple[float, float]:
+    """Where a job leaves the robot: its last stop, or ``at`` for a point task."""
+    x, y = stops[-1].at if stops else at  # type: ignore[attr-defined]
+    return float(x), float(y)
+
+
+def job_dwell(service_s: float, stops: Sequence[object] = ()) -> float:
+    """All the dwell of a job: its own ``service_s`` and every stop's, seconds."""
+    return float(service_s) + float(sum(s.service_s for s in stops))  # type: ignore[attr-defined]
+
+
+def node_matrix(cost: CostFn, routes: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The node matrix D (N, N) and the internal length per node (N,), for one route per node.
+
+    ``routes[i]`` (k_i, 2) are the points node i visits (a robot's start, a point task:
+    one row).  With no multi-point route this is exactly ``cost(points)``, the matrix
+    planners always used.  Otherwise ``cost`` is called once on the distinct points (an
+    order's pick points repeat across jobs: a warehouse has few of them).
+    """
+    n = len(routes)
+    lens = np.array([len(r) for r in routes], dtype=np.intp)
+    if n == 0 or (lens == 1).all():
+        pts = np.vstack(routes) if n else np.zeros((0, 2))
+        return cost(pts), np.zeros(n)
+    allpts = np.vstack(routes)
+    uniq, inv = np.unique(allpts, axis=0, return_inverse=True)
+    inv = np.asarray(inv).reshape(-1)
+    travel = np.asarray(cost(uniq), dtype=np.float64)
+    first_at = np.concatenate(([0], np.cumsum(lens)[:-1]))
+    last_at = first_at + lens - 1
+    # consecutive points inside one route: every index but each route's last
+    inner = np.ones(len(allpts), dtype=bool)
+    inner[last_at] = False
+    k = np.flatnonzero(inner)
+    legs = travel[inv[k], inv[k + 1]]
+    internal = np.zeros(n)
+    np.add.at(internal, np.repeat(np.arange(n), lens - 1), legs)
+    first, last = inv[first_at], inv[last_at]
+    dist = travel[last[:, None], first[None, :]] + internal[None, :]
+    np.fill_diagonal(dist, 0.0)  # no route goes from a node to itself
+    return dist, internal
+
+
+def is_symmetric(dist: np.ndarray) -> bool:
+    """D equals its transpose exactly (point tasks under a symmetric metric)."""
+    return bool(np.array_equal(dist, dist.T))
