@@ -1,12 +1,20 @@
 """The executor: runs the robot's task list through a driver, one contract at a time.
 
-For the contract at the head of the list it sends the chassis to the job's point, then
-has the arm pick or place (``pick``/``load`` jobs pick, ``place``/``unload`` jobs place,
-others need no arm work), and reports the result to the tenderer, which updates the
-credit (7).  While a job runs it stays first in the list (the bidder never re-orders it).
+For the contract at the head of the list it sends the driver the job's steps
+(:mod:`~tendernet.agent.roles.jobsteps`): for a point task, drive to its point, then
+the arm picks or places (``pick``/``load`` jobs pick, ``place``/``unload`` jobs place,
+others need no arm work); for a job with stops, drive to ``at`` and pick, then to each
+stop in turn and pick there, and at the last stop place everything picked.  It reports
+the result once, when the last step is done, to the tenderer, which updates the credit
+(7).  While a job runs it stays first in the list (the bidder never re-orders it).
 Commands are re-sent with the same id until the driver reports back (a driver runs a
 command once per id), so a lost command only costs time.  Completions come from the
 driver's thread into a queue; everything else runs in the agent's loop.
+
+Before each step's command goes out, the step and its id are recorded in the
+:class:`~tendernet.agent.roles.steplog.StepLog` (a file beside the journal, when the
+agent has one): a restarted agent resumes the job it was executing at that step, with
+that id, so pieces already picked are not picked again (``steplog.py``).
 """
 
 from __future__ import annotations
@@ -15,15 +23,16 @@ import hashlib
 import queue
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
 
 from tendernet.agent.drivers.base import Completion, Driver
 from tendernet.agent.roles.bidder import Bidder
+from tendernet.agent.roles.jobsteps import ARM_ACTION, Step, job_steps
 from tendernet.agent.roles.send import Send
+from tendernet.agent.roles.steplog import StepLog
 from tendernet.protocol.messages import HeldContract, Progress, Result
 from tendernet.protocol.types import ID_MAX
 
-ARM_ACTION = {"pick": "pick", "load": "pick", "place": "place", "unload": "place"}
+__all__ = ["ARM_ACTION", "RESEND_S", "Executor"]
 # A command with no word back is sent again (same id) after this long: a lost command or
 # completion costs at most this much, and a driver runs each id once, so repeats are free.
 RESEND_S = 2.0
@@ -32,15 +41,27 @@ RESEND_S = 2.0
 @dataclass
 class _Running:
     contract: HeldContract
-    phase: Literal["goto", "work"]
+    steps: list[Step]
+    index: int  # the step under way
     cmd_id: str
     sent_at: float
+
+    @property
+    def step(self) -> Step:
+        return self.steps[self.index]
+
+    @property
+    def key(self) -> str:
+        return StepLog.key(self.contract.order_id, self.contract.job.job_id)
 
 
 class Executor:
     def __init__(self, bidder: Bidder, driver: Driver, next_id: Callable[[], str], resend_s: float = RESEND_S,
-                 wake: Callable[[], None] = lambda: None) -> None:
+                 wake: Callable[[], None] = lambda: None, steplog: StepLog | None = None) -> None:
         self.bidder, self.driver, self.next_id, self.resend_s = bidder, driver, next_id, resend_s
+        self.steplog = StepLog() if steplog is None else steplog
+        # records of jobs this robot no longer holds (withdrawn while it was down) go
+        self.steplog.keep_only({StepLog.key(h.order_id, h.job.job_id) for h in bidder.held})
         self.completions: queue.SimpleQueue[Completion] = queue.SimpleQueue()
 
         def on_complete(done: Completion) -> None:  # the driver's thread: enqueue, wake the loop
@@ -68,14 +89,26 @@ class Executor:
 
     def _send(self, now: float) -> None:
         assert self.running is not None
-        run, job = self.running, self.running.contract.job
-        if run.phase == "goto":
-            self.driver.goto(job.at[0], job.at[1], run.cmd_id, job_id=job.job_id)
-        elif ARM_ACTION[job.kind] == "pick":
-            self.driver.pick(job.pieces, run.cmd_id, job_id=job.job_id)
+        run, job_id = self.running, self.running.contract.job.job_id
+        step = run.step
+        if step.action == "goto":
+            self.driver.goto(step.x, step.y, run.cmd_id, job_id=job_id)
+        elif step.action == "pick":
+            self.driver.pick(step.pieces, run.cmd_id, job_id=job_id)
         else:
-            self.driver.place(job.pieces, run.cmd_id, job_id=job.job_id)
+            self.driver.place(step.pieces, run.cmd_id, job_id=job_id)
         run.sent_at = now
+
+    def _begin(self, run: _Running, index: int, now: float, cmd_id: str | None = None) -> None:
+        """Step ``index`` of ``run`` starts: recorded first (a restart resumes it), then sent."""
+        run.index = index
+        run.cmd_id = self._cmd_id(run.contract.job.job_id, run.step.phase) if cmd_id is None else cmd_id
+        self.steplog.record(run.key, index, run.cmd_id)
+        self._send(now)
+
+    def _finish(self, run: _Running) -> None:
+        self.steplog.forget(run.key)
+        self.running = None
 
     def _progress(self, state: str) -> Send:
         c = self.running.contract  # type: ignore[union-attr]
@@ -101,13 +134,20 @@ class Executor:
         held = self.bidder.held
         if run is not None and (not held or held[0] is not run.contract):
             self.driver.cancel()  # the contract was withdrawn while it ran
-            self.running = None
+            self._finish(run)
             self.bidder.stop_executing()
             run = None
         if run is None and held:
             head = self.bidder.start_executing()
-            self.running = _Running(head, "goto", self._cmd_id(head.job.job_id, "goto"), now)
-            self._send(now)
+            steps = job_steps(head.job)
+            self.running = run = _Running(head, steps, 0, "", now)
+            resume = self.steplog.get(run.key)
+            if resume is not None and 0 <= resume[0] < len(steps):
+                # a restart inside this job: go on where it was, with the same command id,
+                # which the driver runs once (steplog.py); earlier steps are not repeated
+                self._begin(run, resume[0], now, cmd_id=resume[1])
+            else:
+                self._begin(run, 0, now)
             out.append(self._progress("started"))
         elif run is not None and now - run.sent_at >= self.resend_s:
             self._send(now)  # no word yet: say it again, same id
@@ -122,15 +162,17 @@ class Executor:
             self.failed += 1
             st = self.driver.state()
             self.bidder.fail(run.contract, None if st is None else (st.x, st.y))
-            self.running = None
+            self._finish(run)
             return out
-        job = run.contract.job
-        if run.phase == "goto" and job.kind in ARM_ACTION and job.pieces > 0:
-            run.phase, run.cmd_id = "work", self._cmd_id(job.job_id, "work")
-            self._send(now)
-            return [self._progress("arrived")]
-        out = [self._result(True)]
+        if run.index + 1 < len(run.steps):
+            arrived, point = run.step.action == "goto", run.step.point
+            self._begin(run, run.index + 1, now)
+            if not arrived:
+                return []
+            # at `at`, as for a point task with arm work; at a further stop: working through the job
+            return [self._progress("arrived" if point == 0 else "working")]
+        out = [self._result(True)]  # the last step: the result, once
         self.finished += 1
         self.bidder.complete(run.contract)
-        self.running = None
+        self._finish(run)
         return out

@@ -51,6 +51,7 @@ from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.roles.executor import Executor
 from tendernet.agent.roles.improve import plan_transfers
 from tendernet.agent.roles.send import Send
+from tendernet.agent.roles.steplog import StepLog
 from tendernet.agent.roles.tenderer import OrderTender, Timing
 from tendernet.agent.runtime.journal import Journal
 from tendernet.agent.runtime.limits import TokenBuckets
@@ -267,7 +268,9 @@ class Agent:
             if driver is None:
                 driver = make_driver(self.fleet.driver_of(me), bus, self.fleet, me)
             if driver is not None:  # execute the list (else: plan, hold contracts, never move)
-                self.executor = Executor(self.bidder, driver, self.next_id, wake=bus.wake)
+                steps = None if self.journal_path is None else self.journal_path.with_name(
+                    self.journal_path.name + ".steps")  # how far it got inside a job (roles/steplog.py)
+                self.executor = Executor(self.bidder, driver, self.next_id, wake=bus.wake, steplog=StepLog(steps))
         except BaseException:
             self.close()  # a session left open hangs the process at exit (ZENOH.md pitfall 1)
             raise
