@@ -72,6 +72,11 @@ class Stop(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
     the order given (dwelling each stop's ``service_s``), and ends at its last stop; a
     job without stops (a point task) ends where it starts.  The order of the stops is
     fixed by whoever built the job: planners sequence jobs, not the points inside one.
+
+    What the arm does (``agent/roles/jobsteps.py``): at ``at`` and at every stop but the
+    last it picks that point's ``pieces`` (a job's own ``pieces`` for ``at``; none if 0);
+    the **last stop is a place of every piece the job picked**, its own ``pieces`` unused.
+    This holds whatever the job's ``kind`` (which still names it for credit (7)).
     """
 
     at: Point

@@ -6,6 +6,11 @@ minimises the total distance (9); ``"makespan"`` adds a time dimension (travel a
 robot's own speed plus each task's service time) with a global span cost that dominates
 the arc costs, so the latest completion time is minimised and the distance breaks ties.
 OR-Tools is optional (``pip install -e .[bench]``); :func:`available` says whether it is.
+
+Jobs with stops are modelled, not skipped: the problem's matrix already folds each job's
+internal route into the arcs that enter it and its ``service`` is all of the job's dwell
+(``planning/jobs.py``), and OR-Tools takes asymmetric arc costs as they are, so the
+reference solves the same problem the planner does.
 """
 
 from __future__ import annotations

@@ -92,6 +92,33 @@ def check_arm_dwell(h: Harness) -> None:
     assert h.await_completion("conf-place-1").kind == "done"
 
 
+def check_job_with_stops(h: Harness) -> None:
+    """A job with stops as the executor drives it (``roles/jobsteps.py``): pick here, drive on
+    loaded, pick there, drive back, place everything; each command completes once, in turn,
+    and the load the driver reports follows the arm."""
+    here = h.driver.state()
+    assert here is not None
+    there = h.start if math.dist((here.x, here.y), h.reachable) < h.tolerance_m else h.reachable
+    steps = [("pick", 1, None), ("goto", 0, there), ("pick", 1, None), ("goto", 0, (here.x, here.y)),
+             ("place", 2, None)]
+    for k, (action, pieces, point) in enumerate(steps):
+        cmd_id = f"conf-stops-{k}"
+        if action == "goto":
+            h.driver.goto(*point, cmd_id=cmd_id)  # type: ignore[misc]
+            assert h.await_completion(cmd_id).kind == "arrived"
+            h.wait(0.2)
+            state = h.driver.state()
+            assert state is not None and math.dist((state.x, state.y), point) < h.tolerance_m, (k, state)
+        else:
+            getattr(h.driver, action)(pieces, cmd_id=cmd_id)
+            assert h.await_completion(cmd_id).kind == "done", k
+            h.wait(0.2)
+            state = h.driver.state()
+            assert state is not None
+            expected = {0: 1, 2: 2, 4: 0}[k]
+            assert state.load == expected, f"load {state.load} after step {k} ({action}), expected {expected}"
+
+
 def check_cancel_stops(h: Harness) -> None:
     h.driver.goto(*h.start, cmd_id="conf-goto-2")
     h.wait(0.3)
@@ -106,7 +133,7 @@ def check_cancel_stops(h: Harness) -> None:
 
 
 CHECKS: list[Callable[[Harness], None]] = [check_reports_state, check_goto_arrives, check_repeated_command_runs_once,
-                                           check_arm_dwell, check_cancel_stops]
+                                           check_arm_dwell, check_job_with_stops, check_cancel_stops]
 
 
 def run_all(h: Harness) -> None:
