@@ -98,7 +98,7 @@ class Bidder:
         """Travel costs between points: the layout's paths if given, else the fleet's metric."""
         return self.cost_fn(points) if self.cost_fn is not None else distance_matrix(points, metric=self.metric)
 
-    def _points(self, extra: list[JobSpec]) -> np.ndarray:
+    def _node_costs(self, extra: list[JobSpec]) -> np.ndarray:
         """The planning node matrix: the robot (node 0), the held jobs, then ``extra``.
 
         A job with stops is one node entered at its ``at`` and left from its last stop,
@@ -124,7 +124,7 @@ class Bidder:
     def current_cost(self) -> float:
         if not self.held:
             return 0.0
-        dist = self._points([])
+        dist = self._node_costs([])
         return route_cost(dist, 0, np.arange(1, len(self.held) + 1))
 
     def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
@@ -142,7 +142,7 @@ class Bidder:
             for jid in [jid for jid in cached.jobs if jid not in keep]:
                 self._drop(cached, jid)
             return cached
-        dist = self._points(mine)
+        dist = self._node_costs(mine)
         base = 1 + len(self.held)
         tasks = np.arange(base, base + len(mine))
         cp = self.credit_params
@@ -252,7 +252,7 @@ class Bidder:
         h = len(self.held)
         if h - self.executing < 3:
             return
-        dist = self._points([])
+        dist = self._node_costs([])
         tl = self._list_state()
         res = order_tasks(dist, np.array([tl.anchor]), tl.pending[None, :], self.rng, self.ga)
         head = self.held[: self.executing]
