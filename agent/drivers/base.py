@@ -12,6 +12,13 @@ A driver turns the executor's intentions into a robot's actions and reports back
   the contract the command serves, for the robot's own logs (it may be ignored).
 
 Commands return at once; a driver never blocks the agent's loop.
+
+A job with stops (a pick by order) needs nothing more of a driver: the executor sends it
+as a sequence of these commands, one at a time, each after the previous one completed
+(goto and pick at each pick point, goto and place at the last stop;
+``agent/roles/jobsteps.py``), and ``DriverState.load`` reports the pieces on board.
+After an agent restart the executor may repeat the command that was under way with the
+same ``cmd_id``: the run-once rule above is what keeps a pick from being done twice.
 """
 
 from __future__ import annotations

@@ -82,6 +82,15 @@ def node_matrix(cost: CostFn, routes: Sequence[np.ndarray]) -> tuple[np.ndarray,
     return dist, internal
 
 
-def is_symmetric(dist: np.ndarray) -> bool:
-    """D equals its transpose exactly (point tasks under a symmetric metric)."""
-    return bool(np.array_equal(dist, dist.T))
+def is_symmetric(dist: np.ndarray, rtol: float = 1e-12) -> bool:
+    """D equals its transpose up to rounding (point tasks: a metric, or paths around a layout).
+
+    Not exact equality: a layout's shortest paths add the same legs in another order one
+    way and the other (1e-14 apart on ``paper-warehouse``), and point tasks there must be
+    planned as the symmetric problem they are.  A job with stops makes D asymmetric by
+    its internal route, far beyond the tolerance.
+    """
+    if dist.size == 0:
+        return True
+    scale = float(np.abs(dist).max())
+    return bool(np.allclose(dist, dist.T, rtol=0.0, atol=rtol * max(scale, 1e-300)))

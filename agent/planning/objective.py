@@ -33,7 +33,11 @@ def check_objective(objective: object) -> ObjectiveName:
 
 def route_times(lengths: np.ndarray, speed: np.ndarray, dwell: np.ndarray,
                 offset: np.ndarray | float = 0.0) -> np.ndarray:
-    """Completion time per robot: ``offset`` (already committed) + length / speed + dwell."""
+    """Completion time per robot: ``offset`` (already committed) + length / speed + dwell.
+
+    For jobs with stops ``lengths`` are route costs (8) that include each job's internal
+    route and ``dwell`` sums every stop's service time too (``jobs.py``): the same formula.
+    """
     return offset + np.asarray(lengths, dtype=np.float64) / speed + dwell
 
 

@@ -231,3 +231,11 @@ def test_every_method_plans_stop_jobs(method):
     plan, _, _ = planner.plan_instance(_instance(), method, seed=1)
     assert sorted(j for r in plan.routes.values() for j in r) == ["o1", "o2", "o4", "p3"]
     assert plan.total_distance >= 4.0 + 5.0 + 6.0  # at least the internal routes
+
+
+def test_a_layout_s_rounding_does_not_make_point_tasks_asymmetric():
+    d = COST(np.random.default_rng(5).random((30, 2)) * 50)
+    noisy = d + np.triu(np.full_like(d, 1e-14), 1)  # what paths around shelves differ by, one way and back
+    assert is_symmetric(noisy) and not np.array_equal(noisy, noisy.T)
+    _, stops, _ = _stop_problem(np.random.default_rng(5), 2, 4)
+    assert not is_symmetric(stops)
