@@ -84,3 +84,50 @@ def test_run_visits_every_stop_and_picks_and_places_each_piece_once(tmp_path):
     assert report.plan.total_distance > sum(
         float(np.sqrt((np.diff(job_route(t.at, t.stops), axis=0) ** 2).sum(axis=1)).sum()) for t in inst.tasks) - 1e-6
     assert all(report.completion_s[r] >= report.lower_bound_s.get(r, 0.0) - 1e-6 for r in report.completion_s)
+
+
+def test_an_agent_killed_inside_a_job_resumes_it_without_picking_again(tmp_path):
+    """SIGKILL the robot's agent after its second pick, start it again: the twin's log shows
+    each pick once (the step log and the twin's run-once command ids), the job done once."""
+    from tendernet.agent.roles.steplog import StepLog
+    from tendernet.agent.runtime.feeder import FleetClient, jobs_of
+    from tendernet.agent.runtime.procs import Fleet
+    from tendernet.agent.runtime.run import run_fleet_config
+
+    pts = _aisle_points(4, seed=5)
+    task = Task(id="order0", kind="pick", at=pts[0], service_s=6.5,
+                stops=[Stop(at=pts[1], pieces=1), Stop(at=pts[2], pieces=2), Stop(at=pts[3], pieces=1),
+                       Stop(at=DROPS[0])])
+    inst = Instance(name="restart", robots=[Robot(id="CR0", start=(5.0, 41.0), speed=1.5)], tasks=[task],
+                    layout="paper-warehouse")
+    config = run_fleet_config(inst, "paper-warehouse", 10.0, "restart")
+    events_path = tmp_path / "events.jsonl"
+    fleet = Fleet(config, tmp_path)
+    steps = tmp_path / "CR0.journal.json.steps"
+    key = StepLog.key("o", "order0")
+
+    def step() -> int:
+        got = StepLog(steps).get(key) if steps.exists() else None
+        return -1 if got is None else got[0]
+
+    try:
+        fleet.start_twin(events_path, tmp_path / "record.json")
+        fleet.start()
+        with FleetClient(config, supervisor=fleet) as client:
+            client.wait_ready(twin=True)
+            client.wait_allocated(client.order("o", jobs_of(inst, 0)), 60.0)
+            # steps: goto, pick (at); goto, pick (stop 1); goto, pick (stop 2) = index 5 ...
+            fleet.wait_for(lambda: step() >= 5, 90.0, "the robot never got to its third pick")
+            fleet.kill("CR0")
+            killed_at = step()
+            fleet.start_one("CR0")
+            client.wait_done({"o": {"order0"}}, 120.0)
+    finally:
+        fleet.stop()
+    assert killed_at >= 5
+    evs = [e for e in read_events(events_path) if e.job_id == "order0"]
+    picks = [e.pieces for e in evs if e.kind == "pick"]
+    assert picks == [1, 1, 2, 1], picks  # each pick once, none repeated after the restart
+    places = [e.pieces for e in evs if e.kind == "place"]
+    assert places == [5]
+    assert not StepLog(steps).get(key)  # forgotten once the result went out
