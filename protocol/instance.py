@@ -34,6 +34,7 @@ import msgspec
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.messages import MAX_JOBS
 from tendernet.protocol.types import (
+    MAX_PIECES,
     Coord,
     Id,
     NonNegative,
@@ -89,6 +90,7 @@ class Task(msgspec.Struct, frozen=True, kw_only=True):
     requires: Quantities = {}
     wave: Annotated[int, msgspec.Meta(ge=0, le=MAX_WAVE)] = 0
     service_s: ServiceTime = 0.0  # dwell at `at`
+    pieces: Annotated[int, msgspec.Meta(ge=0, le=MAX_PIECES)] = 1  # the arm's items at `at` (as JobSpec.pieces)
     stops: Stops = []  # further points the job visits after `at`; it ends at the last one (types.Stop)
 
 

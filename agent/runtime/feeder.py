@@ -65,7 +65,7 @@ def holders(contracts: Mapping[str, Contracts], order_id: str | None = None) -> 
 def jobs_of(inst: Instance, wave: int) -> list[JobSpec]:
     """The jobs of one wave of an instance, as they go on the wire."""
     return [JobSpec(job_id=t.id, kind=t.kind, at=t.at, requires=dict(t.requires), service_s=t.service_s,
-                    stops=list(t.stops))
+                    pieces=t.pieces, stops=list(t.stops))
             for t in inst.tasks if t.wave == wave]
 
 

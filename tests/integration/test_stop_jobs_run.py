@@ -47,8 +47,10 @@ def _instance() -> Instance:
     for j, n_picks in enumerate((3, 2, 3, 2)):
         first = next(pts)
         picks = [Stop(at=next(pts), service_s=6.5 * (1 + k % 2), pieces=1 + k % 2) for k in range(n_picks - 1)]
-        tasks.append(Task(id=f"order{j}", kind="pick", at=first, requires={"grasp": 1}, service_s=6.5,
-                          stops=[*picks, Stop(at=DROPS[j], service_s=6.5 * (1 + sum(s.pieces for s in picks)))]))
+        at_pieces = 1 + j % 2
+        drop = Stop(at=DROPS[j], service_s=6.5 * (at_pieces + sum(s.pieces for s in picks)))
+        tasks.append(Task(id=f"order{j}", kind="pick", at=first, requires={"grasp": 1}, service_s=6.5 * at_pieces,
+                          pieces=at_pieces, stops=[*picks, drop]))
     robots = [Robot(id=f"CR{k}", start=(5.0 + 4 * k, 41.0), speed=1.5, capabilities={"move": 1, "grasp": 1})
               for k in range(3)]
     return Instance(name="warehouse-orders", robots=robots, tasks=tasks, layout="paper-warehouse")
@@ -73,7 +75,7 @@ def test_run_visits_every_stop_and_picks_and_places_each_piece_once(tmp_path):
         for (x, y), p in zip(arrived, points, strict=True):
             assert math.dist((x, y), p) < 0.3, (task.id, (x, y), p)  # in the job's order
         picks = [e for e in evs if e.kind == "pick"]
-        expected = [1, *(s.pieces for s in task.stops[:-1])]  # `at` picks one (the wire's default)
+        expected = [task.pieces, *(s.pieces for s in task.stops[:-1])]  # `at` picks the task's own pieces
         assert [e.pieces for e in picks] == expected, task.id
         for e, p in zip(picks, points[:-1], strict=True):
             assert math.dist((e.x, e.y), p) < 0.3  # picked where the stop is
