@@ -91,3 +91,17 @@ def test_the_improvement_step_counts_a_stop_job_from_its_last_stop():
     assert _transfers((10.0, 3.0)) == []
     # with b right at j2, the move gains 1 m: it is proposed
     assert _transfers((10.0, 2.0)) == [("j2", "a", "b")]
+
+
+def test_the_makespan_improvement_counts_the_dwell_at_every_stop():
+    # a holds j1 (100 s of arm work at its stop) and then j2 nearby; b stands 7 m from j2.
+    # Counting the stop's dwell, a finishes at 103 s, and giving j2 to b ends the batch at
+    # 102 s; counting only `at` (no dwell), a would finish at 3 s and the move would hurt.
+    j1 = JobSpec(job_id="j1", at=(0.0, 1.0), stops=[Stop(at=(0.0, 2.0), service_s=100.0)])
+    j2 = JobSpec(job_id="j2", at=(0.0, 3.0))
+    caps = {"a": _caps("a", (0.0, 0.0)), "b": _caps("b", (0.0, 10.0))}
+    held = [HeldContract(order_id="o", job=j1, tenderer="a"), HeldContract(order_id="o", job=j2, tenderer="a")]
+    contracts = {"a": Contracts(sender="a", msg_id=nid(), robot="a", contracts=held),
+                 "b": Contracts(sender="b", msg_id=nid(), robot="b", contracts=[])}
+    moves = plan_transfers("o", caps, contracts, "euclidean", np.random.default_rng(0), objective="makespan")
+    assert moves == [("j2", "a", "b")]
