@@ -10,6 +10,11 @@ With a layout the cost is the shortest collision-free path around its obstacles,
 the twin's own :class:`~tendernet.sim2d.roadmap.Roadmap` (the pymunk-free geometry face
 of sim2d), so the twin and the bidders use the same code.  Building a roadmap runs
 Floyd-Warshall over every obstacle corner, so one is cached per (layout, radius).
+
+Jobs with stops are priced from the same function: each of the three places hands it to
+:func:`tendernet.agent.planning.jobs.node_matrix`, which calls it once on the distinct
+points of the jobs and folds each job's internal route (``at`` -> its stops) into the
+arcs that enter it, so the internal routes follow the shelves exactly as the legs do.
 """
 
 from __future__ import annotations
