@@ -21,8 +21,9 @@ stays exact, except for the moves that reverse a stretch of jobs (2-opt, a reloc
 stretch put back reversed): the stretch is then driven the other way, and its own arcs
 change too.  With an asymmetric matrix those deltas add the stretch's backward minus
 forward cost (prefix sums along each route, :func:`_prefixes`); with a symmetric one
-that term is zero and is not computed, so point-task plans are the same as before.  The objective is the caller's
-(:mod:`~tendernet.agent.planning.objective`):
+that term is zero and is not computed, so point-task plans are the same as before.
+
+The objective is the caller's (:mod:`~tendernet.agent.planning.objective`):
 
 * ``"distance"``: the total distance (9), as before the objective existed (same moves,
   same random draws, the same plans);
