@@ -31,7 +31,7 @@ from tendernet.agent.runtime.procs import POLL_S, NegotiationError, Supervisor, 
 from tendernet.protocol import keys, security
 from tendernet.protocol.bus import Bus, peer_config
 from tendernet.protocol.fleet import FleetConfig
-from tendernet.protocol.instance import Instance, Plan
+from tendernet.protocol.instance import Instance, Plan, Task
 from tendernet.protocol.messages import (
     Capabilities,
     Contracts,
@@ -62,11 +62,15 @@ def holders(contracts: Mapping[str, Contracts], order_id: str | None = None) -> 
     return out
 
 
+def job_spec(t: Task) -> JobSpec:
+    """A planning task as the job that travels in an order."""
+    return JobSpec(job_id=t.id, kind=t.kind, at=t.at, requires=dict(t.requires), service_s=t.service_s,
+                   pieces=t.pieces, stops=list(t.stops))
+
+
 def jobs_of(inst: Instance, wave: int) -> list[JobSpec]:
     """The jobs of one wave of an instance, as they go on the wire."""
-    return [JobSpec(job_id=t.id, kind=t.kind, at=t.at, requires=dict(t.requires), service_s=t.service_s,
-                    pieces=t.pieces, stops=list(t.stops))
-            for t in inst.tasks if t.wave == wave]
+    return [job_spec(t) for t in inst.tasks if t.wave == wave]
 
 
 def waves_of(inst: Instance) -> list[int]:

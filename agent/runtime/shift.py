@@ -24,12 +24,6 @@ from tendernet.protocol.twinlog import TwinEvent
 ARM_KINDS = ("pick", "place")
 
 
-def job_spec(task) -> JobSpec:
-    """A planning task (protocol.instance.Task) as the job that travels in a fleet order."""
-    return JobSpec(job_id=task.id, kind=task.kind, at=task.at, requires=dict(task.requires), service_s=task.service_s,
-                   pieces=getattr(task, "pieces", 1), stops=list(task.stops))
-
-
 @dataclass
 class OrderFeed:
     """Submit customer orders at their arrival times on the twin's clock (bounded by the order list)."""

@@ -162,7 +162,8 @@ def order_jobs(order: Order, catalogue: Catalogue, storage: Storage, limits: Lim
                           pieces=pieces))
         mass = sum(skus[s].mass_kg * q for s, q in trip)
         vol = sum(skus[s].volume_l * q for s, q in trip)
-        task = Task(id=tid, at=first.at, kind=KIND, service_s=round(dwell[0], 6), stops=stops, wave=wave,
+        task = Task(id=tid, at=first.at, kind=KIND, service_s=round(dwell[0], 6), pieces=qty[picks[0]], stops=stops,
+                    wave=wave,
                     requires={ARM: 1, PAYLOAD: round(mass, 6), TOTE: round(vol, 6)})
         jobs.append(Job(task=task, order=order.id, route_m=length, dwell_s=sum(dwell) + pieces * place,
                         pieces=pieces, mass_kg=mass, volume_l=vol))
