@@ -91,8 +91,18 @@ def run(
     seed: Seed = 0,
     keep: Annotated[Path | None, typer.Option(help="Keep logs, the event log and the twin record here.")] = None,
     objective: Objective = None,
+    config: FleetFile = None,
 ) -> None:
-    """Negotiate over Zenoh, execute in the twin (a separate process), print plan and simulated times."""
+    """Negotiate over Zenoh, execute in the twin (a separate process), print plan and simulated times.
+
+    Given an order file (ORDERS.jsonl) and a fleet file (--config), run a warehouse shift
+    instead: every order fed on the twin's clock, to the last delivery, then a report.
+    """
+    from tendernet.agent.cli.shift import is_order_file, run_orders
+
+    if is_order_file(instance):
+        run_orders(Path(instance), config, None if layout == "open" else layout, speedup, keep, as_json)
+        return
     from tendernet.agent.catalog import load_instance
     from tendernet.agent.runtime.negotiate import NegotiationError
     from tendernet.agent.runtime.run import run_instance

@@ -1,12 +1,13 @@
 """A warehouse shift: customer orders fed to a running fleet on the twin's clock, and what it did.
 
-:class:`OrderFeed` submits each customer order (docs/order-format.md) as one fleet order
-(its jobs: one pick-by-order job, or several when it was split, agent/warehouse/jobs.py)
-once the twin's simulated clock has passed its ``arrival_s``, counted from when the feed
-started.  :func:`shift_report` reads the twin's ground-truth event log afterwards: when
+:class:`OrderFeed` submits each customer order (docs/order-format.md) once the twin's
+simulated clock has passed its ``arrival_s``, counted from when the feed started: its
+jobs (one pick-by-order job, or several when it was split, agent/warehouse/jobs.py) go
+in one fleet order, together with every other order due at the same moment (one task
+pool, section 3.2.3).  :func:`shift_report` reads the twin's ground-truth event log afterwards: when
 each order was delivered (the last place of its last job), lead times, what every robot
 spent its time on, the pieces picked, contacts.  Pure bookkeeping over typed events
-(protocol/twinlog.py); the processes are started by agent/runtime/run.py.
+(protocol/twinlog.py); the processes are started by agent/runtime/shiftrun.py.
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ class OrderFeed:
     submit: Callable[[str, list[JobSpec]], None]  # (order id, jobs) -> submitted to the fleet
     t0: float | None = None  # the twin's time when the feed started
     submitted_at: dict[str, float] = field(default_factory=dict)  # order -> twin time it was submitted
+    fleet_order: dict[str, str] = field(default_factory=dict)  # customer order -> the fleet order it went in
     _next: int = 0
+    _batches: int = 0
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def __post_init__(self) -> None:
@@ -46,14 +49,23 @@ class OrderFeed:
         with self._lock:
             if self.t0 is None:
                 self.t0 = twin_t
-            n = 0
+            due = []
             while self._next < len(self.orders) and self.orders[self._next].arrival_s <= twin_t - self.t0:
-                o = self.orders[self._next]
-                self.submit(o.id, self.jobs[o.id])
-                self.submitted_at[o.id] = twin_t
+                due.append(self.orders[self._next])
                 self._next += 1
-                n += 1
-            return n
+            if not due:
+                return 0
+            # Orders due together are tendered together, as one task pool: tendered one by one,
+            # their rounds would all run at once against the same empty lists, and the robots
+            # nearest the shelves would win everything (a shift of 20 orders at t = 0 left one
+            # of four robots idle at 2.85 x the lower bound; as one pool, 1.1-1.4 x).
+            self._batches += 1
+            fleet_order = due[0].id if len(due) == 1 else f"batch{self._batches:05d}"
+            self.submit(fleet_order, [j for o in due for j in self.jobs[o.id]])
+            for o in due:
+                self.submitted_at[o.id] = twin_t
+                self.fleet_order[o.id] = fleet_order
+            return len(due)
 
     @property
     def done(self) -> bool:

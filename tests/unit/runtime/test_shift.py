@@ -14,6 +14,16 @@ def order(oid: str, arrival: float, qty: int = 2) -> Order:
     return Order(id=oid, arrival_s=arrival, lines=[OrderLine(sku="G2R-1", qty=qty)])
 
 
+def test_orders_due_together_are_tendered_as_one_pool():
+    sent = []
+    orders = [order("a", 0.0), order("b", 0.0), order("c", 0.0), order("d", 9.0)]
+    feed = OrderFeed(orders, {o.id: [JobSpec(job_id=f"{o.id}.{k}", at=(0.0, 0.0)) for k in (1, 2)] for o in orders},
+                     lambda oid, jobs: sent.append((oid, [j.job_id for j in jobs])))
+    assert feed.pump(0.0) == 3 and feed.pump(9.0) == 1
+    assert sent == [("batch00001", ["a.1", "a.2", "b.1", "b.2", "c.1", "c.2"]), ("d", ["d.1", "d.2"])]
+    assert feed.fleet_order == {"a": "batch00001", "b": "batch00001", "c": "batch00001", "d": "d"}
+
+
 def test_the_feed_submits_each_order_once_when_the_twin_clock_passes_its_arrival():
     sent = []
     orders = [order("b", 5.0), order("a", 0.0), order("c", 30.0)]
