@@ -5,73 +5,36 @@ radius turns the robot into a point, and the shortest collision-free path betwee
 points runs straight or bends only at corners of the grown rectangles.  So the
 roadmap's nodes are those corners (pushed out by a hair so a path may graze an edge);
 two nodes are linked when the segment between them crosses no rectangle's interior.
-All-pairs distances between corners are computed once (Floyd-Warshall, vectorised);
-any set of task points then gets its travel-cost matrix from two min-plus products.
 This is what bidders price and what the twin drives, so they agree.
 
-Memory is bounded whatever the sizes: the segment test and the min-plus products run in
-chunks of at most :data:`CHUNK_ELEMENTS` temporaries (a visibility test of every corner
-pair against every box at once asked 954 GiB of a 2000-obstacle layout).  Time is not:
-building is O(corners^2 * boxes + corners^3), which is why layouts are limited to
-``layout.MAX_OBSTACLES`` obstacles.
+Two regimes, chosen by the number of corners:
+
+* up to :data:`EXACT_MAX_CORNERS` (64 shelf units; every shipped layout): the exact graph.
+  All-pairs distances between corners are computed once (Floyd-Warshall, vectorised);
+  any set of task points then gets its travel-cost matrix from two min-plus products.
+  Building is O(corners^2 * boxes + corners^3); memory is bounded by chunking.
+* above that (site scale): a sparse visibility graph (:mod:`tendernet.sim2d.sparse`),
+  each corner linked to the visible corners near it, searched on demand (Dijkstra with
+  early exit, a bounded cache of rows).  Building is about linear in the corners; paths
+  may be slightly longer than exact ones, and straight lines are tried only up to
+  :data:`DIRECT_M` (longer ones bend at corners).
+
+Geometry (segments against boxes) is :mod:`tendernet.sim2d.geometry`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from tendernet.sim2d.geometry import CHUNK_ELEMENTS, BoxGrid, inside, segments_blocked, visibility
 from tendernet.sim2d.layout import Layout, LayoutError
+from tendernet.sim2d.sparse import SparseGraph
+
+__all__ = ["CHUNK_ELEMENTS", "DIRECT_M", "EXACT_MAX_CORNERS", "Roadmap", "segments_blocked"]
 
 _PUSH = 1e-6  # corners sit this far outside the grown rectangle
-_SHRINK = 1e-7  # a segment touching a rectangle's boundary does not cross it
-CHUNK_ELEMENTS = 1 << 20  # float64 temporaries per chunk (8 MiB each; the segment test keeps about six)
-
-
-def segments_blocked(p: np.ndarray, q: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """For segments p[i] -> q[i] (S, 2): does each cross the interior of any box (R, 4)? (S,) bool.
-
-    Liang-Barsky clipping of every segment against every box at once.
-    """
-    if boxes.size == 0 or p.size == 0:
-        return np.zeros(len(p), dtype=bool)
-    b = boxes + np.array([_SHRINK, _SHRINK, -_SHRINK, -_SHRINK])
-    d = (q - p)[:, None, :]  # (S, 1, 2)
-    p = p[:, None, :]
-    t0 = np.zeros((d.shape[0], len(b)))
-    t1 = np.ones_like(t0)
-    outside = np.zeros_like(t0, dtype=bool)
-    for axis in (0, 1):
-        lo, hi = b[None, :, axis], b[None, :, axis + 2]
-        for pk, qk in ((-d[..., axis], p[..., axis] - lo), (d[..., axis], hi - p[..., axis])):
-            parallel = np.abs(pk) < 1e-15
-            outside |= parallel & (qk < 0)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = np.where(parallel, 0.0, qk / np.where(parallel, 1.0, pk))
-            t0 = np.where(~parallel & (pk < 0), np.maximum(t0, t), t0)
-            t1 = np.where(~parallel & (pk > 0), np.minimum(t1, t), t1)
-    return np.any(~outside & (t0 < t1), axis=1)
-
-
-def _inside(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    if boxes.size == 0:
-        return np.zeros(len(points), dtype=bool)
-    x, y = points[:, None, 0], points[:, None, 1]
-    return np.any((x > boxes[:, 0]) & (x < boxes[:, 2]) & (y > boxes[:, 1]) & (y < boxes[:, 3]), axis=1)
-
-
-def _visibility(a: np.ndarray, b: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """Straight-line distance a[i] -> b[j] where unobstructed, inf elsewhere: (len(a), len(b)).
-
-    Rows of ``a`` go in chunks so that no temporary exceeds :data:`CHUNK_ELEMENTS` (segments x boxes).
-    """
-    dist = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=-1))
-    rows = max(1, CHUNK_ELEMENTS // max(1, len(b) * max(1, len(boxes))))
-    for s in range(0, len(a), rows):
-        chunk = a[s : s + rows]
-        ia, ib = np.meshgrid(np.arange(len(chunk)), np.arange(len(b)), indexing="ij")
-        blocked = segments_blocked(chunk[ia.ravel()], b[ib.ravel()], boxes).reshape(ia.shape)
-        dist[s : s + rows][blocked] = np.inf
-    return dist
+EXACT_MAX_CORNERS = 256  # above this the sparse graph: Floyd-Warshall over 256 corners takes about a second
+DIRECT_M = 30.0  # sparse regime: straight lines between query points are tried up to this length
 
 
 def _min_plus(a: np.ndarray, b: np.ndarray, chunk: int | None = None) -> np.ndarray:
@@ -82,6 +45,10 @@ def _min_plus(a: np.ndarray, b: np.ndarray, chunk: int | None = None) -> np.ndar
     for s in range(0, a.shape[0], chunk):
         out[s : s + chunk] = (a[s : s + chunk, :, None] + b[None, :, :]).min(axis=1)
     return out
+
+
+def _key(p: np.ndarray) -> tuple[float, float]:
+    return (round(float(p[0]), 6), round(float(p[1]), 6))
 
 
 class Roadmap:
@@ -96,9 +63,18 @@ class Roadmap:
         ox, oy = layout.origin
         w, h = layout.size
         on_floor = (corners[:, 0] >= ox) & (corners[:, 0] <= ox + w) & (corners[:, 1] >= oy) & (corners[:, 1] <= oy + h)
-        self.corners = corners[on_floor & ~_inside(corners, self.boxes)]
+        self.corners = corners[on_floor & ~inside(corners, self.boxes)]
+        self.grid = BoxGrid(self.boxes)
+        self.exact = len(self.corners) <= EXACT_MAX_CORNERS
+        self.sparse: SparseGraph | None = None
+        if self.exact:
+            self.corner_dist, self._next = self._all_pairs()
+        else:
+            self.sparse = SparseGraph(self.corners, self.boxes)
+
+    def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
         n = len(self.corners)
-        dist = _visibility(self.corners, self.corners, self.boxes)
+        dist = visibility(self.corners, self.corners, self.boxes)
         nxt = np.tile(np.arange(n), (n, 1))
         np.fill_diagonal(dist, 0.0)
         for k in range(n):  # Floyd-Warshall, one vectorised relaxation per corner
@@ -106,41 +82,96 @@ class Roadmap:
             better = via < dist
             dist = np.where(better, via, dist)
             nxt = np.where(better, nxt[:, k : k + 1], nxt)
-        self.corner_dist, self._next = dist, nxt
+        return dist, nxt
 
     def _check(self, points: np.ndarray) -> None:
-        bad = np.flatnonzero(_inside(points, self.boxes))
+        bad = np.flatnonzero(inside(points, self.boxes))
         if bad.size:
             p = points[bad[0]]
             raise LayoutError(f"point ({p[0]:g}, {p[1]:g}) is inside an obstacle of layout {self.layout.name!r} "
                               f"(grown by the robot radius)")
 
+    def _no_path(self, a: np.ndarray, b: np.ndarray) -> LayoutError:
+        return LayoutError(f"no path between ({a[0]:g}, {a[1]:g}) and ({b[0]:g}, {b[1]:g}) "
+                           f"on layout {self.layout.name!r}")
+
+    def _direct(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Straight-line lengths a[i] -> b[j] where unobstructed and (sparse regime) short enough."""
+        if self.exact:
+            return visibility(a, b, self.boxes)
+        straight = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=-1))
+        out = np.full(straight.shape, np.inf)
+        i, j = np.nonzero(straight <= DIRECT_M)
+        seen = ~self.grid.blocked(a[i], b[j])
+        out[i[seen], j[seen]] = straight[i[seen], j[seen]]
+        return out
+
     def distances(self, points: np.ndarray) -> np.ndarray:
         """Shortest collision-free path length between every pair of points: (n, n)."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         self._check(points)
-        direct = _visibility(points, points, self.boxes)
+        direct = self._direct(points, points)
         if len(self.corners) == 0:
-            return direct
-        to_corner = _visibility(points, self.corners, self.boxes)
-        around = _min_plus(_min_plus(to_corner, self.corner_dist), to_corner.T)
-        out = np.minimum(direct, around)
+            out = direct
+        elif self.exact:
+            to_corner = visibility(points, self.corners, self.boxes)
+            out = np.minimum(direct, _min_plus(_min_plus(to_corner, self.corner_dist), to_corner.T))
+        else:
+            out = np.minimum(direct, self._sparse_distances(points))
         np.fill_diagonal(out, 0.0)
         if np.isinf(out).any():
             i, j = np.argwhere(np.isinf(out))[0]
-            raise LayoutError(f"no path between ({points[i][0]:g}, {points[i][1]:g}) and "
-                              f"({points[j][0]:g}, {points[j][1]:g}) on layout {self.layout.name!r}")
+            raise self._no_path(points[i], points[j])
         return out
+
+    def _sparse_distances(self, points: np.ndarray) -> np.ndarray:
+        assert self.sparse is not None
+        links = self.sparse.attach(points)
+        width = max((len(x) for x in links), default=0)
+        idx = np.zeros((len(points), max(width, 1)), dtype=np.intp)
+        w = np.full(idx.shape, np.inf)
+        for q, lq in enumerate(links):
+            for a, (c, d) in enumerate(lq):
+                idx[q, a], w[q, a] = c, d
+        out = np.full((len(points), len(points)), np.inf)
+        for p in range(len(points)):
+            if links[p]:
+                row = self.sparse.row(_key(points[p]), links[p]).astype(np.float64)
+                out[p] = (row[idx] + w).min(axis=1)
+        return np.minimum(out, out.T)  # symmetric, up to float32 rounding of the cached rows
+
+    def lengths_from(self, a: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Shortest path lengths from one point to each of ``points``: (m,), inf where none."""
+        pa = np.asarray(a, dtype=np.float64).reshape(1, 2)
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        direct = self._direct(pa, points)[0]
+        if len(self.corners) == 0 or not len(points):
+            return direct
+        if self.exact:
+            via = _min_plus(visibility(pa, self.corners, self.boxes), self.corner_dist)  # (1, corners)
+            around = (via + visibility(points, self.corners, self.boxes)).min(axis=1)
+            return np.minimum(direct, around)
+        assert self.sparse is not None
+        return self.sparse.lengths(self.sparse.attach(pa)[0], self.sparse.attach(points), direct)
+
+    def inside(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Which points (m, 2) lie inside an obstacle grown by the radius plus ``margin``."""
+        return inside(points, self.boxes + np.array([-margin, -margin, margin, margin]))
+
+    def corners_near(self, p: np.ndarray, radius: float) -> np.ndarray:
+        """Roadmap corners within ``radius`` of ``p``: (k, 2)."""
+        return self.corners[np.hypot(*(self.corners - np.asarray(p)).T) < radius] if len(self.corners) else self.corners
 
     def free_point(self, p: tuple[float, float]) -> tuple[float, float]:
         """``p``, or if it lies inside a grown obstacle (a robot pressed against a shelf), the
         nearest point just outside it."""
         x, y = p
         for _ in range(4):  # overlapping boxes: a few pushes settle it
-            hit = [b for b in self.boxes if b[0] < x < b[2] and b[1] < y < b[3]]
-            if not hit:
+            b = self.boxes
+            hit = np.flatnonzero((b[:, 0] < x) & (x < b[:, 2]) & (b[:, 1] < y) & (y < b[:, 3])) if len(b) else []
+            if not len(hit):
                 break
-            b = hit[0]
+            b = b[hit[0]]
             moves = [(b[0] - 2 * _PUSH - x, 0.0), (b[2] + 2 * _PUSH - x, 0.0), (0.0, b[1] - 2 * _PUSH - y),
                      (0.0, b[3] + 2 * _PUSH - y)]
             dx, dy = min(moves, key=lambda m: abs(m[0]) + abs(m[1]))
@@ -151,15 +182,23 @@ class Roadmap:
         """Waypoints (k, 2) of a shortest path from a to b, both ends included."""
         pa, pb = np.array([a], dtype=np.float64), np.array([b], dtype=np.float64)
         self._check(np.vstack([pa, pb]))
-        if np.isfinite(_visibility(pa, pb, self.boxes)[0, 0]) or len(self.corners) == 0:
+        if len(self.corners) == 0 or not self.grid.blocked(pa, pb)[0]:
             return np.vstack([pa, pb])
-        ta = _visibility(pa, self.corners, self.boxes)[0]
-        tb = _visibility(pb, self.corners, self.boxes)[0]
-        total = ta[:, None] + self.corner_dist + tb[None, :]
-        i, j = np.unravel_index(np.argmin(total), total.shape)
-        if not np.isfinite(total[i, j]):
-            raise LayoutError(f"no path between {a} and {b} on layout {self.layout.name!r}")
-        chain = [int(i)]
-        while chain[-1] != j:
-            chain.append(int(self._next[chain[-1], j]))
+        if self.exact:
+            ta = visibility(pa, self.corners, self.boxes)[0]
+            tb = visibility(pb, self.corners, self.boxes)[0]
+            total = ta[:, None] + self.corner_dist + tb[None, :]
+            i, j = np.unravel_index(np.argmin(total), total.shape)
+            if not np.isfinite(total[i, j]):
+                raise self._no_path(pa[0], pb[0])
+            chain = [int(i)]
+            while chain[-1] != j:
+                chain.append(int(self._next[chain[-1], j]))
+        else:
+            assert self.sparse is not None
+            la, lb = self.sparse.attach(np.vstack([pa, pb]))
+            found = self.sparse.path(la, lb, pb[0])
+            if found is None:
+                raise self._no_path(pa[0], pb[0])
+            chain = found
         return np.vstack([pa, self.corners[chain], pb])

@@ -8,10 +8,19 @@ is omnidirectional, so it steers straight at the next waypoint and slows only fo
 last one.  The arm is simulated as dwell: each pick or place takes a seeded 5-8 s per
 piece, the chassis held still; a robot carrying a load drives at its loaded speed.
 
-Everything runs on the simulated clock ``World.time`` in fixed steps of ``dt``;
-:attr:`World.events` is the ground-truth log (every move, pick and place actually
-done, with simulated times).  Robot-robot contacts are recorded; a robot yields (waits)
-when another robot with priority is right ahead of it.
+Everything runs on the simulated clock ``World.time`` in fixed physics steps of ``dt``
+(20 Hz).  Control is slower and vectorised: every ``1 / control_hz`` seconds (5 Hz) one
+numpy pass over all robots reads every body at once (:mod:`tendernet.sim2d.bodyio`),
+advances waypoints, applies the speed limits and the passing rule
+(:mod:`tendernet.sim2d.traffic`) and writes every control velocity.  In between only
+the few robots that will reach a corner or must start braking before the next tick are
+steered, each physics step, with the same law, so robots turn and stop at their targets
+as they did when every robot was steered every step.  Precision: ``arrived`` and
+``done`` are stamped to one physics step (0.05 s), as before; yielding, making way and
+resuming happen on the control tick (0.2 s).
+
+:attr:`World.events` is the ground-truth log (every move, pick and place actually done,
+with simulated times).  Robot-robot contacts are recorded and counted per robot.
 """
 
 from __future__ import annotations
@@ -23,6 +32,8 @@ import numpy as np
 import pymunk
 
 from tendernet.protocol.twinlog import TwinEvent, TwinEventKind
+from tendernet.sim2d import traffic
+from tendernet.sim2d.bodyio import BodyIO
 from tendernet.sim2d.layout import Layout
 from tendernet.sim2d.roadmap import Roadmap
 
@@ -65,16 +76,24 @@ class _Robot:
     spec: RobotSpec
     body: pymunk.Body
     control: pymunk.Body
+    k: int = 0  # row in the world's arrays
     mode: Mode = "idle"
     cmd_id: str = ""
     job_id: str = ""  # the contract the current command serves (for the log)
     waypoints: list[np.ndarray] = field(default_factory=list)
+    prev: np.ndarray = field(default_factory=lambda: np.zeros(2))  # the waypoint last passed
+    goal: np.ndarray | None = None  # where the current goto goes (kept while the robot makes way)
     dwell_until: float = 0.0
     dwell_kind: str = ""
     load: int = 0
     path_length: float = 0.0
     dwell_total: float = 0.0
     waiting_since: float | None = None
+    evade_from: str = ""  # making way for this robot (traffic.py)
+    evade_since: float = 0.0
+    parked: bool = False  # at its passing place, waiting for the other to pass
+    retry_at: float = 0.0  # no passing place was found: do not look again before this
+    contacts: int = 0
 
     @property
     def speed_limit(self) -> float:
@@ -84,8 +103,14 @@ class _Robot:
 class World:
     """A fixed-step pymunk simulation of a fleet on a layout; deterministic for a seed."""
 
+    CONTROL_HZ = 5.0  # control ticks per simulated second (physics runs at 1 / dt)
+    FINE_MARGIN_M = 0.1  # a robot is steered every physics step from one tick before it must brake (+ this)
+    MAX_WAIT_S = 15.0  # no robot waits longer than this for another: it pushes on
+    EVADE_MAX_S = 30.0  # a robot making way resumes its own goal after this at the latest
+    RETRY_S = 1.0  # simulated seconds between two searches for a passing place that failed
+
     def __init__(self, layout: Layout, robots: list[RobotSpec], seed: int = 0, dt: float = 0.05,
-                 dwell_range: tuple[float, float] = (5.0, 8.0)) -> None:
+                 dwell_range: tuple[float, float] = (5.0, 8.0), control_hz: float | None = None) -> None:
         self.layout, self.dt, self.time = layout, dt, 0.0
         self.rng = np.random.default_rng(seed)
         self.dwell_range = dwell_range
@@ -100,7 +125,7 @@ class World:
             box.collision_type, box.friction = STATIC, 0.0
             self.space.add(box)
         self.robots: dict[str, _Robot] = {}
-        for spec in robots:
+        for k, spec in enumerate(robots):
             body = pymunk.Body(spec.mass, pymunk.moment_for_circle(spec.mass, 0, spec.radius))
             body.position = spec.start
             shape = pymunk.Circle(body, spec.radius)
@@ -110,15 +135,43 @@ class World:
             joint = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
             joint.max_bias, joint.max_force = 0.0, spec.mass * spec.accel
             self.space.add(body, shape, control, joint)
-            self.robots[spec.id] = _Robot(spec, body, control)
+            self.robots[spec.id] = _Robot(spec, body, control, k=k, prev=np.array(spec.start, dtype=np.float64))
         self.events: list[TwinEvent] = []
         self.contacts = 0
         self._ids = list(self.robots)
-        self._index = {rid: k for k, rid in enumerate(self._ids)}
-        self._rank = np.argsort(np.argsort(self._ids))  # priority: the smaller id goes first
-        self._radius = np.array([r.spec.radius for r in self.robots.values()])
-        self._pos = np.zeros((len(self._ids), 2))
+        self._list = list(self.robots.values())
+        self._by_body = {r.body: r for r in self._list}
+        n = len(self._ids)
+        self._rank = np.argsort(np.argsort(self._ids))  # priority among moving robots: the smaller id goes first
+        self._radius = np.array([r.spec.radius for r in self._list])
+        self._accel = np.array([r.spec.accel for r in self._list])
+        self._pos = np.array([r.spec.start for r in self._list], dtype=np.float64).reshape(-1, 2)
+        self._vel = np.zeros((n, 2))
+        self._driving = np.zeros(n, dtype=bool)  # following waypoints (a goto, or making way)
+        self._tgt = self._pos.copy()  # current waypoint
+        self._last = np.zeros(n, dtype=bool)  # ... is the final one
+        self._wait = np.zeros(n, dtype=bool)  # held back by the passing rule at the last tick
+        self._fine: set[int] = set()  # steered every physics step (final metre)
+        self._dwell_next = np.inf  # the earliest end of an arm dwell
+        self._io = BodyIO(self.space, [r.body for r in self._list], [r.control for r in self._list])
+        hz = self.CONTROL_HZ if control_hz is None else control_hz
+        self._every = max(1, round(1.0 / (hz * dt)))  # physics steps per control tick
+        self._steps = 0
+        # braking from full speed takes v^2 / (2 * 0.9 a) metres (the law in _law); the final approach is
+        # steered every physics step from one control period's travel before that
+        vmax = np.array([max(r.spec.speed_empty, r.spec.speed_loaded) for r in self._list])
+        self._fine_m = vmax**2 / (1.8 * self._accel) + vmax * self.control_period + self.FINE_MARGIN_M
+        self._corner_m = vmax * self.control_period + 0.15 + self.FINE_MARGIN_M
         self.space.on_collision(ROBOT, ROBOT, begin=self._on_contact)
+
+    @property
+    def control_period(self) -> float:
+        return self._every * self.dt
+
+    def contacts_per_robot_hour(self) -> float:
+        """Robot-robot contacts (each touch counted once) per robot and simulated hour."""
+        hours = self.time / 3600.0
+        return self.contacts / (len(self.robots) * hours) if self.robots and hours > 0 else 0.0
 
     # --- commands -----------------------------------------------------------------------
 
@@ -133,27 +186,51 @@ class World:
         self.events.append(ev)
         return ev
 
-    def goto(self, robot: str, target: tuple[float, float], cmd_id: str, job_id: str = "") -> float:
-        """Drive to ``target`` along the shortest collision-free path; returns its length."""
-        r = self.robots[robot]
+    def _set_path(self, r: _Robot, path: np.ndarray) -> None:
+        """Follow ``path`` (its first point is where the robot is)."""
+        r.prev = np.array(path[0], dtype=np.float64)
+        r.waypoints = [np.array(p, dtype=np.float64) for p in path[1:]] or [r.prev.copy()]
+        self._driving[r.k] = True
+        self._tgt[r.k] = r.waypoints[0]
+        self._last[r.k] = len(r.waypoints) == 1
+        self._wait[r.k] = False
+        self._steer(r)  # start now, not at the next tick
+
+    def _plan(self, r: _Robot, target: tuple[float, float]) -> np.ndarray:
         here = tuple(r.body.position)
         start = self.roadmap.free_point(here)  # pressed against a shelf: step off it first
         path = self.roadmap.path(start, target)
         if start != here:
             path = np.vstack([np.array([here]), path])
-        r.waypoints = [np.array(p) for p in path[1:]]
+        return path
+
+    def goto(self, robot: str, target: tuple[float, float], cmd_id: str, job_id: str = "") -> float:
+        """Drive to ``target`` along the shortest collision-free path; returns its length."""
+        r = self.robots[robot]
+        path = self._plan(r, target)
         length = float(np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum())
         r.mode, r.cmd_id, r.job_id, r.path_length = "moving", cmd_id, job_id, r.path_length + length
+        r.goal = np.array(target, dtype=np.float64)
+        r.evade_from, r.parked, r.waiting_since = "", False, None
         self._log(robot, "goto", cmd_id, target=(float(target[0]), float(target[1])), length_m=length)
+        self._set_path(r, path)
         return length
+
+    def _hold(self, r: _Robot) -> None:
+        """Stop following waypoints; the chassis brakes to a standstill."""
+        r.waypoints, r.goal, r.evade_from, r.parked, r.waiting_since = [], None, "", False, None
+        self._driving[r.k] = self._wait[r.k] = False
+        self._fine.discard(r.k)
+        r.control.velocity = (0.0, 0.0)
 
     def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "") -> float:
         """Arm dwell for ``pieces`` picks (kind "pick") or places ("place"); returns the dwell."""
         r = self.robots[robot]
         dwell = float(self.rng.uniform(*self.dwell_range, size=max(pieces, 0)).sum())
+        self._hold(r)
         r.mode, r.cmd_id, r.job_id, r.dwell_kind = "dwell", cmd_id, job_id, kind
         r.dwell_until, r.dwell_total = self.time + dwell, r.dwell_total + dwell
-        r.waypoints = []
+        self._dwell_next = min(self._dwell_next, r.dwell_until)
         if kind == "pick":
             r.load += pieces
         self._log(robot, "pick" if kind == "pick" else "place", cmd_id, pieces=pieces, dwell_s=dwell)
@@ -163,80 +240,201 @@ class World:
         r = self.robots[robot]
         if r.mode != "idle":
             self._log(robot, "cancel", r.cmd_id)
-        r.mode, r.waypoints, r.cmd_id = "idle", [], ""
+        self._hold(r)
+        r.mode, r.cmd_id = "idle", ""
 
     # --- stepping -----------------------------------------------------------------------
 
     def _on_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        a, b = arbiter.shapes
-        names = sorted(rid for rid, r in self.robots.items() if r.body in (a.body, b.body))
+        touched = [self._by_body[s.body] for s in arbiter.shapes if s.body in self._by_body]
+        names = sorted(r.spec.id for r in touched)
         self.contacts += 1
+        for r in touched:
+            r.contacts += 1
         if names:
             self._log(names[0], "contact", "", other="-".join(names[1:]))
 
-    def _blocked_by(self, k: int, direction: np.ndarray) -> str | None:
-        """Another robot with priority (a smaller id) close ahead: this one yields (waits)."""
-        gap = self._pos - self._pos[k]
-        dist = np.hypot(gap[:, 0], gap[:, 1])
-        near = dist < 2.2 * (self._radius + self._radius[k])
-        ahead = gap @ direction > 0.3 * dist
-        hit = np.flatnonzero(near & ahead & (self._rank < self._rank[k]))
-        return self._ids[int(hit[0])] if hit.size else None
+    def _law(self, r: _Robot, pos: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, bool]:
+        """(control velocity, arrived) for one robot at its current waypoint: the speed limit,
+        braking for the last waypoint (v^2 = 2 a d, with a margin)."""
+        gap = self._tgt[r.k] - pos
+        dist = float(np.hypot(*gap))
+        if self._last[r.k] and dist < _ARRIVE_TOL and float(np.hypot(*vel)) < _STOP_SPEED:
+            return np.zeros(2), True
+        speed = r.speed_limit
+        if self._last[r.k]:
+            speed = min(speed, float(np.sqrt(2.0 * r.spec.accel * 0.9 * dist)) + 0.02)
+        return gap / max(dist, 1e-9) * speed, False
 
-    def _control(self, rid: str, r: _Robot) -> list[TwinEvent]:
+    def _advance_waypoints(self, r: _Robot, pos: np.ndarray) -> None:
+        """Drop corners reached or passed (crossed the line through the corner across the leg),
+        so a robot moving 0.3 m per tick never turns back for one."""
+        while len(r.waypoints) > 1:
+            wp = r.waypoints[0]
+            leg = wp - r.prev
+            if np.hypot(*(wp - pos)) >= 0.15 and float(np.dot(pos - wp, leg)) < 0.0:
+                break
+            r.prev = r.waypoints.pop(0)
+        self._tgt[r.k] = r.waypoints[0]
+        self._last[r.k] = len(r.waypoints) == 1
+
+    def _steer(self, r: _Robot) -> list[TwinEvent]:
+        """One robot's control now (a new command, or its final metre between ticks)."""
+        k = r.k
+        pos, vel = np.array(r.body.position), np.array(r.body.velocity)
+        self._advance_waypoints(r, pos)
+        cmd, arrived = self._law(r, pos, vel)
+        if arrived:
+            return self._arrive(r)
+        if self._wait[k] or r.parked:
+            cmd = np.zeros(2)
+        r.control.velocity = (float(cmd[0]), float(cmd[1]))
+        if np.hypot(*(self._tgt[k] - pos)) < (self._fine_m[k] if self._last[k] else self._corner_m[k]):
+            self._fine.add(k)
+        return []
+
+    def _arrive(self, r: _Robot) -> list[TwinEvent]:
+        k = r.k
+        self._fine.discard(k)
+        r.control.velocity = (0.0, 0.0)
+        if r.evade_from:  # at the passing place: park until the other has passed
+            r.parked, r.waypoints = True, [self._tgt[k].copy()]
+            self._driving[k] = False
+            return []
+        self._hold(r)
+        r.mode = "idle"
+        return [self._log(r.spec.id, "arrived", r.cmd_id)]
+
+    def _finish_dwells(self) -> list[TwinEvent]:
         done: list[TwinEvent] = []
-        if r.mode == "dwell":
-            r.control.velocity = (0.0, 0.0)
+        nxt = np.inf
+        for r in self._list:
+            if r.mode != "dwell":
+                continue
             if self.time >= r.dwell_until - 1e-9:
                 if r.dwell_kind == "place":
                     r.load = 0
                 r.mode = "idle"
-                done.append(self._log(rid, "done", r.cmd_id))
-            return done
-        if r.mode != "moving":
-            r.control.velocity = (0.0, 0.0)
-            return done
-        pos = np.array(r.body.position)
-        while len(r.waypoints) > 1 and np.hypot(*(r.waypoints[0] - pos)) < 0.15:
-            r.waypoints.pop(0)  # an intermediate corner: turn towards the next one now
-        target = r.waypoints[0]
-        gap = target - pos
-        dist = float(np.hypot(*gap))
-        if len(r.waypoints) == 1 and dist < _ARRIVE_TOL and np.hypot(*r.body.velocity) < _STOP_SPEED:
-            r.mode, r.waypoints = "idle", []
-            r.control.velocity = (0.0, 0.0)
-            done.append(self._log(rid, "arrived", r.cmd_id))
-            return done
-        direction = gap / max(dist, 1e-9)
-        blocker = self._blocked_by(self._index[rid], direction)
-        if blocker is not None:
+                done.append(self._log(r.spec.id, "done", r.cmd_id))
+            else:
+                nxt = min(nxt, r.dwell_until)
+        self._dwell_next = nxt
+        return done
+
+    def _tick(self) -> list[TwinEvent]:
+        """The control of every robot at once (vectorised); the passing rule for the few in conflict."""
+        pos, vel = self._io.read()
+        self._pos, self._vel = pos, vel
+        done: list[TwinEvent] = []
+        for k in np.flatnonzero(self._driving & ~self._last):
+            self._advance_waypoints(self._list[k], pos[k])
+        gap = self._tgt - pos
+        dist = np.hypot(gap[:, 0], gap[:, 1])
+        heading = gap / np.maximum(dist, 1e-9)[:, None]
+        driving = self._driving.copy()
+        arrive = driving & self._last & (dist < _ARRIVE_TOL) & (np.hypot(vel[:, 0], vel[:, 1]) < _STOP_SPEED)
+        for k in np.flatnonzero(arrive):
+            done += self._arrive(self._list[k])
+        driving &= ~arrive
+        parked = np.array([r.parked for r in self._list], dtype=bool)
+        self._resume_evaders(pos, heading)
+        blocked = traffic.blocking(pos, heading, self._radius, driving)
+        self._wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
+        for k in np.flatnonzero(~self._wait):
+            self._list[k].waiting_since = None
+        speed = np.array([r.speed_limit for r in self._list])
+        brake = np.sqrt(2.0 * self._accel * 0.9 * dist) + 0.02
+        speed = np.where(self._last, np.minimum(speed, brake), speed)
+        cmd = heading * speed[:, None]
+        cmd[~self._driving | self._wait] = 0.0
+        self._io.write_controls(cmd)
+        # the final approach, and corners reached before the next tick, are steered every physics step
+        near = np.where(self._last, dist < self._fine_m, dist < self._corner_m)
+        self._fine = set(np.flatnonzero(self._driving & near & ~self._wait).tolist())
+        return done
+
+    # --- the passing rule (traffic.py) --------------------------------------------------
+
+    def _give_way(self, blocked: np.ndarray, pos: np.ndarray, heading: np.ndarray, parked: np.ndarray) -> np.ndarray:
+        wait = np.zeros(len(pos), dtype=bool)
+        moving = self._driving & ~parked
+        for k, j in np.argwhere(blocked):
+            rk, rj = self._list[k], self._list[j]
+            # the arm at work (an obstacle for a bounded time), or a moving robot with priority
+            if rj.mode == "dwell" or (moving[j] and self._rank[j] < self._rank[k]):
+                wait[k] = True
+            else:  # k has priority; j is in its way
+                bearing = pos[k] - pos[j]
+                coming = moving[j] and float(heading[j] @ bearing) > traffic.CONE * float(np.hypot(*bearing))
+                wait[k] = True
+                if not moving[j] or coming:  # standing in the way or coming at k: j makes way
+                    self._make_way(rj, rk, pos)
+        for k in np.flatnonzero(wait):
+            r = self._list[k]
             if r.waiting_since is None:
                 r.waiting_since = self.time
-                self._log(rid, "yield", r.cmd_id, other=blocker)
-            if self.time - r.waiting_since < 10.0:  # bounded: then push on (a contact may follow)
-                r.control.velocity = (0.0, 0.0)
-                return done
-        else:
-            r.waiting_since = None
-        speed = r.speed_limit
-        if len(r.waypoints) == 1:  # slow down to stop at the target: v^2 = 2 a d
-            speed = min(speed, float(np.sqrt(2.0 * r.spec.accel * 0.9 * dist)) + 0.02)
-        r.control.velocity = tuple(direction * speed)
-        return done
+                others = [self._ids[j] for j in np.flatnonzero(blocked[k])]
+                self._log(r.spec.id, "yield", r.cmd_id, other=others[0] if others else "")
+            elif self.time - r.waiting_since >= self.MAX_WAIT_S:  # bounded: push on (a contact may follow)
+                wait[k] = False
+        return wait
+
+    def _make_way(self, r: _Robot, them: _Robot, pos: np.ndarray) -> None:
+        """``r`` drives to a passing place off ``them``'s remaining path (or stays, if none is near)."""
+        # (parked but still in the way: a better place is looked for)
+        if (r.evade_from == them.spec.id and not r.parked) or r.mode == "dwell" or self.time < r.retry_at:
+            return
+        k, j = r.k, them.k
+        their_path = np.vstack([pos[j], *them.waypoints]) if them.waypoints else pos[j : j + 1]
+        rest = [i for i in range(len(pos)) if i not in (k, j)]
+        path = traffic.passing_place(self.roadmap, pos[k], r.spec.radius, their_path, them.spec.radius,
+                                     pos[rest], self._radius[rest])
+        if path is None:
+            r.retry_at = self.time + self.RETRY_S
+            return
+        r.evade_from, r.evade_since, r.parked, r.waiting_since = them.spec.id, self.time, False, None
+        self._log(r.spec.id, "yield", r.cmd_id, other=them.spec.id)
+        self._set_path(r, path)
+
+    def _resume_evaders(self, pos: np.ndarray, heading: np.ndarray) -> None:
+        """A robot that made way goes on once the other has passed it (or stopped), or after a bound."""
+        for r in self._list:
+            if not r.evade_from:
+                continue
+            them = self.robots[r.evade_from]
+            k, j = r.k, them.k
+            gap = pos[k] - pos[j]
+            passed = not self._driving[j] or them.parked or (
+                float(np.hypot(*gap)) > traffic.LOOK_AHEAD * (self._radius[k] + self._radius[j]) + 0.5
+                and float(heading[j] @ gap) < 0.0)
+            if not (passed and (r.parked or not self._driving[k])) and self.time - r.evade_since < self.EVADE_MAX_S:
+                continue
+            r.evade_from, r.parked = "", False
+            if r.mode == "moving" and r.goal is not None:
+                self._set_path(r, self._plan(r, (float(r.goal[0]), float(r.goal[1]))))
+            else:
+                self._hold(r)
 
     def step(self) -> list[TwinEvent]:
         """One fixed step; returns the completions (arrived / done) that happened in it."""
         done: list[TwinEvent] = []
-        self._pos = np.array([tuple(r.body.position) for r in self.robots.values()])
-        for rid, r in self.robots.items():
-            done += self._control(rid, r)
+        if self.time >= self._dwell_next - 1e-9:
+            done += self._finish_dwells()
+        if self._steps % self._every == 0:
+            done += self._tick()
+        else:
+            for k in list(self._fine):
+                r = self._list[k]
+                if self._driving[k] and not self._wait[k]:
+                    done += self._steer(r)
         self.space.step(self.dt)
         self.time += self.dt
+        self._steps += 1
         return done
 
     def run_until_idle(self, max_s: float = 10_000.0) -> None:
         end = self.time + max_s
-        while self.time < end and any(r.mode != "idle" for r in self.robots.values()):
+        while self.time < end and any(r.mode != "idle" for r in self._list):
             self.step()
 
     def state(self, robot: str) -> BodyState:

@@ -1,0 +1,109 @@
+"""Who gives way to whom, and where a robot that gives way goes: the rule that always lets someone pass.
+
+Aisles are about one robot wide, so waiting alone deadlocks two robots that meet head
+on: each waits for the other, or the one with priority pushes the other against its
+joint.  The rule (:class:`tendernet.sim2d.world.World` applies it at every control tick):
+
+* Priority is a total order: a moving robot before a parked or idle one, then the smaller
+  id.  A robot that finds one with priority close ahead of it waits; a robot dwelling at
+  a shelf (its arm at work) is an obstacle everyone waits for, a bounded time.
+* A robot with priority that finds a lower one close ahead in its way, coming at it or
+  standing still, makes that one *evade*: the lower robot drives to a passing place, a
+  free point off the remaining path of the one with priority that it can reach without
+  driving through it (:func:`passing_place`), parks there until that robot has passed,
+  then re-plans to its own target.  The robot with the highest priority in any group
+  never waits for a moving robot, so someone always passes.
+* Every wait is bounded (``World.MAX_WAIT_S``): after that a robot re-plans around the
+  robots in its way, or pushes on (a contact may follow, and is counted).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tendernet.sim2d.layout import LayoutError
+from tendernet.sim2d.roadmap import Roadmap
+
+LOOK_AHEAD = 2.2  # a robot looks this many radius sums ahead (as before: 1.98 m for two 0.45 m robots)
+CONE = 0.3  # ahead: the cosine between heading and the other robot's bearing exceeds this
+CLEARANCE_M = 0.3  # a passing place keeps this much more than the radius sum off the other's path
+_RINGS = (1.2, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 22.0, 30.0)  # m: where passing places are looked for
+_ANGLES = 16
+_TRIES = 24  # candidate passing places priced with the roadmap, nearest first
+
+
+def blocking(pos: np.ndarray, heading: np.ndarray, radius: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """``B[k, j]``: robot j is close ahead of active robot k (its unit ``heading``), all robots at once."""
+    gap = pos[None, :, :] - pos[:, None, :]  # gap[k, j] = pos[j] - pos[k]
+    dist = np.hypot(gap[..., 0], gap[..., 1])
+    near = dist < LOOK_AHEAD * (radius[:, None] + radius[None, :])
+    ahead = np.einsum("kjd,kd->kj", gap, heading) > CONE * dist
+    out = near & ahead & active[:, None]
+    np.fill_diagonal(out, False)
+    return out
+
+
+def polyline_distance(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance of each point (m, 2) to a polyline (p, 2) (a single point when p = 1): (m,)."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    line = np.asarray(line, dtype=np.float64).reshape(-1, 2)
+    if len(line) == 1:
+        return np.hypot(*(points - line[0]).T)
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    denom = np.maximum((ab**2).sum(axis=1), 1e-18)
+    t = np.clip(((points[:, None, :] - a[None]) * ab[None]).sum(axis=2) / denom[None], 0.0, 1.0)
+    nearest = a[None] + t[..., None] * ab[None]
+    return np.hypot(*(points[:, None, :] - nearest).transpose(2, 0, 1)).min(axis=1)
+
+
+def _free(roadmap: Roadmap, pts: np.ndarray, margin: float) -> np.ndarray:
+    ox, oy = roadmap.layout.origin
+    w, h = roadmap.layout.size
+    ok = (pts[:, 0] >= ox + margin) & (pts[:, 0] <= ox + w - margin) & (pts[:, 1] >= oy + margin) \
+        & (pts[:, 1] <= oy + h - margin)
+    return ok & ~roadmap.inside(pts, margin)
+
+
+def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, their_path: np.ndarray, their_radius: float,
+                  others: np.ndarray, others_radius: np.ndarray) -> np.ndarray | None:
+    """A path (k, 2) from ``here`` to a free point off ``their_path`` (the remaining path of the
+    robot with priority, starting at where it is now), not through that robot; None if none is near.
+
+    ``others`` are the other robots' positions (not this one's, not theirs), which a passing place
+    must not sit on.
+    """
+    clearance = radius + their_radius + CLEARANCE_M
+    ang = np.linspace(0.0, 2 * np.pi, _ANGLES, endpoint=False)
+    ring = np.concatenate([here + r * np.stack([np.cos(ang + r), np.sin(ang + r)], axis=1) for r in _RINGS])
+    near_corners = roadmap.corners_near(here, _RINGS[-1])
+    cand = np.vstack([ring, near_corners]) if len(near_corners) else ring
+    cand = cand[_free(roadmap, cand, 0.02)]
+    cand = cand[polyline_distance(cand, their_path) >= clearance]
+    if len(others):
+        gap = np.hypot(*(cand[:, None, :] - others[None]).transpose(2, 0, 1))
+        cand = cand[(gap >= radius + others_radius[None] + 0.2).all(axis=1)]
+    if not len(cand):
+        return None
+    cand = cand[np.argsort(np.hypot(*(cand - here).T))][:_TRIES]
+    them = their_path[0]
+    # the path must not take this robot through the one it makes way for
+    keep_off = min(float(np.hypot(*(here - them))), radius + their_radius) * 0.9
+    start = np.array(roadmap.free_point((float(here[0]), float(here[1]))))
+    best, best_len = None, np.inf
+    for c in cand:
+        try:
+            path = roadmap.path((float(start[0]), float(start[1])), (float(c[0]), float(c[1])))
+        except LayoutError:
+            continue
+        length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+        if length >= best_len:
+            continue
+        if polyline_distance(np.array([them]), np.vstack([here, path]))[0] < keep_off:
+            continue
+        best, best_len = path, length
+    if best is None:
+        return None
+    if not np.allclose(start, here):
+        best = np.vstack([here, best])
+    return best
