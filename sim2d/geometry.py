@@ -18,26 +18,25 @@ _GROUP = 256  # segments tested together against the boxes near them
 def segments_blocked(p: np.ndarray, q: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """For segments p[i] -> q[i] (S, 2): does each cross the interior of any box (R, 4)? (S,) bool.
 
-    Liang-Barsky clipping of every segment against every box at once.
+    The slab test (Liang-Barsky) of every segment against every box at once.  A segment
+    parallel to an axis gets infinite slab parameters (0 * inf = nan where it runs exactly
+    along a shrunk edge, which compares false: not blocked, as it should be).
     """
     if boxes.size == 0 or p.size == 0:
         return np.zeros(len(p), dtype=bool)
     b = boxes + np.array([SHRINK, SHRINK, -SHRINK, -SHRINK])
-    d = (q - p)[:, None, :]  # (S, 1, 2)
-    p = p[:, None, :]
-    t0 = np.zeros((d.shape[0], len(b)))
-    t1 = np.ones_like(t0)
-    outside = np.zeros_like(t0, dtype=bool)
-    for axis in (0, 1):
-        lo, hi = b[None, :, axis], b[None, :, axis + 2]
-        for pk, qk in ((-d[..., axis], p[..., axis] - lo), (d[..., axis], hi - p[..., axis])):
-            parallel = np.abs(pk) < 1e-15
-            outside |= parallel & (qk < 0)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = np.where(parallel, 0.0, qk / np.where(parallel, 1.0, pk))
-            t0 = np.where(~parallel & (pk < 0), np.maximum(t0, t), t0)
-            t1 = np.where(~parallel & (pk > 0), np.minimum(t1, t), t1)
-    return np.any(~outside & (t0 < t1), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv = 1.0 / (q - p)  # (S, 2)
+        t0 = np.zeros((len(p), len(b)))
+        t1 = np.ones((len(p), len(b)))
+        for axis in (0, 1):
+            ta = (b[None, :, axis] - p[:, axis : axis + 1]) * inv[:, axis : axis + 1]
+            tb = (b[None, :, axis + 2] - p[:, axis : axis + 1]) * inv[:, axis : axis + 1]
+            t0 = np.fmax(t0, np.minimum(ta, tb))  # fmax/fmin: a nan slab leaves the interval as it is ...
+            t1 = np.fmin(t1, np.maximum(ta, tb))
+            along = np.isnan(ta) | np.isnan(tb)  # ... but a segment along a shrunk edge never enters
+            t1[along] = -1.0
+        return np.any(t0 < t1, axis=1)
 
 
 def inside(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:

@@ -154,6 +154,23 @@ class Roadmap:
         assert self.sparse is not None
         return self.sparse.lengths(self.sparse.attach(pa)[0], self.sparse.attach(points), direct)
 
+    def corner_routes(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Exact regime: (length of the shortest path from ``a`` to each corner, the corner it
+        leaves ``a`` by); None in the sparse regime.  One visibility row and one min-plus row."""
+        if not self.exact or not len(self.corners):
+            return None
+        ta = visibility(np.asarray(a, dtype=np.float64).reshape(1, 2), self.corners, self.boxes)[0]
+        total = ta[:, None] + self.corner_dist
+        first = np.argmin(total, axis=0)
+        return total[first, np.arange(len(self.corners))], first
+
+    def corner_path(self, a: np.ndarray, first: int, corner: int) -> np.ndarray:
+        """The path from ``a`` leaving by corner ``first`` to ``corner`` (see :meth:`corner_routes`)."""
+        chain = [int(first)]
+        while chain[-1] != corner:
+            chain.append(int(self._next[chain[-1], corner]))
+        return np.vstack([np.asarray(a, dtype=np.float64).reshape(1, 2), self.corners[chain]])
+
     def inside(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Which points (m, 2) lie inside an obstacle grown by the radius plus ``margin``."""
         return inside(points, self.boxes + np.array([-margin, -margin, margin, margin]))
@@ -178,11 +195,20 @@ class Roadmap:
             x, y = x + dx, y + dy
         return (float(x), float(y))
 
+    def visible_from(self, a: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Which of ``points`` (m, 2) the point ``a`` sees along a straight free line: (m,) bool."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        pa = np.repeat(np.asarray(a, dtype=np.float64).reshape(1, 2), len(points), axis=0)
+        return ~(segments_blocked(pa, points, self.boxes) if self.exact else self.grid.blocked(pa, points))
+
+    def _blocked(self, pa: np.ndarray, pb: np.ndarray) -> bool:
+        return bool((segments_blocked(pa, pb, self.boxes) if self.exact else self.grid.blocked(pa, pb))[0])
+
     def path(self, a: tuple[float, float], b: tuple[float, float]) -> np.ndarray:
         """Waypoints (k, 2) of a shortest path from a to b, both ends included."""
         pa, pb = np.array([a], dtype=np.float64), np.array([b], dtype=np.float64)
         self._check(np.vstack([pa, pb]))
-        if len(self.corners) == 0 or not self.grid.blocked(pa, pb)[0]:
+        if len(self.corners) == 0 or not self._blocked(pa, pb):
             return np.vstack([pa, pb])
         if self.exact:
             ta = visibility(pa, self.corners, self.boxes)[0]

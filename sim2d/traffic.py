@@ -26,19 +26,25 @@ from tendernet.sim2d.roadmap import Roadmap
 
 LOOK_AHEAD = 2.2  # a robot looks this many radius sums ahead (as before: 1.98 m for two 0.45 m robots)
 CONE = 0.3  # ahead: the cosine between heading and the other robot's bearing exceeds this
+LANE_M = 0.15  # a robot is in another's way when its centre is this close to the lane the other sweeps
 CLEARANCE_M = 0.3  # a passing place keeps this much more than the radius sum off the other's path
 _RINGS = (1.2, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 22.0, 30.0)  # m: where passing places are looked for
 _ANGLES = 16
-_TRIES = 24  # candidate passing places priced with the roadmap, nearest first
+_TRIES = 48  # candidate passing places priced with the roadmap, nearest first
+_PRICED = 16  # ... of which the nearest are priced along the roadmap when none is a straight step away
+_CHECKED = 6  # ... of which the shortest few are checked for not passing through the other robot
 
 
 def blocking(pos: np.ndarray, heading: np.ndarray, radius: np.ndarray, active: np.ndarray) -> np.ndarray:
     """``B[k, j]``: robot j is close ahead of active robot k (its unit ``heading``), all robots at once."""
     gap = pos[None, :, :] - pos[:, None, :]  # gap[k, j] = pos[j] - pos[k]
     dist = np.hypot(gap[..., 0], gap[..., 1])
-    near = dist < LOOK_AHEAD * (radius[:, None] + radius[None, :])
-    ahead = np.einsum("kjd,kd->kj", gap, heading) > CONE * dist
-    out = near & ahead & active[:, None]
+    reach = radius[:, None] + radius[None, :]
+    near = dist < LOOK_AHEAD * reach
+    along = np.einsum("kjd,kd->kj", gap, heading)
+    across = np.abs(gap[..., 0] * heading[:, None, 1] - gap[..., 1] * heading[:, None, 0])
+    # ahead, and in the lane it sweeps (a robot beside the lane is passed, not waited for)
+    out = near & (along > CONE * dist) & (across < reach + LANE_M) & active[:, None]
     np.fill_diagonal(out, False)
     return out
 
@@ -65,45 +71,56 @@ def _free(roadmap: Roadmap, pts: np.ndarray, margin: float) -> np.ndarray:
     return ok & ~roadmap.inside(pts, margin)
 
 
-def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, their_path: np.ndarray, their_radius: float,
-                  others: np.ndarray, others_radius: np.ndarray) -> np.ndarray | None:
-    """A path (k, 2) from ``here`` to a free point off ``their_path`` (the remaining path of the
-    robot with priority, starting at where it is now), not through that robot; None if none is near.
+def _off_lanes(cand: np.ndarray, radius: float, lanes: list[tuple[np.ndarray, float]], others: np.ndarray,
+               others_radius: np.ndarray) -> np.ndarray:
+    """Which candidate places keep clear of every lane and of every other robot."""
+    ok = np.ones(len(cand), dtype=bool)
+    for lane, their_radius in lanes:
+        ok &= polyline_distance(cand, lane) >= radius + their_radius + CLEARANCE_M
+    if len(others) and len(cand):
+        gap = np.hypot(*(cand[:, None, :] - others[None]).transpose(2, 0, 1))
+        ok &= (gap >= radius + others_radius[None] + 0.2).all(axis=1)
+    return ok
 
-    ``others`` are the other robots' positions (not this one's, not theirs), which a passing place
-    must not sit on.
+
+def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, lanes: list[tuple[np.ndarray, float]],
+                  others: np.ndarray, others_radius: np.ndarray) -> np.ndarray | None:
+    """A path (k, 2) from ``here`` to a free point off every lane in ``lanes`` (the remaining path
+    of each robot with priority, starting where it is now, and its radius), not through any of
+    those robots; None if there is none near.
+
+    ``others`` are the other robots' positions, which a passing place must not sit on.
     """
-    clearance = radius + their_radius + CLEARANCE_M
     ang = np.linspace(0.0, 2 * np.pi, _ANGLES, endpoint=False)
     ring = np.concatenate([here + r * np.stack([np.cos(ang + r), np.sin(ang + r)], axis=1) for r in _RINGS])
     near_corners = roadmap.corners_near(here, _RINGS[-1])
     cand = np.vstack([ring, near_corners]) if len(near_corners) else ring
     cand = cand[_free(roadmap, cand, 0.02)]
-    cand = cand[polyline_distance(cand, their_path) >= clearance]
-    if len(others):
-        gap = np.hypot(*(cand[:, None, :] - others[None]).transpose(2, 0, 1))
-        cand = cand[(gap >= radius + others_radius[None] + 0.2).all(axis=1)]
-    if not len(cand):
-        return None
+    cand = cand[_off_lanes(cand, radius, lanes, others, others_radius)]
     cand = cand[np.argsort(np.hypot(*(cand - here).T))][:_TRIES]
-    them = their_path[0]
-    # the path must not take this robot through the one it makes way for
-    keep_off = min(float(np.hypot(*(here - them))), radius + their_radius) * 0.9
     start = np.array(roadmap.free_point((float(here[0]), float(here[1]))))
-    best, best_len = None, np.inf
-    for c in cand:
+    them = np.array([lane[0] for lane, _ in lanes])
+    # the path must not take this robot through the ones it makes way for
+    keep_off = np.minimum(np.hypot(*(them - here).T), radius + np.array([r for _, r in lanes])) * 0.9
+    # most often a step aside in a straight line will do (cheap); else paths around shelves
+    for c in cand[roadmap.visible_from(start, cand)][:_CHECKED]:
+        if (polyline_distance(them, np.vstack([here, start, c])) >= keep_off).all():
+            return np.vstack([here, c]) if np.allclose(start, here) else np.vstack([here, start, c])
+    routes = roadmap.corner_routes(start)
+    if routes is not None:  # exact regime: every corner's route from here is one table row away
+        total, first = routes
+        ok = _off_lanes(roadmap.corners, radius, lanes, others, others_radius) & np.isfinite(total)
+        for c in np.flatnonzero(ok)[np.argsort(total[ok])][:_CHECKED]:
+            path = roadmap.corner_path(start, int(first[c]), int(c))
+            if (polyline_distance(them, np.vstack([here, path])) >= keep_off).all():
+                return path if np.allclose(start, here) else np.vstack([here, path])
+    cand = cand[:_PRICED]  # no corner will do (they all lie on a lane): points around, along the roadmap
+    lengths = roadmap.lengths_from(start, cand)
+    for c in cand[np.argsort(lengths)][: _CHECKED]:
         try:
             path = roadmap.path((float(start[0]), float(start[1])), (float(c[0]), float(c[1])))
         except LayoutError:
             continue
-        length = float(np.hypot(*np.diff(path, axis=0).T).sum())
-        if length >= best_len:
-            continue
-        if polyline_distance(np.array([them]), np.vstack([here, path]))[0] < keep_off:
-            continue
-        best, best_len = path, length
-    if best is None:
-        return None
-    if not np.allclose(start, here):
-        best = np.vstack([here, best])
-    return best
+        if (polyline_distance(them, np.vstack([here, path])) >= keep_off).all():
+            return path if np.allclose(start, here) else np.vstack([here, path])
+    return None

@@ -25,6 +25,7 @@ with simulated times).  Robot-robot contacts are recorded and counted per robot.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -89,7 +90,7 @@ class _Robot:
     path_length: float = 0.0
     dwell_total: float = 0.0
     waiting_since: float | None = None
-    evade_from: str = ""  # making way for this robot (traffic.py)
+    evade_from: tuple[str, ...] = ()  # making way for these robots (traffic.py)
     evade_since: float = 0.0
     parked: bool = False  # at its passing place, waiting for the other to pass
     retry_at: float = 0.0  # no passing place was found: do not look again before this
@@ -106,6 +107,7 @@ class World:
     CONTROL_HZ = 5.0  # control ticks per simulated second (physics runs at 1 / dt)
     FINE_MARGIN_M = 0.1  # a robot is steered every physics step from one tick before it must brake (+ this)
     MAX_WAIT_S = 15.0  # no robot waits longer than this for another: it pushes on
+    PUSH_S = 5.0  # ... for this long, then it waits again
     EVADE_MAX_S = 30.0  # a robot making way resumes its own goal after this at the latest
     RETRY_S = 1.0  # simulated seconds between two searches for a passing place that failed
 
@@ -145,10 +147,14 @@ class World:
         self._rank = np.argsort(np.argsort(self._ids))  # priority among moving robots: the smaller id goes first
         self._radius = np.array([r.spec.radius for r in self._list])
         self._accel = np.array([r.spec.accel for r in self._list])
+        self._v_empty = np.array([r.spec.speed_empty for r in self._list])
+        self._v_loaded = np.array([r.spec.speed_loaded for r in self._list])
+        self._loaded = np.zeros(n, dtype=bool)  # mirrors load > 0 (the speed limit)
         self._pos = np.array([r.spec.start for r in self._list], dtype=np.float64).reshape(-1, 2)
         self._vel = np.zeros((n, 2))
         self._driving = np.zeros(n, dtype=bool)  # following waypoints (a goto, or making way)
         self._tgt = self._pos.copy()  # current waypoint
+        self._prev = self._pos.copy()  # the waypoint last passed
         self._last = np.zeros(n, dtype=bool)  # ... is the final one
         self._wait = np.zeros(n, dtype=bool)  # held back by the passing rule at the last tick
         self._fine: set[int] = set()  # steered every physics step (final metre)
@@ -190,6 +196,7 @@ class World:
         """Follow ``path`` (its first point is where the robot is)."""
         r.prev = np.array(path[0], dtype=np.float64)
         r.waypoints = [np.array(p, dtype=np.float64) for p in path[1:]] or [r.prev.copy()]
+        self._prev[r.k] = r.prev
         self._driving[r.k] = True
         self._tgt[r.k] = r.waypoints[0]
         self._last[r.k] = len(r.waypoints) == 1
@@ -211,14 +218,14 @@ class World:
         length = float(np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum())
         r.mode, r.cmd_id, r.job_id, r.path_length = "moving", cmd_id, job_id, r.path_length + length
         r.goal = np.array(target, dtype=np.float64)
-        r.evade_from, r.parked, r.waiting_since = "", False, None
+        r.evade_from, r.parked, r.waiting_since = (), False, None
         self._log(robot, "goto", cmd_id, target=(float(target[0]), float(target[1])), length_m=length)
         self._set_path(r, path)
         return length
 
     def _hold(self, r: _Robot) -> None:
         """Stop following waypoints; the chassis brakes to a standstill."""
-        r.waypoints, r.goal, r.evade_from, r.parked, r.waiting_since = [], None, "", False, None
+        r.waypoints, r.goal, r.evade_from, r.parked, r.waiting_since = [], None, (), False, None
         self._driving[r.k] = self._wait[r.k] = False
         self._fine.discard(r.k)
         r.control.velocity = (0.0, 0.0)
@@ -233,6 +240,7 @@ class World:
         self._dwell_next = min(self._dwell_next, r.dwell_until)
         if kind == "pick":
             r.load += pieces
+            self._loaded[r.k] = r.load > 0
         self._log(robot, "pick" if kind == "pick" else "place", cmd_id, pieces=pieces, dwell_s=dwell)
         return dwell
 
@@ -254,42 +262,49 @@ class World:
         if names:
             self._log(names[0], "contact", "", other="-".join(names[1:]))
 
-    def _law(self, r: _Robot, pos: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, bool]:
+    def _law(self, r: _Robot, x: float, y: float, vx: float, vy: float) -> tuple[float, float, bool]:
         """(control velocity, arrived) for one robot at its current waypoint: the speed limit,
-        braking for the last waypoint (v^2 = 2 a d, with a margin)."""
-        gap = self._tgt[r.k] - pos
-        dist = float(np.hypot(*gap))
-        if self._last[r.k] and dist < _ARRIVE_TOL and float(np.hypot(*vel)) < _STOP_SPEED:
-            return np.zeros(2), True
+        braking for the last waypoint (v^2 = 2 a d, with a margin).  Plain floats: this runs
+        every physics step for the robots near a corner or their target."""
+        tx, ty = self._tgt[r.k].tolist()
+        gx, gy = tx - x, ty - y
+        dist = math.hypot(gx, gy)
+        last = bool(self._last[r.k])
+        if last and dist < _ARRIVE_TOL and math.hypot(vx, vy) < _STOP_SPEED:
+            return 0.0, 0.0, True
         speed = r.speed_limit
-        if self._last[r.k]:
-            speed = min(speed, float(np.sqrt(2.0 * r.spec.accel * 0.9 * dist)) + 0.02)
-        return gap / max(dist, 1e-9) * speed, False
+        if last:
+            speed = min(speed, math.sqrt(2.0 * r.spec.accel * 0.9 * dist) + 0.02)
+        f = speed / max(dist, 1e-9)
+        return gx * f, gy * f, False
 
-    def _advance_waypoints(self, r: _Robot, pos: np.ndarray) -> None:
+    def _advance_waypoints(self, r: _Robot, x: float, y: float) -> None:
         """Drop corners reached or passed (crossed the line through the corner across the leg),
         so a robot moving 0.3 m per tick never turns back for one."""
         while len(r.waypoints) > 1:
-            wp = r.waypoints[0]
-            leg = wp - r.prev
-            if np.hypot(*(wp - pos)) >= 0.15 and float(np.dot(pos - wp, leg)) < 0.0:
+            wx, wy = r.waypoints[0].tolist()
+            px, py = r.prev.tolist()
+            if math.hypot(wx - x, wy - y) >= 0.15 and (x - wx) * (wx - px) + (y - wy) * (wy - py) < 0.0:
                 break
             r.prev = r.waypoints.pop(0)
         self._tgt[r.k] = r.waypoints[0]
+        self._prev[r.k] = r.prev
         self._last[r.k] = len(r.waypoints) == 1
 
     def _steer(self, r: _Robot) -> list[TwinEvent]:
         """One robot's control now (a new command, or its final metre between ticks)."""
         k = r.k
-        pos, vel = np.array(r.body.position), np.array(r.body.velocity)
-        self._advance_waypoints(r, pos)
-        cmd, arrived = self._law(r, pos, vel)
+        x, y = r.body.position
+        vx, vy = r.body.velocity
+        self._advance_waypoints(r, x, y)
+        cx, cy, arrived = self._law(r, x, y, vx, vy)
         if arrived:
             return self._arrive(r)
         if self._wait[k] or r.parked:
-            cmd = np.zeros(2)
-        r.control.velocity = (float(cmd[0]), float(cmd[1]))
-        if np.hypot(*(self._tgt[k] - pos)) < (self._fine_m[k] if self._last[k] else self._corner_m[k]):
+            cx = cy = 0.0
+        r.control.velocity = (cx, cy)
+        tx, ty = self._tgt[k].tolist()
+        if math.hypot(tx - x, ty - y) < (self._fine_m[k] if self._last[k] else self._corner_m[k]):
             self._fine.add(k)
         return []
 
@@ -314,6 +329,7 @@ class World:
             if self.time >= r.dwell_until - 1e-9:
                 if r.dwell_kind == "place":
                     r.load = 0
+                    self._loaded[r.k] = False
                 r.mode = "idle"
                 done.append(self._log(r.spec.id, "done", r.cmd_id))
             else:
@@ -326,8 +342,11 @@ class World:
         pos, vel = self._io.read()
         self._pos, self._vel = pos, vel
         done: list[TwinEvent] = []
-        for k in np.flatnonzero(self._driving & ~self._last):
-            self._advance_waypoints(self._list[k], pos[k])
+        # corners reached or passed (vectorised test; the few that did are popped one by one)
+        wp, leg = self._tgt - pos, self._tgt - self._prev
+        passed = (np.hypot(wp[:, 0], wp[:, 1]) < 0.15) | ((-wp * leg).sum(axis=1) >= 0.0)
+        for k in np.flatnonzero(self._driving & ~self._last & passed):
+            self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
         gap = self._tgt - pos
         dist = np.hypot(gap[:, 0], gap[:, 1])
         heading = gap / np.maximum(dist, 1e-9)[:, None]
@@ -340,9 +359,9 @@ class World:
         self._resume_evaders(pos, heading)
         blocked = traffic.blocking(pos, heading, self._radius, driving)
         self._wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
-        for k in np.flatnonzero(~self._wait):
+        for k in np.flatnonzero(~blocked.any(axis=1)):
             self._list[k].waiting_since = None
-        speed = np.array([r.speed_limit for r in self._list])
+        speed = np.where(self._loaded, self._v_loaded, self._v_empty)
         brake = np.sqrt(2.0 * self._accel * 0.9 * dist) + 0.02
         speed = np.where(self._last, np.minimum(speed, brake), speed)
         cmd = heading * speed[:, None]
@@ -358,58 +377,72 @@ class World:
     def _give_way(self, blocked: np.ndarray, pos: np.ndarray, heading: np.ndarray, parked: np.ndarray) -> np.ndarray:
         wait = np.zeros(len(pos), dtype=bool)
         moving = self._driving & ~parked
+        demands: dict[int, list[int]] = {}  # robot -> the robots with priority it must make way for
         for k, j in np.argwhere(blocked):
-            rk, rj = self._list[k], self._list[j]
-            # the arm at work (an obstacle for a bounded time), or a moving robot with priority
+            rj = self._list[j]
+            wait[k] = True
+            # the arm at work (an obstacle for a bounded time), or a moving robot with priority: k waits
             if rj.mode == "dwell" or (moving[j] and self._rank[j] < self._rank[k]):
-                wait[k] = True
-            else:  # k has priority; j is in its way
-                bearing = pos[k] - pos[j]
-                coming = moving[j] and float(heading[j] @ bearing) > traffic.CONE * float(np.hypot(*bearing))
-                wait[k] = True
-                if not moving[j] or coming:  # standing in the way or coming at k: j makes way
-                    self._make_way(rj, rk, pos)
+                continue
+            bearing = pos[k] - pos[j]
+            coming = moving[j] and float(heading[j] @ bearing) > traffic.CONE * float(np.hypot(*bearing))
+            if not moving[j] or coming:  # standing in k's way or coming at it: j makes way
+                demands.setdefault(int(j), []).append(int(k))
+        for j, ks in demands.items():
+            self._make_way(self._list[j], [self._list[k] for k in ks], pos)
         for k in np.flatnonzero(wait):
             r = self._list[k]
             if r.waiting_since is None:
                 r.waiting_since = self.time
                 others = [self._ids[j] for j in np.flatnonzero(blocked[k])]
                 self._log(r.spec.id, "yield", r.cmd_id, other=others[0] if others else "")
+            elif self.time - r.waiting_since >= self.MAX_WAIT_S + self.PUSH_S:  # pushed long enough: wait afresh
+                r.waiting_since = None
             elif self.time - r.waiting_since >= self.MAX_WAIT_S:  # bounded: push on (a contact may follow)
                 wait[k] = False
         return wait
 
-    def _make_way(self, r: _Robot, them: _Robot, pos: np.ndarray) -> None:
-        """``r`` drives to a passing place off ``them``'s remaining path (or stays, if none is near)."""
-        # (parked but still in the way: a better place is looked for)
-        if (r.evade_from == them.spec.id and not r.parked) or r.mode == "dwell" or self.time < r.retry_at:
+    def _lane(self, r: _Robot, pos: np.ndarray) -> np.ndarray:
+        return np.vstack([pos[r.k], *r.waypoints]) if r.waypoints and self._driving[r.k] else pos[r.k : r.k + 1]
+
+    def _make_way(self, r: _Robot, thems: list[_Robot], pos: np.ndarray) -> None:
+        """``r`` drives to a passing place off the remaining paths of ``thems`` (or stays, if none is near)."""
+        if r.mode == "dwell" or self.time < r.retry_at:
             return
-        k, j = r.k, them.k
-        their_path = np.vstack([pos[j], *them.waypoints]) if them.waypoints else pos[j : j + 1]
-        rest = [i for i in range(len(pos)) if i not in (k, j)]
-        path = traffic.passing_place(self.roadmap, pos[k], r.spec.radius, their_path, them.spec.radius,
-                                     pos[rest], self._radius[rest])
+        if r.evade_from and not r.parked:  # on its way to a passing place: keep it if it is off their lanes too
+            place = r.waypoints[-1][None] if r.waypoints else pos[r.k : r.k + 1]
+            new = [t for t in thems if t.spec.id not in r.evade_from]
+            if all(traffic.polyline_distance(place, self._lane(t, pos))[0]
+                   >= r.spec.radius + t.spec.radius + traffic.CLEARANCE_M for t in new):
+                r.evade_from = r.evade_from + tuple(t.spec.id for t in new)
+                return
+        if r.evade_from:
+            thems = thems + [self.robots[i] for i in r.evade_from if i not in {t.spec.id for t in thems}]
+        drop = {r.k, *(t.k for t in thems)}
+        rest = [i for i in range(len(pos)) if i not in drop]
+        lanes = [(self._lane(t, pos), t.spec.radius) for t in thems]
+        path = traffic.passing_place(self.roadmap, pos[r.k], r.spec.radius, lanes, pos[rest], self._radius[rest])
         if path is None:
             r.retry_at = self.time + self.RETRY_S
             return
-        r.evade_from, r.evade_since, r.parked, r.waiting_since = them.spec.id, self.time, False, None
-        self._log(r.spec.id, "yield", r.cmd_id, other=them.spec.id)
+        r.evade_from, r.evade_since, r.parked, r.waiting_since = tuple(t.spec.id for t in thems), self.time, False, None
+        self._log(r.spec.id, "yield", r.cmd_id, other=thems[0].spec.id)
         self._set_path(r, path)
 
     def _resume_evaders(self, pos: np.ndarray, heading: np.ndarray) -> None:
-        """A robot that made way goes on once the other has passed it (or stopped), or after a bound."""
-        for r in self._list:
-            if not r.evade_from:
-                continue
-            them = self.robots[r.evade_from]
-            k, j = r.k, them.k
-            gap = pos[k] - pos[j]
-            passed = not self._driving[j] or them.parked or (
-                float(np.hypot(*gap)) > traffic.LOOK_AHEAD * (self._radius[k] + self._radius[j]) + 0.5
-                and float(heading[j] @ gap) < 0.0)
+        """A robot that made way goes on once the others have passed it (or stopped), or after a bound."""
+        for r in [r for r in self._list if r.evade_from]:
+            k = r.k
+            passed = True
+            for other in r.evade_from:
+                j = self.robots[other].k
+                gap = pos[k] - pos[j]
+                passed &= not self._driving[j] or self._list[j].parked or (
+                    float(np.hypot(*gap)) > traffic.LOOK_AHEAD * (self._radius[k] + self._radius[j]) + 0.5
+                    and float(heading[j] @ gap) < 0.0)
             if not (passed and (r.parked or not self._driving[k])) and self.time - r.evade_since < self.EVADE_MAX_S:
                 continue
-            r.evade_from, r.parked = "", False
+            r.evade_from, r.parked = (), False
             if r.mode == "moving" and r.goal is not None:
                 self._set_path(r, self._plan(r, (float(r.goal[0]), float(r.goal[1]))))
             else:
