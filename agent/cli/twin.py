@@ -85,7 +85,8 @@ def run_lines(report, data: dict) -> list[str]:
 def run(
     instance: Annotated[str, typer.Argument(help="Instance JSON file or shipped example name.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print the plan and the simulated times as JSON.")] = False,
-    layout: Annotated[str, typer.Option(help="Layout the twin simulates (name or file).")] = "open",
+    layout: Annotated[str | None, typer.Option(
+        help="Layout the twin simulates (name or file; default: the instance's, else the open plane).")] = None,
     speedup: Annotated[float, typer.Option(help="Simulated seconds per wall second.", callback=speedup_range)] = 20.0,
     drop: Drop = 0.0,
     seed: Seed = 0,
@@ -98,6 +99,7 @@ def run(
     from tendernet.agent.runtime.run import run_instance
 
     inst = load_instance(instance)
+    layout = layout or inst.layout or "open"  # an instance that names its scene is driven in it
     _layout(layout)
     if keep is not None:
         keep.mkdir(parents=True, exist_ok=True)
