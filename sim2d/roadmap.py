@@ -24,6 +24,8 @@ Geometry (segments against boxes) is :mod:`tendernet.sim2d.geometry`.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from tendernet.sim2d.geometry import CHUNK_ELEMENTS, BoxGrid, inside, segments_blocked, visibility
@@ -34,6 +36,7 @@ __all__ = ["CHUNK_ELEMENTS", "DIRECT_M", "EXACT_MAX_CORNERS", "Roadmap", "segmen
 
 _PUSH = 1e-6  # corners sit this far outside the grown rectangle
 EXACT_MAX_CORNERS = 256  # above this the sparse graph: Floyd-Warshall over 256 corners takes about a second
+ROW_CACHE_ELEMENTS = 1 << 20  # exact regime: cached point-to-corner rows, in floats (8 MiB)
 DIRECT_M = 30.0  # sparse regime: straight lines between query points are tried up to this length
 
 
@@ -65,12 +68,27 @@ class Roadmap:
         on_floor = (corners[:, 0] >= ox) & (corners[:, 0] <= ox + w) & (corners[:, 1] >= oy) & (corners[:, 1] <= oy + h)
         self.corners = corners[on_floor & ~inside(corners, self.boxes)]
         self.grid = BoxGrid(self.boxes)
+        self._rows: OrderedDict[tuple[float, float], np.ndarray] = OrderedDict()
         self.exact = len(self.corners) <= EXACT_MAX_CORNERS
         self.sparse: SparseGraph | None = None
         if self.exact:
             self.corner_dist, self._next = self._all_pairs()
         else:
             self.sparse = SparseGraph(self.corners, self.boxes)
+
+    def _corner_row(self, p: np.ndarray) -> np.ndarray:
+        """Straight-line distances from ``p`` to every corner it sees (inf elsewhere); targets come
+        back (pick points), so rows are cached, the oldest dropped beyond :data:`ROW_CACHE_ELEMENTS`."""
+        key = _key(p)
+        row = self._rows.get(key)
+        if row is None:
+            row = visibility(p.reshape(1, 2), self.corners, self.boxes)[0]
+            self._rows[key] = row
+            if len(self._rows) * max(1, len(self.corners)) > ROW_CACHE_ELEMENTS:
+                self._rows.popitem(last=False)
+        else:
+            self._rows.move_to_end(key)
+        return row
 
     def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
         n = len(self.corners)
@@ -211,8 +229,7 @@ class Roadmap:
         if len(self.corners) == 0 or not self._blocked(pa, pb):
             return np.vstack([pa, pb])
         if self.exact:
-            ta = visibility(pa, self.corners, self.boxes)[0]
-            tb = visibility(pb, self.corners, self.boxes)[0]
+            ta, tb = self._corner_row(pa[0]), self._corner_row(pb[0])
             total = ta[:, None] + self.corner_dist + tb[None, :]
             i, j = np.unravel_index(np.argmin(total), total.shape)
             if not np.isfinite(total[i, j]):

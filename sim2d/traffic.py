@@ -30,6 +30,8 @@ LANE_M = 0.15  # a robot is in another's way when its centre is this close to th
 CLEARANCE_M = 0.3  # a passing place keeps this much more than the radius sum off the other's path
 _RINGS = (1.2, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 22.0, 30.0)  # m: where passing places are looked for
 _ANGLES = 16
+_ANG = np.linspace(0.0, 2 * np.pi, _ANGLES, endpoint=False)
+_RING = np.concatenate([r * np.stack([np.cos(_ANG + r), np.sin(_ANG + r)], axis=1) for r in _RINGS])  # offsets
 _TRIES = 48  # candidate passing places priced with the roadmap, nearest first
 _PRICED = 16  # ... of which the nearest are priced along the roadmap when none is a straight step away
 _CHECKED = 6  # ... of which the shortest few are checked for not passing through the other robot
@@ -37,16 +39,19 @@ _CHECKED = 6  # ... of which the shortest few are checked for not passing throug
 
 def blocking(pos: np.ndarray, heading: np.ndarray, radius: np.ndarray, active: np.ndarray) -> np.ndarray:
     """``B[k, j]``: robot j is close ahead of active robot k (its unit ``heading``), all robots at once."""
-    gap = pos[None, :, :] - pos[:, None, :]  # gap[k, j] = pos[j] - pos[k]
-    dist = np.hypot(gap[..., 0], gap[..., 1])
+    x, y = pos[:, 0], pos[:, 1]
+    gx, gy = x[None, :] - x[:, None], y[None, :] - y[:, None]  # g[k, j] = pos[j] - pos[k]
+    dist = np.sqrt(gx * gx + gy * gy)
     reach = radius[:, None] + radius[None, :]
-    near = dist < LOOK_AHEAD * reach
-    along = np.einsum("kjd,kd->kj", gap, heading)
-    across = np.abs(gap[..., 0] * heading[:, None, 1] - gap[..., 1] * heading[:, None, 0])
+    near = (dist < LOOK_AHEAD * reach) & active[:, None]
+    np.fill_diagonal(near, False)
+    if not near.any():
+        return near
+    hx, hy = heading[:, 0:1], heading[:, 1:2]
+    along = gx * hx + gy * hy
+    across = np.abs(gx * hy - gy * hx)
     # ahead, and in the lane it sweeps (a robot beside the lane is passed, not waited for)
-    out = near & (along > CONE * dist) & (across < reach + LANE_M) & active[:, None]
-    np.fill_diagonal(out, False)
-    return out
+    return near & (along > CONE * dist) & (across < reach + LANE_M)
 
 
 def polyline_distance(points: np.ndarray, line: np.ndarray) -> np.ndarray:
@@ -91,8 +96,7 @@ def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, lanes: list
 
     ``others`` are the other robots' positions, which a passing place must not sit on.
     """
-    ang = np.linspace(0.0, 2 * np.pi, _ANGLES, endpoint=False)
-    ring = np.concatenate([here + r * np.stack([np.cos(ang + r), np.sin(ang + r)], axis=1) for r in _RINGS])
+    ring = here + _RING
     near_corners = roadmap.corners_near(here, _RINGS[-1])
     cand = np.vstack([ring, near_corners]) if len(near_corners) else ring
     cand = cand[_free(roadmap, cand, 0.02)]
@@ -105,7 +109,7 @@ def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, lanes: list
     # most often a step aside in a straight line will do (cheap); else paths around shelves
     for c in cand[roadmap.visible_from(start, cand)][:_CHECKED]:
         if (polyline_distance(them, np.vstack([here, start, c])) >= keep_off).all():
-            return np.vstack([here, c]) if np.allclose(start, here) else np.vstack([here, start, c])
+            return np.vstack([here, c]) if bool((start == here).all()) else np.vstack([here, start, c])
     routes = roadmap.corner_routes(start)
     if routes is not None:  # exact regime: every corner's route from here is one table row away
         total, first = routes
@@ -113,7 +117,7 @@ def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, lanes: list
         for c in np.flatnonzero(ok)[np.argsort(total[ok])][:_CHECKED]:
             path = roadmap.corner_path(start, int(first[c]), int(c))
             if (polyline_distance(them, np.vstack([here, path])) >= keep_off).all():
-                return path if np.allclose(start, here) else np.vstack([here, path])
+                return path if bool((start == here).all()) else np.vstack([here, path])
     cand = cand[:_PRICED]  # no corner will do (they all lie on a lane): points around, along the roadmap
     lengths = roadmap.lengths_from(start, cand)
     for c in cand[np.argsort(lengths)][: _CHECKED]:
@@ -122,5 +126,5 @@ def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, lanes: list
         except LayoutError:
             continue
         if (polyline_distance(them, np.vstack([here, path])) >= keep_off).all():
-            return path if np.allclose(start, here) else np.vstack([here, path])
+            return path if bool((start == here).all()) else np.vstack([here, path])
     return None

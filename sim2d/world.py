@@ -105,6 +105,9 @@ class World:
     """A fixed-step pymunk simulation of a fleet on a layout; deterministic for a seed."""
 
     CONTROL_HZ = 5.0  # control ticks per simulated second (physics runs at 1 / dt)
+    FINE_HZ = 20.0  # robots about to turn or stop are steered this often (every physics step)
+    FINE_SCALAR = 4  # up to this many robots steered between ticks are steered one by one
+    FINE_FINAL_M = 0.5  # ... and robots this close to their target (the last of the braking)
     FINE_MARGIN_M = 0.1  # a robot is steered every physics step from one tick before it must brake (+ this)
     MAX_WAIT_S = 15.0  # no robot waits longer than this for another: it pushes on
     PUSH_S = 5.0  # ... for this long, then it waits again
@@ -157,16 +160,18 @@ class World:
         self._prev = self._pos.copy()  # the waypoint last passed
         self._last = np.zeros(n, dtype=bool)  # ... is the final one
         self._wait = np.zeros(n, dtype=bool)  # held back by the passing rule at the last tick
+        self._cmd = np.zeros((n, 2))  # the control velocities as last set
         self._fine: set[int] = set()  # steered every physics step (final metre)
         self._dwell_next = np.inf  # the earliest end of an arm dwell
         self._io = BodyIO(self.space, [r.body for r in self._list], [r.control for r in self._list])
         hz = self.CONTROL_HZ if control_hz is None else control_hz
         self._every = max(1, round(1.0 / (hz * dt)))  # physics steps per control tick
+        self._fine_every = max(1, round(1.0 / (self.FINE_HZ * dt)))  # ... per steering of the few near a turn
         self._steps = 0
         # braking from full speed takes v^2 / (2 * 0.9 a) metres (the law in _law); the final approach is
         # steered every physics step from one control period's travel before that
         vmax = np.array([max(r.spec.speed_empty, r.spec.speed_loaded) for r in self._list])
-        self._fine_m = vmax**2 / (1.8 * self._accel) + vmax * self.control_period + self.FINE_MARGIN_M
+        self._fine_m = np.full(n, self.FINE_FINAL_M)
         self._corner_m = vmax * self.control_period + 0.15 + self.FINE_MARGIN_M
         self.space.on_collision(ROBOT, ROBOT, begin=self._on_contact)
 
@@ -228,7 +233,7 @@ class World:
         r.waypoints, r.goal, r.evade_from, r.parked, r.waiting_since = [], None, (), False, None
         self._driving[r.k] = self._wait[r.k] = False
         self._fine.discard(r.k)
-        r.control.velocity = (0.0, 0.0)
+        self._set_cmd(r, 0.0, 0.0)
 
     def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "") -> float:
         """Arm dwell for ``pieces`` picks (kind "pick") or places ("place"); returns the dwell."""
@@ -261,6 +266,10 @@ class World:
             r.contacts += 1
         if names:
             self._log(names[0], "contact", "", other="-".join(names[1:]))
+
+    def _set_cmd(self, r: _Robot, cx: float, cy: float) -> None:
+        r.control.velocity = (cx, cy)
+        self._cmd[r.k] = (cx, cy)
 
     def _law(self, r: _Robot, x: float, y: float, vx: float, vy: float) -> tuple[float, float, bool]:
         """(control velocity, arrived) for one robot at its current waypoint: the speed limit,
@@ -302,7 +311,7 @@ class World:
             return self._arrive(r)
         if self._wait[k] or r.parked:
             cx = cy = 0.0
-        r.control.velocity = (cx, cy)
+        self._set_cmd(r, cx, cy)
         tx, ty = self._tgt[k].tolist()
         if math.hypot(tx - x, ty - y) < (self._fine_m[k] if self._last[k] else self._corner_m[k]):
             self._fine.add(k)
@@ -311,7 +320,7 @@ class World:
     def _arrive(self, r: _Robot) -> list[TwinEvent]:
         k = r.k
         self._fine.discard(k)
-        r.control.velocity = (0.0, 0.0)
+        self._set_cmd(r, 0.0, 0.0)
         if r.evade_from:  # at the passing place: park until the other has passed
             r.parked, r.waypoints = True, [self._tgt[k].copy()]
             self._driving[k] = False
@@ -337,57 +346,97 @@ class World:
         self._dwell_next = nxt
         return done
 
+    def _pass_corners(self, pos: np.ndarray, rows: np.ndarray) -> None:
+        """Corners reached or passed (a vectorised test; the few that were are popped one by one)."""
+        wp, leg = self._tgt[rows] - pos[rows], self._tgt[rows] - self._prev[rows]
+        passed = (np.hypot(wp[:, 0], wp[:, 1]) < 0.15) | ((-wp * leg).sum(axis=1) >= 0.0)
+        for k in rows[self._driving[rows] & ~self._last[rows] & passed]:
+            self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
+
+    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray) -> tuple[list[TwinEvent], np.ndarray]:
+        """Robots of ``rows`` at their final waypoint and at rest: (their events, the rows still driving)."""
+        gap = self._tgt[rows] - pos[rows]
+        at = self._driving[rows] & self._last[rows] & (np.hypot(gap[:, 0], gap[:, 1]) < _ARRIVE_TOL) \
+            & (np.hypot(vel[rows, 0], vel[rows, 1]) < _STOP_SPEED)
+        done: list[TwinEvent] = []
+        for k in rows[at]:
+            done += self._arrive(self._list[k])
+        return done, rows[~at]
+
+    def _commands(self, pos: np.ndarray, rows: np.ndarray, ahead_s: float = 0.0,
+                  vel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(control velocities, distances to the current waypoint) of ``rows``: the speed limit,
+        braking for the last waypoint (the same law as :meth:`_law`).  A command held for a
+        control period brakes for where the robot will be ``ahead_s`` from now, so it is never
+        above the braking curve when the per-step steering takes over."""
+        gap = self._tgt[rows] - pos[rows]
+        dist = np.hypot(gap[:, 0], gap[:, 1])
+        speed = np.where(self._loaded[rows], self._v_loaded[rows], self._v_empty[rows])
+        left = dist if vel is None else np.maximum(dist - np.hypot(vel[rows, 0], vel[rows, 1]) * ahead_s, 0.0)
+        brake = np.sqrt(2.0 * self._accel[rows] * 0.9 * left) + 0.02
+        speed = np.where(self._last[rows], np.minimum(speed, brake), speed)
+        cmd = gap * (speed / np.maximum(dist, 1e-9))[:, None]
+        cmd[~self._driving[rows] | self._wait[rows]] = 0.0
+        return cmd, dist
+
     def _tick(self) -> list[TwinEvent]:
         """The control of every robot at once (vectorised); the passing rule for the few in conflict."""
         pos, vel = self._io.read()
         self._pos, self._vel = pos, vel
-        done: list[TwinEvent] = []
-        # corners reached or passed (vectorised test; the few that did are popped one by one)
-        wp, leg = self._tgt - pos, self._tgt - self._prev
-        passed = (np.hypot(wp[:, 0], wp[:, 1]) < 0.15) | ((-wp * leg).sum(axis=1) >= 0.0)
-        for k in np.flatnonzero(self._driving & ~self._last & passed):
-            self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
+        every = np.arange(len(pos))
+        self._pass_corners(pos, every)
+        done, _ = self._arrivals(pos, vel, every)
         gap = self._tgt - pos
-        dist = np.hypot(gap[:, 0], gap[:, 1])
-        heading = gap / np.maximum(dist, 1e-9)[:, None]
-        driving = self._driving.copy()
-        arrive = driving & self._last & (dist < _ARRIVE_TOL) & (np.hypot(vel[:, 0], vel[:, 1]) < _STOP_SPEED)
-        for k in np.flatnonzero(arrive):
-            done += self._arrive(self._list[k])
-        driving &= ~arrive
+        heading = gap / np.maximum(np.hypot(gap[:, 0], gap[:, 1]), 1e-9)[:, None]
         parked = np.array([r.parked for r in self._list], dtype=bool)
-        self._resume_evaders(pos, heading)
-        blocked = traffic.blocking(pos, heading, self._radius, driving)
+        if any(r.evade_from for r in self._list):
+            self._resume_evaders(pos, heading)
+        blocked = traffic.blocking(pos, heading, self._radius, self._driving.copy())
         self._wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
         for k in np.flatnonzero(~blocked.any(axis=1)):
             self._list[k].waiting_since = None
-        speed = np.where(self._loaded, self._v_loaded, self._v_empty)
-        brake = np.sqrt(2.0 * self._accel * 0.9 * dist) + 0.02
-        speed = np.where(self._last, np.minimum(speed, brake), speed)
-        cmd = heading * speed[:, None]
-        cmd[~self._driving | self._wait] = 0.0
+        cmd, dist = self._commands(pos, every, self.control_period, vel)  # after the passing rule: new paths
+        self._cmd = cmd
         self._io.write_controls(cmd)
         # the final approach, and corners reached before the next tick, are steered every physics step
         near = np.where(self._last, dist < self._fine_m, dist < self._corner_m)
         self._fine = set(np.flatnonzero(self._driving & near & ~self._wait).tolist())
         return done
 
+    def _fine_step(self) -> list[TwinEvent]:
+        """Between ticks: steer the robots near a corner or their target (same law, all at once)."""
+        rows = np.array(sorted(self._fine), dtype=np.intp)
+        rows = rows[self._driving[rows] & ~self._wait[rows]]
+        if len(rows) <= self.FINE_SCALAR:  # a few: one by one is cheaper than a batch read and write
+            done: list[TwinEvent] = []
+            for k in rows.tolist():
+                done += self._steer(self._list[k])
+            return done
+        pos, vel = self._io.read()
+        self._pass_corners(pos, rows)
+        done, rows = self._arrivals(pos, vel, rows)
+        cmd, _ = self._commands(pos, rows)
+        self._cmd[rows] = cmd
+        self._io.write_controls(self._cmd)
+        return done
+
     # --- the passing rule (traffic.py) --------------------------------------------------
 
     def _give_way(self, blocked: np.ndarray, pos: np.ndarray, heading: np.ndarray, parked: np.ndarray) -> np.ndarray:
         wait = np.zeros(len(pos), dtype=bool)
-        moving = self._driving & ~parked
+        moving = (self._driving & ~parked).tolist()
+        rank = self._rank.tolist()
         demands: dict[int, list[int]] = {}  # robot -> the robots with priority it must make way for
-        for k, j in np.argwhere(blocked):
-            rj = self._list[j]
+        for k, j in np.argwhere(blocked).tolist():
             wait[k] = True
             # the arm at work (an obstacle for a bounded time), or a moving robot with priority: k waits
-            if rj.mode == "dwell" or (moving[j] and self._rank[j] < self._rank[k]):
+            if self._list[j].mode == "dwell" or (moving[j] and rank[j] < rank[k]):
                 continue
-            bearing = pos[k] - pos[j]
-            coming = moving[j] and float(heading[j] @ bearing) > traffic.CONE * float(np.hypot(*bearing))
+            bx, by = (pos[k] - pos[j]).tolist()
+            hx, hy = heading[j].tolist()
+            coming = moving[j] and hx * bx + hy * by > traffic.CONE * math.hypot(bx, by)
             if not moving[j] or coming:  # standing in k's way or coming at it: j makes way
-                demands.setdefault(int(j), []).append(int(k))
+                demands.setdefault(j, []).append(k)
         for j, ks in demands.items():
             self._make_way(self._list[j], [self._list[k] for k in ks], pos)
         for k in np.flatnonzero(wait):
@@ -409,6 +458,8 @@ class World:
         """``r`` drives to a passing place off the remaining paths of ``thems`` (or stays, if none is near)."""
         if r.mode == "dwell" or self.time < r.retry_at:
             return
+        if r.evade_from and not r.parked and all(t.spec.id in r.evade_from for t in thems):
+            return  # already on its way to a place off their lanes
         if r.evade_from and not r.parked:  # on its way to a passing place: keep it if it is off their lanes too
             place = r.waypoints[-1][None] if r.waypoints else pos[r.k : r.k + 1]
             new = [t for t in thems if t.spec.id not in r.evade_from]
@@ -433,13 +484,15 @@ class World:
         """A robot that made way goes on once the others have passed it (or stopped), or after a bound."""
         for r in [r for r in self._list if r.evade_from]:
             k = r.k
+            x, y = pos[k].tolist()
             passed = True
             for other in r.evade_from:
-                j = self.robots[other].k
-                gap = pos[k] - pos[j]
-                passed &= not self._driving[j] or self._list[j].parked or (
-                    float(np.hypot(*gap)) > traffic.LOOK_AHEAD * (self._radius[k] + self._radius[j]) + 0.5
-                    and float(heading[j] @ gap) < 0.0)
+                them = self.robots[other]
+                j = them.k
+                gx, gy = x - float(pos[j, 0]), y - float(pos[j, 1])
+                hx, hy = heading[j].tolist()
+                far = math.hypot(gx, gy) > traffic.LOOK_AHEAD * (r.spec.radius + them.spec.radius) + 0.5
+                passed = passed and (not self._driving[j] or them.parked or (far and gx * hx + gy * hy < 0.0))
             if not (passed and (r.parked or not self._driving[k])) and self.time - r.evade_since < self.EVADE_MAX_S:
                 continue
             r.evade_from, r.parked = (), False
@@ -455,11 +508,8 @@ class World:
             done += self._finish_dwells()
         if self._steps % self._every == 0:
             done += self._tick()
-        else:
-            for k in list(self._fine):
-                r = self._list[k]
-                if self._driving[k] and not self._wait[k]:
-                    done += self._steer(r)
+        elif self._fine and self._steps % self._fine_every == 0:
+            done += self._fine_step()
         self.space.step(self.dt)
         self.time += self.dt
         self._steps += 1
