@@ -56,6 +56,8 @@ class TwinRecord(msgspec.Struct, kw_only=True):
     robots: dict[str, RobotRecord]
     trails: dict[str, list[tuple[float, float, float]]]  # robot -> [(t, x, y)]
     events: list[TwinEvent]
+    contacts: int = 0  # robot-robot touches, each counted once
+    contacts_per_robot_hour: float = 0.0  # ... per robot and simulated hour
 
 
 _EVENT = msgspec.json.Decoder(TwinEvent)

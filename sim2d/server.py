@@ -173,7 +173,8 @@ class TwinServer:
                     self._flush_events()
                 time.sleep(IDLE_SLEEP_S)
             self._flush_events()
-            log.info("twin stopping at simulated t=%.2f s; %d contacts", self.world.time, self.world.contacts)
+            log.info("twin stopping at simulated t=%.2f s; %d contacts (%.1f per robot-hour)", self.world.time,
+                     self.world.contacts, self.world.contacts_per_robot_hour())
         if self.record is not None:
             write_record(self.record, self.world, self.trails)
 
@@ -183,5 +184,6 @@ def write_record(path: Path, world: World, trails: dict[str, list[list[float]]])
                         robots={rid: RobotRecord(radius=r.spec.radius, start=tuple(r.spec.start))  # type: ignore[arg-type]
                                 for rid, r in world.robots.items()},
                         trails={rid: [tuple(p) for p in tr] for rid, tr in trails.items()},  # type: ignore[misc]
-                        events=list(world.events))
+                        events=list(world.events), contacts=world.contacts,
+                        contacts_per_robot_hour=round(world.contacts_per_robot_hour(), 3))
     write_twin_record(path, record)

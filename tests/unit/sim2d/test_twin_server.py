@@ -62,3 +62,19 @@ def test_the_command_memory_is_bounded(monkeypatch):
         srv._apply(_cmd(f"c{k}", action="cancel"), bus)
     assert len(srv.applied) == 5 and len(srv.done_cmds) == 5
     assert ("R1", "c19") in srv.done_cmds and ("R1", "c0") not in srv.done_cmds
+
+
+def test_the_record_carries_contacts_per_robot_hour(tmp_path):
+    from tendernet.protocol.twinlog import read_record
+    from tendernet.sim2d.server import write_record
+
+    cfg = FleetConfig(name="t", robots=[RobotEntry(id=f"R{k}", start=(2.0 + 0.4 * k, 2.0), speed=1.5,
+                                                   listen=f"tcp/127.0.0.1:{k + 1}") for k in range(2)],
+                      twin=TwinSettings(listen="tcp/127.0.0.1:9", layout="open"))
+    world = world_for(cfg)
+    for _ in range(40):  # the two start touching
+        world.step()
+    write_record(tmp_path / "r.json", world, {rid: [] for rid in world.robots})
+    rec = read_record(tmp_path / "r.json")
+    assert rec.contacts == world.contacts >= 1
+    assert rec.contacts_per_robot_hour == round(world.contacts / (2 * world.time / 3600.0), 3)
