@@ -68,7 +68,7 @@ def test_the_record_carries_contacts_per_robot_hour(tmp_path):
     from tendernet.protocol.twinlog import read_record
     from tendernet.sim2d.server import write_record
 
-    cfg = FleetConfig(name="t", robots=[RobotEntry(id=f"R{k}", start=(2.0 + 0.4 * k, 2.0), speed=1.5,
+    cfg = FleetConfig(name="t", robots=[RobotEntry(id=f"R{k}", start=(2.0 + 0.08 * k, 2.0), speed=1.5,
                                                    listen=f"tcp/127.0.0.1:{k + 1}") for k in range(2)],
                       twin=TwinSettings(listen="tcp/127.0.0.1:9", layout="open"))
     world = world_for(cfg)
