@@ -130,27 +130,92 @@ def replay(
     out.print(f"wrote {len(paths)} files to {out_dir}/ ({paths[-2].name}, {paths[-1].name}, frames)")
 
 
+def _sizes(value: str, hint: str, allow_none: bool = False) -> list[int]:
+    if allow_none and value.strip().lower() in ("", "none", "0"):
+        return []
+    try:
+        sizes = [int(v) for v in value.split(",")]
+    except ValueError:
+        raise typer.BadParameter(f"not a list of integers: {value!r}", param_hint=hint) from None
+    if not sizes or min(sizes) < 1:
+        raise typer.BadParameter("fleet sizes must be >= 1", param_hint=hint)
+    return sizes
+
+
+def _whole_run(robots: int, seed: int = 0) -> dict:
+    """``tendernet run`` (twin and one agent per robot, separate processes) on a generated warehouse
+    instance of three aisle picks per robot, the twin's clock as fast as it goes: its simulated
+    seconds per wall second, start-up included."""
+    import tempfile
+    import time
+
+    import numpy as np
+
+    from tendernet.agent.runtime.run import run_instance
+    from tendernet.protocol.instance import Instance, Robot, Task
+    from tendernet.protocol.twinlog import read_record
+    from tendernet.sim2d.bench import free_points
+    from tendernet.sim2d.layout import load_layout
+
+    layout = load_layout("paper-warehouse")
+    rng = np.random.default_rng(seed)
+    starts, picks = free_points(layout, rng, robots), free_points(layout, rng, 3 * robots)
+    inst = Instance(name=f"bench-run-{robots}", layout="paper-warehouse",
+                    robots=[Robot(id=f"R{k:02d}", start=s, speed=1.5, capabilities={"move": 1, "grasp": 1})
+                            for k, s in enumerate(starts)],
+                    tasks=[Task(id=f"p{k}", at=(round(x, 2), round(y, 2)), kind="pick", requires={"grasp": 1})
+                           for k, (x, y) in enumerate(picks)])
+    with tempfile.TemporaryDirectory(prefix="tendernet-bench-") as tmp:
+        t0 = time.perf_counter()
+        report = run_instance(inst, layout="paper-warehouse", speedup=10_000.0, seed=seed, workdir=Path(tmp))
+        wall = time.perf_counter() - t0
+        record = read_record(Path(tmp) / "record.json")
+    return {"robots": robots, "jobs": len(inst.tasks), "wall_s": wall, "sim_s": record.t_end,
+            "sim_per_wall": record.t_end / wall, "completion_s": report.overall_s,
+            "contacts_per_robot_hour": record.contacts_per_robot_hour}
+
+
 @app.command("bench-twin")
 def bench_twin_cmd(
-    robots: Annotated[str, typer.Option(help="Comma-separated fleet sizes.")] = "4,20,50",
+    robots: Annotated[str, typer.Option(help="Comma-separated fleet sizes for the world alone.")] = "4,20,50",
     sim_s: Annotated[float, typer.Option("--sim-s", help="Simulated seconds per run.")] = 120.0,
+    baseline: Annotated[bool, typer.Option(help="Also run every robot's control every physics step (the schedule "
+                                                "before vectorising), for a ratio in the same run.")] = True,
+    runs: Annotated[str, typer.Option(help="Fleet sizes of whole runs (twin plus agents as processes); "
+                                           "'none' to skip.")] = "4,10,20",
 ) -> None:
-    """Simulated seconds per wall second of the pymunk world for several fleet sizes (one core)."""
+    """How fast the pymunk world runs on one core, its memory and contacts; and whole runs (twin plus agents)."""
     from tendernet.sim2d.bench import bench_twin
 
-    try:
-        sizes = [int(v) for v in robots.split(",")]
-    except ValueError:
-        raise typer.BadParameter(f"not a list of integers: {robots!r}", param_hint="--robots") from None
-    if not sizes or min(sizes) < 1:
-        raise typer.BadParameter("fleet sizes must be >= 1", param_hint="--robots")
+    sizes = _sizes(robots, "--robots")
+    whole = _sizes(runs, "--runs", allow_none=True)
     if sim_s <= 0:
         raise typer.BadParameter(f"must be > 0, got {sim_s:g}", param_hint="--sim-s")
-    table = Table(title="tendernet bench-twin (paper warehouse, pick-and-drive loop)")
-    for col in ("robots", "simulated s", "wall s", "sim s / wall s", "peak MiB", "contacts"):
+    table = Table(title="tendernet bench-twin: the world alone (paper warehouse, pick-and-drive loop, one core)")
+    cols = ["robots", "simulated s", "wall s", "sim s / wall s", "sim s / CPU s"]
+    cols += ["every-step control sim s / CPU s", "speed-up"] if baseline else []
+    cols += ["peak MiB (world)", "RSS MiB (process)", "contacts", "contacts / robot-hour"]
+    for col in cols:
         table.add_column(col, justify="right")
     for n in sizes:
         r = bench_twin(n, sim_s)
-        table.add_row(str(n), f"{r['sim_s']:.0f}", f"{r['wall_s']:.2f}", f"{r['sim_per_wall']:.0f}",
-                      f"{r['peak_mib']:.1f}", str(r["contacts"]))
+        row = [str(n), f"{r['sim_s']:.0f}", f"{r['wall_s']:.2f}", f"{r['sim_per_wall']:.0f}", f"{r['sim_per_cpu']:.0f}"]
+        if baseline:
+            b = bench_twin(n, sim_s, control_hz=20.0)
+            row += [f"{b['sim_per_cpu']:.0f}", f"{r['sim_per_cpu'] / b['sim_per_cpu']:.1f}x"]
+        row += [f"{r['peak_mib']:.1f}", f"{r['rss_mib']:.0f}", str(r["contacts"]),
+                f"{r['contacts_per_robot_hour']:.1f}"]
+        table.add_row(*row)
+    out.print(table)
+    if not whole:
+        return
+    table = Table(title="whole runs: tendernet run on a generated warehouse instance (3 picks per robot), "
+                        "the twin's clock as fast as it goes")
+    for col in ("robots", "jobs", "wall s", "twin simulated s", "sim s / wall s", "completion s (simulated)",
+                "contacts / robot-hour"):
+        table.add_column(col, justify="right")
+    for n in whole:
+        r = _whole_run(n)
+        table.add_row(str(n), str(r["jobs"]), f"{r['wall_s']:.1f}", f"{r['sim_s']:.0f}", f"{r['sim_per_wall']:.0f}",
+                      f"{r['completion_s']:.0f}", f"{r['contacts_per_robot_hour']:.1f}")
     out.print(table)
