@@ -32,7 +32,7 @@ import numpy as np
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.types import Id, Point
 
-MAX_OBSTACLES = 64  # the roadmap builds in about a second (see above); 2x that takes 6 s
+MAX_OBSTACLES = 2048  # a site: the sparse roadmap of 2048 shelf units builds in about 3 s (see above)
 MAX_ZONES = 256
 MAX_SIDE_M = 10_000.0
 

@@ -16,8 +16,8 @@ Two regimes, chosen by the number of corners:
 * above that (site scale): a sparse visibility graph (:mod:`tendernet.sim2d.sparse`),
   each corner linked to the visible corners near it, searched on demand (Dijkstra with
   early exit, a bounded cache of rows).  Building is about linear in the corners; paths
-  may be slightly longer than exact ones, and straight lines are tried only up to
-  :data:`DIRECT_M` (longer ones bend at corners).
+  may be slightly longer than exact ones (the graph bends where a long straight line
+  would do; such lines are tried directly between the points priced).
 
 Geometry (segments against boxes) is :mod:`tendernet.sim2d.geometry`.
 """
@@ -37,7 +37,7 @@ __all__ = ["CHUNK_ELEMENTS", "DIRECT_M", "EXACT_MAX_CORNERS", "Roadmap", "segmen
 _PUSH = 1e-6  # corners sit this far outside the grown rectangle
 EXACT_MAX_CORNERS = 256  # above this the sparse graph: Floyd-Warshall over 256 corners takes about a second
 ROW_CACHE_ELEMENTS = 1 << 20  # exact regime: cached point-to-corner rows, in floats (8 MiB)
-DIRECT_M = 30.0  # sparse regime: straight lines between query points are tried up to this length
+DIRECT_M = 30.0  # sparse regime: straight lines between query points up to this long are tried first
 
 
 def _min_plus(a: np.ndarray, b: np.ndarray, chunk: int | None = None) -> np.ndarray:
@@ -136,6 +136,12 @@ class Roadmap:
             out = np.minimum(direct, _min_plus(_min_plus(to_corner, self.corner_dist), to_corner.T))
         else:
             out = np.minimum(direct, self._sparse_distances(points))
+            # long straight lines the graph bends: test those pairs (few; short ones were tested above)
+            straight = np.sqrt(((points[:, None, :] - points[None, :, :]) ** 2).sum(axis=-1))
+            bent = (straight > DIRECT_M) & (out > straight * (1 + 1e-9)) & np.triu(np.ones_like(out, bool), 1)
+            i, j = np.nonzero(bent)
+            seen = ~self.grid.blocked(points[i], points[j])
+            out[i[seen], j[seen]] = out[j[seen], i[seen]] = straight[i[seen], j[seen]]
         np.fill_diagonal(out, 0.0)
         if np.isinf(out).any():
             i, j = np.argwhere(np.isinf(out))[0]
@@ -152,10 +158,10 @@ class Roadmap:
             for a, (c, d) in enumerate(lq):
                 idx[q, a], w[q, a] = c, d
         out = np.full((len(points), len(points)), np.inf)
-        for p in range(len(points)):
-            if links[p]:
-                row = self.sparse.row(_key(points[p]), links[p]).astype(np.float64)
-                out[p] = (row[idx] + w).min(axis=1)
+        have = [p for p in range(len(points)) if links[p]]
+        rows = self.sparse.rows([_key(points[p]) for p in have], [links[p] for p in have])
+        for p, row in zip(have, rows, strict=True):
+            out[p] = (row.astype(np.float64)[idx] + w).min(axis=1)
         return np.minimum(out, out.T)  # symmetric, up to float32 rounding of the cached rows
 
     def lengths_from(self, a: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -124,6 +124,11 @@ class SparseGraph:
         for (i, j), d in zip(pairs.tolist(), w.tolist(), strict=True):
             self.adj[i].append((j, d))
         self.edges = len(pairs)
+        # the same links as arrays sorted by destination, for many sources at once (:meth:`rows`)
+        by_dst = np.lexsort((pairs[:, 0], pairs[:, 1]))
+        self._esrc, self._edst, self._ew = pairs[by_dst, 0], pairs[by_dst, 1], w[by_dst]
+        self._into = np.unique(self._edst)  # corners with a link into them
+        self._starts = np.searchsorted(self._edst, self._into)
         self._rows: OrderedDict[tuple[float, float], np.ndarray] = OrderedDict()
 
     def attach(self, points: np.ndarray) -> list[list[tuple[int, float]]]:
@@ -198,18 +203,44 @@ class SparseGraph:
         out[~np.frombuffer(bytes(settled), dtype=bool)] = np.inf
         return out, pred
 
-    def row(self, key: tuple[float, float], links: list[tuple[int, float]]) -> np.ndarray:
-        """Distances from a point (its ``links``) to every corner, cached per point."""
-        hit = self._rows.get(key)
-        if hit is not None:
-            self._rows.move_to_end(key)
-            return hit
-        dist, _ = self._search(links, None, None)
-        row = dist.astype(np.float32)
-        self._rows[key] = row
-        if len(self._rows) > CACHE_ROWS:
-            self._rows.popitem(last=False)
-        return row
+    def rows(self, keys: list[tuple[float, float]], links: list[list[tuple[int, float]]]) -> list[np.ndarray]:
+        """Distances from each point (its ``links``) to every corner, cached per point.
+
+        Missing rows are computed together: Bellman-Ford relaxations of every link at once for a
+        batch of sources (numpy), until nothing shortens; a batch is bounded to about
+        :data:`CHUNK_ELEMENTS` x 4 temporaries.
+        """
+        out: list[np.ndarray | None] = []
+        todo: list[int] = []
+        for i, key in enumerate(keys):
+            hit = self._rows.get(key)
+            if hit is not None:
+                self._rows.move_to_end(key)
+            else:
+                todo.append(i)
+            out.append(hit)
+        n = len(self.corners)
+        batch = max(1, (4 * CHUNK_ELEMENTS) // max(1, self.edges))
+        for s in range(0, len(todo), batch):
+            idx = todo[s : s + batch]
+            dist = np.full((len(idx), n), np.inf)
+            for r, i in enumerate(idx):
+                for c, w in links[i]:
+                    dist[r, c] = min(dist[r, c], w)
+            while True:
+                via = np.minimum.reduceat(dist[:, self._esrc] + self._ew[None, :], self._starts, axis=1)
+                better = via < dist[:, self._into]
+                if not better.any():
+                    break
+                sub = dist[:, self._into]
+                dist[:, self._into] = np.where(better, via, sub)
+            for r, i in enumerate(idx):
+                row = dist[r].astype(np.float32)
+                out[i] = row
+                self._rows[keys[i]] = row
+                if len(self._rows) > CACHE_ROWS:
+                    self._rows.popitem(last=False)
+        return out  # type: ignore[return-value]
 
     def lengths(self, a_links: list[tuple[int, float]], targets: list[list[tuple[int, float]]],
                 direct: np.ndarray) -> np.ndarray:

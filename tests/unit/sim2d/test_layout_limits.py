@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import json
 import math
+import time
 import tracemalloc
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tendernet.sim2d.layout import MAX_OBSTACLES, LayoutError, decode_layout
-from tendernet.sim2d.roadmap import Roadmap
+from tendernet.sim2d.roadmap import EXACT_MAX_CORNERS, Roadmap
 from tests.cli import one_line_error as _one_line_error
 
 
@@ -40,8 +42,8 @@ def _layout_error(capsys, tmp_path: Path, doc: dict) -> str:
     return line
 
 
-def test_2000_obstacles_are_one_line(capsys, tmp_path):
-    assert "at `$.obstacles`" in _layout_error(capsys, tmp_path, _grid(2000))
+def test_10000_obstacles_are_one_line(capsys, tmp_path):
+    assert "at `$.obstacles`" in _layout_error(capsys, tmp_path, _grid(10_000))
 
 
 def test_one_obstacle_over_the_limit_is_one_line(capsys, tmp_path):
@@ -82,9 +84,9 @@ def test_a_robot_radius_over_the_limit_names_its_path():
         raise AssertionError("accepted")
 
 
-def test_a_layout_at_the_obstacle_limit_builds_its_roadmap_in_bounded_memory():
-    """The figure docs/instance-format.md quotes: a maximal layout's roadmap, and 500 points priced on it."""
-    layout = decode_layout(json.dumps(_grid(MAX_OBSTACLES)).encode())
+def test_a_layout_at_the_exact_roadmap_s_limit_builds_in_bounded_memory():
+    """The largest layout that gets the exact all-pairs roadmap, and 500 points priced on it."""
+    layout = decode_layout(json.dumps(_grid(EXACT_MAX_CORNERS // 4)).encode())
     tracemalloc.start()
     try:
         rm = Roadmap(layout)
@@ -94,5 +96,28 @@ def test_a_layout_at_the_obstacle_limit_builds_its_roadmap_in_bounded_memory():
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert np.isfinite(dist).all()
+    assert rm.exact and np.isfinite(dist).all()
     assert peak < 256 * 2**20, f"{peak / 2**20:.0f} MiB"
+
+
+@pytest.mark.slow
+def test_a_site_of_2000_shelf_units_builds_its_roadmap_in_seconds_and_bounded_memory():
+    """Issue 11: 2000 shelf units (the all-pairs table asked for 954 GiB); the build and 50 points priced."""
+    assert MAX_OBSTACLES >= 2000
+    layout = decode_layout(json.dumps(_grid(2000)).encode())
+    tracemalloc.start()
+    try:
+        t0 = time.process_time()
+        rm = Roadmap(layout)
+        build = time.process_time() - t0
+        rng = np.random.default_rng(0)
+        points = np.array([rm.free_point((float(x), float(y))) for x, y in rng.random((50, 2)) * layout.size])
+        dist = rm.distances(points)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert not rm.exact and np.isfinite(dist).all()
+    assert peak < 256 * 2**20, f"{peak / 2**20:.0f} MiB"
+    print(f"2000 shelves: built in {build:.1f} s CPU, peak {peak / 2**20:.0f} MiB traced")  # a figure, not a bound
+    path = rm.path(tuple(points[0]), tuple(points[1]))
+    assert np.hypot(*np.diff(path, axis=0).T).sum() == pytest.approx(dist[0, 1], rel=1e-5)

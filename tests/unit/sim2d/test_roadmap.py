@@ -91,3 +91,45 @@ def test_points_inside_obstacles_are_reported():
     rm = Roadmap(load_layout("paper-warehouse"))
     with pytest.raises(LayoutError, match="inside an obstacle"):
         rm.distances(np.array([[5.0, 13.0], [1.0, 1.0]]))
+
+
+def _shelf_rows(n: int) -> dict:
+    """``n`` 6 x 2 m shelf units in rows with 2.4 m aisles, a warehouse's shape."""
+    cols = 8
+    obs = [{"id": f"S{k}", "min": [3 + 8.4 * (k % cols), 3 + 4.4 * (k // cols)],
+            "max": [9 + 8.4 * (k % cols), 5 + 4.4 * (k // cols)]} for k in range(n)]
+    return {"name": "rows", "size": [6 + 8.4 * cols, 6 + 4.4 * -(-n // cols)], "robot_radius": 0.45, "obstacles": obs}
+
+
+def test_the_sparse_roadmap_is_close_to_the_exact_one_and_never_crosses_a_shelf(monkeypatch):
+    """Site-scale layouts get the sparse graph: on a layout both can build, compare them."""
+    from tendernet.sim2d import roadmap as roadmap_mod
+
+    layout = decode_layout(json.dumps(_shelf_rows(96)).encode())
+    sparse = Roadmap(layout)
+    assert not sparse.exact
+    monkeypatch.setattr(roadmap_mod, "EXACT_MAX_CORNERS", 10**9)
+    exact = Roadmap(layout)
+    rng = np.random.default_rng(5)
+    pts = []
+    while len(pts) < 40:
+        p = rng.random(2) * layout.size
+        if not exact.inside(p[None], 0.05)[0]:
+            pts.append(p)
+    pts = np.array(pts)
+    d_sparse, d_exact = sparse.distances(pts), exact.distances(pts)
+    off = ~np.eye(len(pts), dtype=bool)
+    ratio = d_sparse[off] / d_exact[off]
+    assert ratio.min() >= 1 - 1e-6  # never shorter than the truth
+    assert ratio.mean() < 1.01 and ratio.max() < 1.10, (ratio.mean(), ratio.max())
+    for i, j in rng.integers(0, len(pts), (10, 2)):
+        if i == j:
+            continue
+        path = sparse.path(tuple(pts[i]), tuple(pts[j]))
+        assert not segments_blocked(path[:-1], path[1:], sparse.boxes).any()
+        assert np.hypot(*np.diff(path, axis=0).T).sum() == pytest.approx(d_sparse[i, j], rel=1e-5)
+
+
+def test_shipped_layouts_keep_the_exact_roadmap():
+    for name in ("paper-warehouse", "paper-sec41", "open"):
+        assert Roadmap(load_layout(name)).exact
