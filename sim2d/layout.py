@@ -13,11 +13,14 @@ naming the file and the JSON path.
 Limits (docs/instance-format.md, "Limits"): at most :data:`MAX_OBSTACLES` obstacles and
 :data:`MAX_ZONES` zones, a floor of at most 10 km a side, coordinates within the shared
 +-1e6 m (``types.Coordinate``), a robot radius of at most 10 m.  The obstacle bound is
-the roadmap's: its visibility graph costs O(corners^2 * boxes + corners^3) time to build
-(measured on a grid of shelves, 2 cores: 25 obstacles 0.09 s, 64 0.9 s, 100 2.9 s, 128
-5.7 s, 200 26 s; memory is bounded by chunking, about 60 MiB), and a layout with 2000
-obstacles used to ask numpy for 954 GiB.  All are msgspec constraints, so the error
-names the JSON path while the file is parsed.
+the roadmap's (``roadmap.py``).  Up to 64 obstacles (256 corners) it is the exact
+visibility graph with its all-pairs table, O(corners^2 * boxes + corners^3) to build
+(64 unit shelves: 0.26 s, 51 MiB traced); beyond, a sparse visibility graph searched on
+demand, about linear to build.  Measured on a grid of unit shelves, this 2-core machine,
+CPU seconds: 200 obstacles build in 0.26 s (3 MiB), 500 in 0.7 s (8 MiB), 2000 in 3.0 s
+(31 MiB traced; the all-pairs table used to ask numpy for 954 GiB); pricing 200 new points
+on the 2000-shelf site takes 24 s (90 MiB), cached afterwards.  All are msgspec
+constraints, so the error names the JSON path while the file is parsed.
 """
 
 from __future__ import annotations
