@@ -30,6 +30,10 @@ LANE_M = 0.15  # a robot is in another's way when its centre is this close to th
 CLEARANCE_M = 0.3  # a passing place keeps this much more than the radius sum off the other's path
 _RINGS = (1.2, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 22.0, 30.0)  # m: where passing places are looked for
 _ANGLES = 16
+_NEAR_M = 4.5  # the first look for a passing place stays within this
+_RING_NEAR = np.concatenate([r * np.stack([np.cos(np.linspace(0, 2 * np.pi, 12, endpoint=False) + r),
+                                           np.sin(np.linspace(0, 2 * np.pi, 12, endpoint=False) + r)], axis=1)
+                             for r in _RINGS if r <= _NEAR_M])
 _ANG = np.linspace(0.0, 2 * np.pi, _ANGLES, endpoint=False)
 _RING = np.concatenate([r * np.stack([np.cos(_ANG + r), np.sin(_ANG + r)], axis=1) for r in _RINGS])  # offsets
 _TRIES = 48  # candidate passing places priced with the roadmap, nearest first
@@ -96,20 +100,20 @@ def passing_place(roadmap: Roadmap, here: np.ndarray, radius: float, lanes: list
 
     ``others`` are the other robots' positions, which a passing place must not sit on.
     """
-    ring = here + _RING
-    near_corners = roadmap.corners_near(here, _RINGS[-1])
-    cand = np.vstack([ring, near_corners]) if len(near_corners) else ring
-    cand = cand[_free(roadmap, cand, 0.02)]
-    cand = cand[_off_lanes(cand, radius, lanes, others, others_radius)]
-    cand = cand[np.argsort(np.hypot(*(cand - here).T))][:_TRIES]
     start = np.array(roadmap.free_point((float(here[0]), float(here[1]))))
     them = np.array([lane[0] for lane, _ in lanes])
     # the path must not take this robot through the ones it makes way for
     keep_off = np.minimum(np.hypot(*(them - here).T), radius + np.array([r for _, r in lanes])) * 0.9
-    # most often a step aside in a straight line will do (cheap); else paths around shelves
-    for c in cand[roadmap.visible_from(start, cand)][:_CHECKED]:
-        if (polyline_distance(them, np.vstack([here, start, c])) >= keep_off).all():
-            return np.vstack([here, c]) if bool((start == here).all()) else np.vstack([here, start, c])
+    for offsets, reach in ((_RING_NEAR, _NEAR_M), (_RING, _RINGS[-1])):  # near places first: cheaper, and likely
+        near_corners = roadmap.corners_near(here, reach)
+        cand = here + offsets if not len(near_corners) else np.vstack([here + offsets, near_corners])
+        cand = cand[_free(roadmap, cand, 0.02)]
+        cand = cand[_off_lanes(cand, radius, lanes, others, others_radius)]
+        cand = cand[np.argsort(np.hypot(*(cand - here).T))][:_TRIES]
+        # most often a step aside in a straight line will do; else paths around shelves
+        for c in cand[roadmap.visible_from(start, cand)][:_CHECKED]:
+            if (polyline_distance(them, np.vstack([here, start, c])) >= keep_off).all():
+                return np.vstack([here, c]) if bool((start == here).all()) else np.vstack([here, start, c])
     routes = roadmap.corner_routes(start)
     if routes is not None:  # exact regime: every corner's route from here is one table row away
         total, first = routes

@@ -460,6 +460,13 @@ class World:
             return
         if r.evade_from and not r.parked and all(t.spec.id in r.evade_from for t in thems):
             return  # already on its way to a place off their lanes
+        if self._driving[r.k] and not r.parked and not r.evade_from:
+            # coming at them now, but only a robot whose own path runs through them must make way
+            lane = self._lane(r, pos)
+            thems = [t for t in thems if traffic.polyline_distance(pos[t.k : t.k + 1], lane)[0]
+                     < r.spec.radius + t.spec.radius + traffic.LANE_M]
+            if not thems:
+                return
         if r.evade_from and not r.parked:  # on its way to a passing place: keep it if it is off their lanes too
             place = r.waypoints[-1][None] if r.waypoints else pos[r.k : r.k + 1]
             new = [t for t in thems if t.spec.id not in r.evade_from]
