@@ -150,6 +150,7 @@ class World:
         self._rank = np.argsort(np.argsort(self._ids))  # priority among moving robots: the smaller id goes first
         self._radius = np.array([r.spec.radius for r in self._list])
         self._accel = np.array([r.spec.accel for r in self._list])
+        self._brake_a = 2.0 * 0.9 * self._accel  # v^2 = 2 (0.9 a) d, as in _law
         self._v_empty = np.array([r.spec.speed_empty for r in self._list])
         self._v_loaded = np.array([r.spec.speed_loaded for r in self._list])
         self._loaded = np.zeros(n, dtype=bool)  # mirrors load > 0 (the speed limit)
@@ -206,7 +207,7 @@ class World:
         self._tgt[r.k] = r.waypoints[0]
         self._last[r.k] = len(r.waypoints) == 1
         self._wait[r.k] = False
-        self._steer(r)  # start now, not at the next tick
+        self._steer(r, report=False)  # start now, not at the next tick
 
     def _plan(self, r: _Robot, target: tuple[float, float]) -> np.ndarray:
         here = tuple(r.body.position)
@@ -300,13 +301,19 @@ class World:
         self._prev[r.k] = r.prev
         self._last[r.k] = len(r.waypoints) == 1
 
-    def _steer(self, r: _Robot) -> list[TwinEvent]:
-        """One robot's control now (a new command, or its final metre between ticks)."""
+    def _steer(self, r: _Robot, report: bool = True) -> list[TwinEvent]:
+        """One robot's control now (a new command, or its final metre between ticks).  Completions
+        are reported only from :meth:`step` (``report``), whose caller publishes them: a command
+        given while the robot already stands at its target completes at the next step."""
         k = r.k
         x, y = r.body.position
         vx, vy = r.body.velocity
         self._advance_waypoints(r, x, y)
         cx, cy, arrived = self._law(r, x, y, vx, vy)
+        if arrived and not report:
+            self._set_cmd(r, 0.0, 0.0)
+            self._fine.add(k)
+            return []
         if arrived:
             return self._arrive(r)
         if self._wait[k] or r.parked:
@@ -346,46 +353,56 @@ class World:
         self._dwell_next = nxt
         return done
 
-    def _pass_corners(self, pos: np.ndarray, rows: np.ndarray) -> None:
-        """Corners reached or passed (a vectorised test; the few that were are popped one by one)."""
-        wp, leg = self._tgt[rows] - pos[rows], self._tgt[rows] - self._prev[rows]
+    def _pass_corners(self, pos: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """Corners reached or passed (a vectorised test; the few that were are popped one by one).
+        ``rows`` None: every robot (whole arrays, no gathering)."""
+        tgt, prev = (self._tgt, self._prev) if rows is None else (self._tgt[rows], self._prev[rows])
+        p = pos if rows is None else pos[rows]
+        wp, leg = tgt - p, tgt - prev
         passed = (np.hypot(wp[:, 0], wp[:, 1]) < 0.15) | ((-wp * leg).sum(axis=1) >= 0.0)
-        for k in rows[self._driving[rows] & ~self._last[rows] & passed]:
+        turning = (self._driving & ~self._last) if rows is None else (self._driving[rows] & ~self._last[rows])
+        hit = np.flatnonzero(turning & passed)
+        for k in (hit if rows is None else rows[hit]).tolist():
             self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
 
-    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray) -> tuple[list[TwinEvent], np.ndarray]:
-        """Robots of ``rows`` at their final waypoint and at rest: (their events, the rows still driving)."""
-        gap = self._tgt[rows] - pos[rows]
-        at = self._driving[rows] & self._last[rows] & (np.hypot(gap[:, 0], gap[:, 1]) < _ARRIVE_TOL) \
-            & (np.hypot(vel[rows, 0], vel[rows, 1]) < _STOP_SPEED)
+    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray | None = None) -> tuple[list[TwinEvent],
+                                                                                                 np.ndarray | None]:
+        """Robots of ``rows`` (None: all) at their final waypoint and at rest: (their events, the rows
+        still driving)."""
+        sel = slice(None) if rows is None else rows
+        gap = self._tgt[sel] - pos[sel]
+        v = vel[sel]
+        at = self._driving[sel] & self._last[sel] & (np.hypot(gap[:, 0], gap[:, 1]) < _ARRIVE_TOL) \
+            & (np.hypot(v[:, 0], v[:, 1]) < _STOP_SPEED)
         done: list[TwinEvent] = []
-        for k in rows[at]:
+        hit = np.flatnonzero(at)
+        for k in (hit if rows is None else rows[hit]).tolist():
             done += self._arrive(self._list[k])
-        return done, rows[~at]
+        return done, None if rows is None else rows[~at]
 
-    def _commands(self, pos: np.ndarray, rows: np.ndarray, ahead_s: float = 0.0,
+    def _commands(self, pos: np.ndarray, rows: np.ndarray | None = None, ahead_s: float = 0.0,
                   vel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(control velocities, distances to the current waypoint) of ``rows``: the speed limit,
-        braking for the last waypoint (the same law as :meth:`_law`).  A command held for a
+        """(control velocities, distances to the current waypoint) of ``rows`` (None: all): the speed
+        limit, braking for the last waypoint (the same law as :meth:`_law`).  A command held for a
         control period brakes for where the robot will be ``ahead_s`` from now, so it is never
         above the braking curve when the per-step steering takes over."""
-        gap = self._tgt[rows] - pos[rows]
+        sel = slice(None) if rows is None else rows
+        gap = self._tgt[sel] - pos[sel]
         dist = np.hypot(gap[:, 0], gap[:, 1])
-        speed = np.where(self._loaded[rows], self._v_loaded[rows], self._v_empty[rows])
-        left = dist if vel is None else np.maximum(dist - np.hypot(vel[rows, 0], vel[rows, 1]) * ahead_s, 0.0)
-        brake = np.sqrt(2.0 * self._accel[rows] * 0.9 * left) + 0.02
-        speed = np.where(self._last[rows], np.minimum(speed, brake), speed)
+        speed = np.where(self._loaded[sel], self._v_loaded[sel], self._v_empty[sel])
+        left = dist if vel is None else np.maximum(dist - np.hypot(vel[sel, 0], vel[sel, 1]) * ahead_s, 0.0)
+        brake = np.sqrt(self._brake_a[sel] * left) + 0.02
+        speed = np.where(self._last[sel], np.minimum(speed, brake), speed)
         cmd = gap * (speed / np.maximum(dist, 1e-9))[:, None]
-        cmd[~self._driving[rows] | self._wait[rows]] = 0.0
+        cmd[~self._driving[sel] | self._wait[sel]] = 0.0
         return cmd, dist
 
     def _tick(self) -> list[TwinEvent]:
         """The control of every robot at once (vectorised); the passing rule for the few in conflict."""
         pos, vel = self._io.read()
         self._pos, self._vel = pos, vel
-        every = np.arange(len(pos))
-        self._pass_corners(pos, every)
-        done, _ = self._arrivals(pos, vel, every)
+        self._pass_corners(pos)
+        done, _ = self._arrivals(pos, vel)
         gap = self._tgt - pos
         heading = gap / np.maximum(np.hypot(gap[:, 0], gap[:, 1]), 1e-9)[:, None]
         parked = np.array([r.parked for r in self._list], dtype=bool)
@@ -393,9 +410,11 @@ class World:
             self._resume_evaders(pos, heading)
         blocked = traffic.blocking(pos, heading, self._radius, self._driving.copy())
         self._wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
-        for k in np.flatnonzero(~blocked.any(axis=1)):
-            self._list[k].waiting_since = None
-        cmd, dist = self._commands(pos, every, self.control_period, vel)  # after the passing rule: new paths
+        free = (~blocked.any(axis=1)).tolist()
+        for r in self._list:
+            if r.waiting_since is not None and free[r.k]:
+                r.waiting_since = None
+        cmd, dist = self._commands(pos, None, self.control_period, vel)  # after the passing rule: new paths
         self._cmd = cmd
         self._io.write_controls(cmd)
         # the final approach, and corners reached before the next tick, are steered every physics step

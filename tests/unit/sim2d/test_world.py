@@ -93,3 +93,14 @@ def test_offline_planning_prices_paths_around_shelves():
     assert plan.total_distance == pytest.approx(
         World(load_layout("paper-warehouse"), [RobotSpec("r", (6.0, 10.5))]).roadmap.distances(
             np.array([[6.0, 10.5], [6.0, 15.5]]))[0, 1], rel=1e-6)
+
+
+def test_a_goto_to_where_the_robot_stands_completes_through_step():
+    """The twin server publishes only what step() returns: a zero-length goto must come back there."""
+    world = World(load_layout("open"), [RobotSpec("r", (3.0, 3.0))], seed=0)
+    world.goto("r", (3.0, 3.0), "here")
+    done = []
+    for _ in range(5):
+        done += world.step()
+    assert [(e.kind, e.cmd_id) for e in done] == [("arrived", "here")]
+    assert [e.kind for e in world.events] == ["goto", "arrived"]
