@@ -132,3 +132,21 @@ def test_replay_draws_frames_a_gif_and_a_gantt_chart(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "tendernet.agent", "replay", str(tmp_path / "nope.json")],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0
+
+
+def test_run_of_a_shipped_instance_drives_in_its_own_layout(tmp_path):
+    """paper-sec41 names the section 4.1 scene: `tendernet run` drives there, inside its walls, round its boxes."""
+    from tendernet.sim2d.layout import load_layout
+    from tendernet.sim2d.roadmap import segments_blocked
+
+    res = subprocess.run([sys.executable, "-m", "tendernet.agent", "run", "paper-sec41", "--json", "--speedup", "40",
+                          "--keep", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    record = read_record(tmp_path / "record.json")
+    assert record.layout == "paper-sec41"
+    layout = load_layout("paper-sec41")
+    (ox, oy), (w, h) = layout.origin, layout.size
+    for rid, trail in record.trails.items():
+        xy = np.array([[x, y] for _, x, y in trail])
+        assert ((xy[:, 0] >= ox) & (xy[:, 0] <= ox + w) & (xy[:, 1] >= oy) & (xy[:, 1] <= oy + h)).all(), rid
+        assert not segments_blocked(xy[:-1], xy[1:], layout.boxes(0.0)).any(), rid
