@@ -93,6 +93,11 @@ class _Robot:
     evade_from: tuple[str, ...] = ()  # making way for these robots (traffic.py)
     evade_since: float = 0.0
     parked: bool = False  # at its passing place, waiting for the other to pass
+    tx: float = 0.0  # the current waypoint and whether it is the last (mirrors of World._tgt, _last)
+    ty: float = 0.0
+    last: bool = False
+    fine_m: float = 0.0  # steered every physics step this close to the last waypoint ...
+    corner_m: float = 0.0  # ... or to a corner
     retry_at: float = 0.0  # no passing place was found: do not look again before this
     contacts: int = 0
 
@@ -104,7 +109,7 @@ class _Robot:
 class World:
     """A fixed-step pymunk simulation of a fleet on a layout; deterministic for a seed."""
 
-    CONTROL_HZ = 5.0  # control ticks per simulated second (physics runs at 1 / dt)
+    CONTROL_HZ = 4.0  # control ticks per simulated second (physics runs at 1 / dt)
     FINE_HZ = 20.0  # robots about to turn or stop are steered this often (every physics step)
     FINE_SCALAR = 4  # up to this many robots steered between ticks are steered one by one
     FINE_FINAL_M = 0.5  # ... and robots this close to their target (the last of the braking)
@@ -174,6 +179,8 @@ class World:
         vmax = np.array([max(r.spec.speed_empty, r.spec.speed_loaded) for r in self._list])
         self._fine_m = np.full(n, self.FINE_FINAL_M)
         self._corner_m = vmax * self.control_period + 0.15 + self.FINE_MARGIN_M
+        for r in self._list:
+            r.fine_m, r.corner_m = float(self._fine_m[r.k]), float(self._corner_m[r.k])
         self.space.on_collision(ROBOT, ROBOT, begin=self._on_contact)
 
     @property
@@ -202,6 +209,8 @@ class World:
         """Follow ``path`` (its first point is where the robot is)."""
         r.prev = np.array(path[0], dtype=np.float64)
         r.waypoints = [np.array(p, dtype=np.float64) for p in path[1:]] or [r.prev.copy()]
+        r.tx, r.ty = r.waypoints[0].tolist()
+        r.last = len(r.waypoints) == 1
         self._prev[r.k] = r.prev
         self._driving[r.k] = True
         self._tgt[r.k] = r.waypoints[0]
@@ -276,30 +285,33 @@ class World:
         """(control velocity, arrived) for one robot at its current waypoint: the speed limit,
         braking for the last waypoint (v^2 = 2 a d, with a margin).  Plain floats: this runs
         every physics step for the robots near a corner or their target."""
-        tx, ty = self._tgt[r.k].tolist()
-        gx, gy = tx - x, ty - y
+        gx, gy = r.tx - x, r.ty - y
         dist = math.hypot(gx, gy)
-        last = bool(self._last[r.k])
-        if last and dist < _ARRIVE_TOL and math.hypot(vx, vy) < _STOP_SPEED:
+        if r.last and dist < _ARRIVE_TOL and math.hypot(vx, vy) < _STOP_SPEED:
             return 0.0, 0.0, True
-        speed = r.speed_limit
-        if last:
-            speed = min(speed, math.sqrt(2.0 * r.spec.accel * 0.9 * dist) + 0.02)
+        speed = r.spec.speed_loaded if r.load > 0 else r.spec.speed_empty
+        if r.last:
+            speed = min(speed, math.sqrt(1.8 * r.spec.accel * dist) + 0.02)
         f = speed / max(dist, 1e-9)
         return gx * f, gy * f, False
 
     def _advance_waypoints(self, r: _Robot, x: float, y: float) -> None:
         """Drop corners reached or passed (crossed the line through the corner across the leg),
         so a robot moving 0.3 m per tick never turns back for one."""
+        popped = False
         while len(r.waypoints) > 1:
-            wx, wy = r.waypoints[0].tolist()
+            wx, wy = r.tx, r.ty
             px, py = r.prev.tolist()
             if math.hypot(wx - x, wy - y) >= 0.15 and (x - wx) * (wx - px) + (y - wy) * (wy - py) < 0.0:
                 break
             r.prev = r.waypoints.pop(0)
-        self._tgt[r.k] = r.waypoints[0]
-        self._prev[r.k] = r.prev
-        self._last[r.k] = len(r.waypoints) == 1
+            r.tx, r.ty = r.waypoints[0].tolist()
+            popped = True
+        if popped:
+            r.last = len(r.waypoints) == 1
+            self._tgt[r.k] = r.waypoints[0]
+            self._prev[r.k] = r.prev
+            self._last[r.k] = r.last
 
     def _steer(self, r: _Robot, report: bool = True) -> list[TwinEvent]:
         """One robot's control now (a new command, or its final metre between ticks).  Completions
@@ -319,8 +331,7 @@ class World:
         if self._wait[k] or r.parked:
             cx = cy = 0.0
         self._set_cmd(r, cx, cy)
-        tx, ty = self._tgt[k].tolist()
-        if math.hypot(tx - x, ty - y) < (self._fine_m[k] if self._last[k] else self._corner_m[k]):
+        if math.hypot(r.tx - x, r.ty - y) < (r.fine_m if r.last else r.corner_m):
             self._fine.add(k)
         return []
 
