@@ -98,6 +98,7 @@ class _Robot:
     last: bool = False
     fine_m: float = 0.0  # steered every physics step this close to the last waypoint ...
     corner_m: float = 0.0  # ... or to a corner
+    route: list[np.ndarray] = field(default_factory=list)  # the remaining route left to make way
     retry_at: float = 0.0  # no passing place was found: do not look again before this
     contacts: int = 0
 
@@ -435,13 +436,14 @@ class World:
 
     def _fine_step(self) -> list[TwinEvent]:
         """Between ticks: steer the robots near a corner or their target (same law, all at once)."""
-        rows = np.array(sorted(self._fine), dtype=np.intp)
-        rows = rows[self._driving[rows] & ~self._wait[rows]]
-        if len(rows) <= self.FINE_SCALAR:  # a few: one by one is cheaper than a batch read and write
+        driving, wait = self._driving, self._wait
+        picked = [k for k in sorted(self._fine) if driving[k] and not wait[k]]
+        if len(picked) <= self.FINE_SCALAR:  # a few: one by one is cheaper than a batch read and write
             done: list[TwinEvent] = []
-            for k in rows.tolist():
+            for k in picked:
                 done += self._steer(self._list[k])
             return done
+        rows = np.array(picked, dtype=np.intp)
         pos, vel = self._io.read()
         self._pass_corners(pos, rows)
         done, rows = self._arrivals(pos, vel, rows)
@@ -513,6 +515,8 @@ class World:
         if path is None:
             r.retry_at = self.time + self.RETRY_S
             return
+        if not r.evade_from:  # the route it leaves, to rejoin afterwards
+            r.route = [w.copy() for w in r.waypoints] if r.mode == "moving" and self._driving[r.k] else []
         r.evade_from, r.evade_since, r.parked, r.waiting_since = tuple(t.spec.id for t in thems), self.time, False, None
         self._log(r.spec.id, "yield", r.cmd_id, other=thems[0].spec.id)
         self._set_path(r, path)
@@ -534,9 +538,14 @@ class World:
                 continue
             r.evade_from, r.parked = (), False
             if r.mode == "moving" and r.goal is not None:
-                self._set_path(r, self._plan(r, (float(r.goal[0]), float(r.goal[1]))))
+                here = pos[k]
+                if r.route and self.roadmap.visible_from(here, r.route[0][None])[0]:
+                    self._set_path(r, np.vstack([here, *r.route]))  # rejoin its route where it left it
+                else:
+                    self._set_path(r, self._plan(r, (float(r.goal[0]), float(r.goal[1]))))
             else:
                 self._hold(r)
+            r.route = []
 
     def step(self) -> list[TwinEvent]:
         """One fixed step; returns the completions (arrived / done) that happened in it."""
