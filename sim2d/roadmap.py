@@ -82,7 +82,8 @@ class Roadmap:
         key = _key(p)
         row = self._rows.get(key)
         if row is None:
-            row = visibility(p.reshape(1, 2), self.corners, self.boxes)[0]
+            row = np.hypot(*(self.corners - p).T)
+            row[segments_blocked(np.broadcast_to(p, self.corners.shape), self.corners, self.boxes)] = np.inf
             self._rows[key] = row
             if len(self._rows) * max(1, len(self.corners)) > ROW_CACHE_ELEMENTS:
                 self._rows.popitem(last=False)

@@ -39,6 +39,9 @@ from tendernet.sim2d.layout import Layout
 from tendernet.sim2d.roadmap import Roadmap
 
 ROBOT, STATIC = 1, 2
+# the property's setter itself: pymunk's Body.__setattr__ is a pass-through for type checkers
+# that costs more than the set, and this runs every physics step for the robots being steered
+_SET_VELOCITY = pymunk.Body.velocity.fset
 _ARRIVE_TOL = 0.05  # m: a goto is done this close to its target and nearly at rest
 _STOP_SPEED = 0.05  # m/s
 
@@ -279,7 +282,7 @@ class World:
             self._log(names[0], "contact", "", other="-".join(names[1:]))
 
     def _set_cmd(self, r: _Robot, cx: float, cy: float) -> None:
-        r.control.velocity = (cx, cy)
+        _SET_VELOCITY(r.control, (cx, cy))
         self._cmd[r.k] = (cx, cy)
 
     def _law(self, r: _Robot, x: float, y: float, vx: float, vy: float) -> tuple[float, float, bool]:
