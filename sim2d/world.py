@@ -9,15 +9,17 @@ last one.  The arm is simulated as dwell: each pick or place takes a seeded 5-8 
 piece, the chassis held still; a robot carrying a load drives at its loaded speed.
 
 Everything runs on the simulated clock ``World.time`` in fixed physics steps of ``dt``
-(20 Hz).  Control is slower and vectorised: every ``1 / control_hz`` seconds (5 Hz) one
-numpy pass over all robots reads every body at once (:mod:`tendernet.sim2d.bodyio`),
-advances waypoints, applies the speed limits and the passing rule
-(:mod:`tendernet.sim2d.traffic`) and writes every control velocity.  In between only
-the few robots that will reach a corner or must start braking before the next tick are
-steered, each physics step, with the same law, so robots turn and stop at their targets
-as they did when every robot was steered every step.  Precision: ``arrived`` and
-``done`` are stamped to one physics step (0.05 s), as before; yielding, making way and
-resuming happen on the control tick (0.2 s).
+(20 Hz), unchanged.  Control is slower and vectorised: every ``1 / control_hz`` seconds
+(4 Hz) one numpy pass over all robots reads every body at once
+(:mod:`tendernet.sim2d.bodyio`), advances waypoints, applies the speed limits and the
+passing rule (:mod:`tendernet.sim2d.traffic`) and writes every control velocity; a
+braking command held for a tick brakes for where the robot will be.  In between only
+the few robots that will reach a corner or their target before the next tick are
+steered, each physics step, with the same law (one by one while few, else in a batch),
+so robots turn and stop at their targets as when every robot was steered every step
+(a 48 m drive across the warehouse: 33.65 s against 33.40 s, stopping within the same
+5 cm).  Precision: ``arrived`` and ``done`` are stamped to one physics step (0.05 s), as
+before; yielding, making way and resuming happen on the control tick (0.25 s).
 
 :attr:`World.events` is the ground-truth log (every move, pick and place actually done,
 with simulated times).  Robot-robot contacts are recorded and counted per robot.
