@@ -17,7 +17,7 @@ braking command held for a tick brakes for where the robot will be.  In between 
 the few robots that will reach a corner or their target before the next tick are
 steered, each physics step, with the same law (one by one while few, else in a batch),
 so robots turn and stop at their targets as when every robot was steered every step
-(a 48 m drive across the warehouse: 33.65 s against 33.40 s, stopping within the same
+(a 44 m drive across the warehouse: 33.65 s against 33.40 s, stopping within the same
 5 cm).  Precision: ``arrived`` and ``done`` are stamped to one physics step (0.05 s), as
 before; yielding, making way and resuming happen on the control tick (0.25 s).
 
