@@ -378,7 +378,7 @@ class World:
         wp, leg = tgt - p, tgt - prev
         passed = (np.hypot(wp[:, 0], wp[:, 1]) < 0.15) | ((-wp * leg).sum(axis=1) >= 0.0)
         turning = (self._driving & ~self._last) if rows is None else (self._driving[rows] & ~self._last[rows])
-        hit = np.flatnonzero(turning & passed)
+        hit = np.nonzero(turning & passed)[0]
         for k in (hit if rows is None else rows[hit]).tolist():
             self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
 
@@ -392,7 +392,7 @@ class World:
         at = self._driving[sel] & self._last[sel] & (np.hypot(gap[:, 0], gap[:, 1]) < _ARRIVE_TOL) \
             & (np.hypot(v[:, 0], v[:, 1]) < _STOP_SPEED)
         done: list[TwinEvent] = []
-        hit = np.flatnonzero(at)
+        hit = np.nonzero(at)[0]
         for k in (hit if rows is None else rows[hit]).tolist():
             done += self._arrive(self._list[k])
         return done, None if rows is None else rows[~at]
@@ -436,7 +436,7 @@ class World:
         self._io.write_controls(cmd)
         # the final approach, and corners reached before the next tick, are steered every physics step
         near = np.where(self._last, dist < self._fine_m, dist < self._corner_m)
-        self._fine = set(np.flatnonzero(self._driving & near & ~self._wait).tolist())
+        self._fine = set(np.nonzero(self._driving & near & ~self._wait)[0].tolist())
         return done
 
     def _fine_step(self) -> list[TwinEvent]:
@@ -476,11 +476,11 @@ class World:
                 demands.setdefault(j, []).append(k)
         for j, ks in demands.items():
             self._make_way(self._list[j], [self._list[k] for k in ks], pos)
-        for k in np.flatnonzero(wait):
+        for k in np.nonzero(wait)[0]:
             r = self._list[k]
             if r.waiting_since is None:
                 r.waiting_since = self.time
-                others = [self._ids[j] for j in np.flatnonzero(blocked[k])]
+                others = [self._ids[j] for j in np.nonzero(blocked[k])[0]]
                 self._log(r.spec.id, "yield", r.cmd_id, other=others[0] if others else "")
             elif self.time - r.waiting_since >= self.MAX_WAIT_S + self.PUSH_S:  # pushed long enough: wait afresh
                 r.waiting_since = None
