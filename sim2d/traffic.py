@@ -4,8 +4,9 @@ Aisles are about one robot wide, so waiting alone deadlocks two robots that meet
 on: each waits for the other, or the one with priority pushes the other against its
 joint.  The rule (:class:`tendernet.sim2d.world.World` applies it at every control tick):
 
-* Priority is a total order: a moving robot before a parked or idle one, then the smaller
-  id.  A robot that finds one with priority close ahead of it waits; a robot dwelling at
+* Priority is a total order: a moving robot before a parked or idle one, then the one
+  whose command is older (so the robot that has waited longest becomes the first: nobody
+  starves), then the smaller id.  A robot that finds one with priority close ahead of it waits; a robot dwelling at
   a shelf (its arm at work) is an obstacle everyone waits for, a bounded time.
 * A robot with priority that finds a lower one close ahead in its way, coming at it or
   standing still, makes that one *evade*: the lower robot drives to a passing place, a

@@ -158,7 +158,10 @@ class World:
         self._list = list(self.robots.values())
         self._by_body = {r.body: r for r in self._list}
         n = len(self._ids)
-        self._rank = np.argsort(np.argsort(self._ids))  # priority among moving robots: the smaller id goes first
+        # priority among moving robots: the older command goes first (so no robot waits for ever:
+        # the longest waiting becomes the first), then the smaller id
+        self._id_rank = np.argsort(np.argsort(self._ids))
+        self._since = np.zeros(n)  # when each robot's current goto was given
         self._radius = np.array([r.spec.radius for r in self._list])
         self._accel = np.array([r.spec.accel for r in self._list])
         self._brake_a = 2.0 * 0.9 * self._accel  # v^2 = 2 (0.9 a) d, as in _law
@@ -239,6 +242,7 @@ class World:
         length = float(np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum())
         r.mode, r.cmd_id, r.job_id, r.path_length = "moving", cmd_id, job_id, r.path_length + length
         r.goal = np.array(target, dtype=np.float64)
+        self._since[r.k] = self.time
         r.evade_from, r.parked, r.waiting_since = (), False, None
         self._log(robot, "goto", cmd_id, target=(float(target[0]), float(target[1])), length_m=length)
         self._set_path(r, path)
@@ -462,12 +466,17 @@ class World:
     def _give_way(self, blocked: np.ndarray, pos: np.ndarray, heading: np.ndarray, parked: np.ndarray) -> np.ndarray:
         wait = np.zeros(len(pos), dtype=bool)
         moving = (self._driving & ~parked).tolist()
-        rank = self._rank.tolist()
+        order = np.lexsort((self._id_rank, self._since))
+        rank_arr = np.empty(len(order), dtype=np.intp)
+        rank_arr[order] = np.arange(len(order))
+        rank = rank_arr.tolist()
         demands: dict[int, list[int]] = {}  # robot -> the robots with priority it must make way for
         for k, j in np.argwhere(blocked).tolist():
             wait[k] = True
-            # the arm at work (an obstacle for a bounded time), or a moving robot with priority: k waits
-            if self._list[j].mode == "dwell" or (moving[j] and rank[j] < rank[k]):
+            rj = self._list[j]
+            # the arm at work (an obstacle for a bounded time), or a robot with priority on its way
+            # (driving, or parked at a passing place, about to go on): k waits
+            if rj.mode == "dwell" or (rj.mode == "moving" and rank[j] < rank[k]):
                 continue
             bx, by = (pos[k] - pos[j]).tolist()
             hx, hy = heading[j].tolist()
