@@ -84,3 +84,15 @@ def test_contacts_are_counted_per_robot_and_per_robot_hour():
         world.step()
     assert world.contacts >= 1 and world.robots["a"].contacts == world.robots["b"].contacts == world.contacts
     assert world.contacts_per_robot_hour() == pytest.approx(world.contacts / (2 * world.time / 3600.0))
+
+
+def test_the_older_command_has_priority_whatever_the_ids():
+    """Priority ages: a robot that was sent first is not made to give way for ever by smaller ids."""
+    world = World(_layout(AISLE), [RobotSpec("a", (15.0, 4.6)), RobotSpec("z", (5.0, 4.6))], seed=0)
+    world.goto("z", (18.5, 2.0), "go-z")
+    for _ in range(4):
+        world.step()
+    arrived = _run(world, {"a": (1.5, 7.0)}, 120.0)
+    assert set(arrived) == {"a", "z"}
+    assert any(e.kind == "yield" and e.robot == "a" and e.other == "z" for e in world.events)  # a made way
+    assert arrived["z"] < arrived["a"]  # z went straight through
