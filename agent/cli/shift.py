@@ -53,7 +53,7 @@ def run_orders(orders_file: Path, config: Path | None, layout: str | None, speed
     chosen = layout or (cfg.twin.layout if cfg.twin.layout != "open" else DEFAULT_LAYOUT)
     say = (lambda m: None) if as_json else (lambda m: out.print(m, highlight=False, markup=False))
     try:
-        res = run_shift(orders, cfg, chosen, speedup or max(cfg.twin.speedup, 50.0), workdir=keep, say=say)
+        res = run_shift(orders, cfg, chosen, speedup or cfg.twin.speedup, workdir=keep, say=say)
     except NegotiationError as exc:
         fail(f"run: {exc}")
     data = res.as_dict()

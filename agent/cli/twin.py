@@ -102,7 +102,7 @@ def run(
     from tendernet.agent.cli.shift import is_order_file, run_orders
 
     if is_order_file(instance):
-        run_orders(Path(instance), config, None if layout == "open" else layout, speedup, keep, as_json)
+        run_orders(Path(instance), config, layout, speedup, keep, as_json)
         return
     from tendernet.agent.catalog import load_instance
     from tendernet.agent.runtime.negotiate import NegotiationError
