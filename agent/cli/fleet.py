@@ -152,19 +152,35 @@ def up(
 
 @app.command()
 def order(
-    instance: Annotated[str, typer.Argument(help="Instance file or shipped name whose tasks to submit.")],
+    instance: Annotated[str, typer.Argument(
+        help="Instance file or shipped name whose tasks to submit, or an order file (ORDERS.jsonl) to feed.")],
     fleet: FleetName = None,
     config: FleetFile = None,
     order_id: Annotated[str, typer.Option("--id", help="Order id (one order per wave: ID, ID-w1, ...).")] = "order1",
     wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
     as_: As = None,
 ) -> None:
-    """Submit orders to a running fleet and wait until they are allocated."""
+    """Submit orders to a running fleet and wait until they are allocated.
+
+    Given an order file (ORDERS.jsonl, docs/order-format.md), feed its customer orders at
+    their arrival times (on the twin's clock with `up --twin`) as pick-by-order jobs.
+    """
     from tendernet.agent.catalog import load_instance
-    from tendernet.agent.runtime.fleetctl import submit_orders
+    from tendernet.agent.runtime.fleetctl import feed_orders, submit_orders
     from tendernet.agent.runtime.negotiate import NegotiationError
 
     cfg = fleet_config(fleet, config)
+    if instance.endswith(".jsonl"):
+        from tendernet.agent.warehouse.catalogue import load_catalogue
+        from tendernet.protocol.orders import read_orders
+
+        orders = read_orders(Path(instance), {s.id for s in load_catalogue().skus})
+        try:
+            n = feed_orders(cfg, orders, lambda m: out.print(m, highlight=False, markup=False), identity=as_)
+        except RuntimeError as exc:
+            fail(str(exc))
+        out.print(f"{n} orders fed; follow them with `tendernet top --fleet {cfg.name}`", highlight=False)
+        return
     try:
         held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m), identity=as_)
     except (RuntimeError, NegotiationError) as exc:

@@ -158,6 +158,45 @@ def submit_orders(config: FleetConfig, inst: Instance, order_id: str, wait_s: fl
         return held
 
 
+FEED_MAX_S = 86_400.0  # `order ORDERS.jsonl`: feeding stops after this many wall seconds whatever is left
+
+
+def feed_orders(config: FleetConfig, orders: list, say: Callable[[str], None], identity: str | None = None,
+                stop: threading.Event | None = None) -> int:
+    """``tendernet order ORDERS.jsonl``: feed customer orders to a running fleet at their arrival times.
+
+    Times are the twin's simulated clock when the fleet has a live twin (``up --twin``),
+    else wall seconds from the start; orders due together go as one fleet order (one task
+    pool).  Returns how many orders were fed.  Their progress is for ``top`` / ``status``.
+    """
+    from tendernet.agent.runtime.shift import OrderFeed
+    from tendernet.agent.runtime.shiftrun import TwinClock, shift_jobs
+
+    layout = config.twin.layout if config.twin.layout != "open" else "paper-warehouse"
+    sj = shift_jobs(orders, config, layout)
+    stop = stop or threading.Event()
+    with FleetClient(config, identity=identity) as client:
+        if not client.live():
+            raise RuntimeError(f"no robot of fleet {config.name!r} is live")
+        twin = TwinClock(client.bus, config.name)
+        t0 = time.monotonic()
+        while twin.now() is None and time.monotonic() - t0 < 3.0:  # it ticks several times a second
+            client.pump(0.1)
+        t0 = time.monotonic()
+        use_twin = twin.now() is not None
+        say(f"{len(orders)} orders -> {len(sj.jobs)} jobs, fed on the {'twin' if use_twin else 'wall'} clock")
+
+        def submitted(order_id: str, jobs: list) -> None:
+            client.submit(client.order(order_id, jobs))
+            say(f"fed {order_id}: {len(jobs)} jobs")
+
+        feed = OrderFeed(orders, sj.by_order, submitted)
+        while not feed.done and not stop.is_set() and time.monotonic() - t0 < FEED_MAX_S:
+            feed.pump(twin.now() if use_twin else time.monotonic() - t0)
+            client.pump(0.1)
+        return len(feed.submitted_at)
+
+
 def fleet_status(config: FleetConfig, listen_s: float = 1.5,
                  identity: str | None = None) -> tuple[dict[str, Contracts], list[OrderState]]:
     """What every live robot holds, and the open tenders' last published state."""

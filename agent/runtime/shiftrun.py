@@ -34,7 +34,7 @@ from tendernet.agent.warehouse.jobs import fleet_limits, orders_jobs
 from tendernet.agent.warehouse.storage import classified_storage
 from tendernet.protocol import keys
 from tendernet.protocol.fleet import FleetConfig
-from tendernet.protocol.messages import Clock, WireError, decode
+from tendernet.protocol.messages import Clock, JobSpec, WireError, decode
 from tendernet.protocol.orders import Order as CustomerOrder
 from tendernet.protocol.twinlog import read_events, read_record
 
@@ -75,15 +75,21 @@ def shift_fleet(config: FleetConfig, layout: str, speedup: float) -> FleetConfig
                                    zenoh=zenoh, tls=None)
 
 
-def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, speedup: float = 50.0,
-              timeout_s: float = 1800.0, workdir: Path | None = None, say: Callable[[str], None] = lambda m: None,
-              stations: int = 4) -> ShiftRun:
-    t_wall = time.monotonic()
+@dataclass
+class ShiftJobs:
+    jobs: list  # agent.warehouse.jobs.Job
+    by_order: dict[str, list[JobSpec]]  # customer order -> its jobs, as they go on the wire
+    job_order: dict[str, str]  # job id -> customer order
+    lower_bound_s: float
+
+
+def shift_jobs(orders: list[CustomerOrder], config: FleetConfig, layout: str, stations: int = 4) -> ShiftJobs:
+    """The orders as pick-by-order jobs on ``layout``'s classified storage, sized for the fleet's robots."""
     catalogue = load_catalogue()
     storage = classified_storage(catalogue, layout, stations)
     limits = fleet_limits([dict(r.capabilities) for r in config.robots])
     jobs = orders_jobs(orders, catalogue, storage, limits)
-    by_order: dict[str, list] = {}
+    by_order: dict[str, list[JobSpec]] = {}
     for j in jobs:
         by_order.setdefault(j.order, []).append(job_spec(j.task))
     job_order = {j.task.id: j.order for j in jobs}
@@ -91,7 +97,37 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
         dup = sorted({j.task.id for j in jobs if sum(k.task.id == j.task.id for k in jobs) > 1})
         raise WarehouseError(f"job ids collide: {', '.join(dup[:5])} (rename the orders)")
     speed = max(r.speed for r in config.robots)
-    bound = lower_bound(jobs, len(config.robots), speed)
+    return ShiftJobs(jobs, by_order, job_order, lower_bound(jobs, len(config.robots), speed))
+
+
+class TwinClock:
+    """The twin's simulated time as last heard (None until then), from its clock key."""
+
+    def __init__(self, bus, fleet: str) -> None:
+        self._t: float | None = None
+        self._lock = threading.Lock()
+        bus.subscribe(keys.twin_clock(fleet), self._on_clock)
+
+    def _on_clock(self, key: str, payload: bytes) -> None:  # a Zenoh thread: store only
+        try:
+            msg = decode(payload)
+        except WireError:
+            return
+        if isinstance(msg, Clock) and msg.sender == keys.TWIN:
+            with self._lock:
+                self._t = msg.t if self._t is None else max(self._t, msg.t)
+
+    def now(self) -> float | None:
+        with self._lock:
+            return self._t
+
+
+def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, speedup: float = 50.0,
+              timeout_s: float = 1800.0, workdir: Path | None = None, say: Callable[[str], None] = lambda m: None,
+              stations: int = 4) -> ShiftRun:
+    t_wall = time.monotonic()
+    sj = shift_jobs(orders, config, layout, stations)
+    jobs, by_order, job_order, bound = sj.jobs, sj.by_order, sj.job_order, sj.lower_bound_s
     say(f"{len(orders)} orders -> {len(jobs)} jobs, {sum(j.pieces for j in jobs)} pieces; lower bound "
         f"{bound:.0f} simulated s")
     cfg = shift_fleet(config, layout, speedup)
@@ -106,24 +142,12 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
         fleet.start_twin(events_path, record_path)
         fleet.start()
         client = stack.enter_context(FleetClient(cfg, supervisor=fleet))
-        clock: list[float] = []
-        lock = threading.Lock()
-
-        def on_clock(key: str, payload: bytes) -> None:  # a Zenoh thread: store only
-            try:
-                msg = decode(payload)
-            except WireError:
-                return
-            if isinstance(msg, Clock) and msg.sender == keys.TWIN:
-                with lock:
-                    clock[:] = [max(clock[0], msg.t) if clock else msg.t]
-
-        client.bus.subscribe(keys.twin_clock(cfg.name), on_clock)
+        clock = TwinClock(client.bus, cfg.name)
         client.wait_ready(twin=True)
         say(f"fleet {cfg.name}: {len(cfg.robots)} robots and the twin live ({speedup:g}x)")
         feed = OrderFeed(orders, by_order, lambda oid, js: client.submit(client.order(oid, js)))
         expected = {j.task.id for j in jobs}
-        done: set[tuple[str, str]] = set()
+        done: set[str] = set()
         deadline = time.monotonic() + timeout_s
         next_poll = 0.0
         while len(done) < len(expected):
@@ -132,8 +156,7 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
                 raise NegotiationError(f"shift not finished after {timeout_s:.0f} s: {len(left)} jobs not done "
                                        f"({', '.join(left[:6])})")
             fleet.check()
-            with lock:
-                now_t = clock[0] if clock else None
+            now_t = clock.now()
             if feed.pump(now_t):
                 say(f"t={now_t - (feed.t0 or 0):7.0f} s: {len(feed.submitted_at)} of {len(orders)} orders fed")
             client.pump(0.05)

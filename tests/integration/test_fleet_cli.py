@@ -169,3 +169,37 @@ def test_up_refuses_twin_options_without_the_twin(tmp_path):
     fleet_file = dump_fleet(fleet_for(inst, "x", free_ports(3), FAST), tmp_path / "fleet.json")
     res = cli("up", str(fleet_file), "--layout", "paper-warehouse", cwd=tmp_path)
     assert res.returncode == 2 and "add --twin" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_up_twin_then_order_feeds_customer_orders_that_get_delivered(tmp_path):
+    """`up --twin` on the warehouse fleet, `order ORDERS.jsonl` feeds it, `top` shows them delivered."""
+    import time
+
+    from tendernet.agent.runtime.feeder import FleetClient
+    from tendernet.agent.runtime.shiftrun import shift_fleet
+    from tendernet.protocol.fleet import load_fleet
+
+    root = Path(__file__).resolve().parents[2]
+    base = load_fleet(root / "deploy" / "fleets" / "paper-warehouse.toml")
+    cfg = shift_fleet(base, "paper-warehouse", 60.0)  # free loopback ports, its own name
+    fleet_file = dump_fleet(cfg, tmp_path / "fleet.json")
+    assert cli("orders", "generate", "--count", "4", "--seed", "3", "--out", "o.jsonl", cwd=tmp_path).returncode == 0
+    logs = tmp_path / "logs"
+    up, reader = start_up(str(fleet_file), "--twin", "--speedup", "60", "--logs", str(logs), cwd=tmp_path)
+    try:
+        reader.until(lambda ln: "robots live" in ln, timeout_s=60)
+        res = cli("order", "o.jsonl", "--fleet", cfg.name, cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        assert "4 orders fed" in res.stdout and "twin clock" in res.stdout, res.stdout
+        done: set[str] = set()
+        with FleetClient(load_fleet(logs / "fleet.json")) as client:
+            deadline = time.monotonic() + 120
+            while len(done) < 4 and time.monotonic() < deadline:  # bounded
+                for c in client.contracts().values():
+                    done |= {h.job.job_id for h in c.contracts if h.done}
+                time.sleep(0.5)
+        assert len(done) >= 4, done
+        res = cli("top", "--fleet", cfg.name, "--once", cwd=tmp_path)
+        assert res.returncode == 0 and "delivered" in res.stdout, res.stdout
+    finally:
+        stop_up(up, reader)
