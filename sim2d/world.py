@@ -8,14 +8,26 @@ is omnidirectional, so it steers straight at the next waypoint and slows only fo
 last one.  The arm is simulated as dwell: each pick or place takes a seeded 5-8 s per
 piece, the chassis held still; a robot carrying a load drives at its loaded speed.
 
-Everything runs on the simulated clock ``World.time`` in fixed steps of ``dt``;
-:attr:`World.events` is the ground-truth log (every move, pick and place actually
-done, with simulated times).  Robot-robot contacts are recorded; a robot yields (waits)
-when another robot with priority is right ahead of it.
+Everything runs on the simulated clock ``World.time`` in fixed physics steps of ``dt``
+(20 Hz), unchanged.  Control is slower and vectorised: every ``1 / control_hz`` seconds
+(4 Hz) one numpy pass over all robots reads every body at once
+(:mod:`tendernet.sim2d.bodyio`), advances waypoints, applies the speed limits and the
+passing rule (:mod:`tendernet.sim2d.traffic`) and writes every control velocity; a
+braking command held for a tick brakes for where the robot will be.  In between only
+the few robots that will reach a corner or their target before the next tick are
+steered, each physics step, with the same law (one by one while few, else in a batch),
+so robots turn and stop at their targets as when every robot was steered every step
+(a 44 m drive across the warehouse: 33.65 s against 33.40 s, stopping within the same
+5 cm).  Precision: ``arrived`` and ``done`` are stamped to one physics step (0.05 s), as
+before; yielding, making way and resuming happen on the control tick (0.25 s).
+
+:attr:`World.events` is the ground-truth log (every move, pick and place actually done,
+with simulated times).  Robot-robot contacts are recorded and counted per robot.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -23,10 +35,15 @@ import numpy as np
 import pymunk
 
 from tendernet.protocol.twinlog import TwinEvent, TwinEventKind
+from tendernet.sim2d import traffic
+from tendernet.sim2d.bodyio import BodyIO
 from tendernet.sim2d.layout import Layout
 from tendernet.sim2d.roadmap import Roadmap
 
 ROBOT, STATIC = 1, 2
+# the property's setter itself: pymunk's Body.__setattr__ is a pass-through for type checkers
+# that costs more than the set, and this runs every physics step for the robots being steered
+_SET_VELOCITY = pymunk.Body.velocity.fset
 _ARRIVE_TOL = 0.05  # m: a goto is done this close to its target and nearly at rest
 _STOP_SPEED = 0.05  # m/s
 
@@ -65,16 +82,30 @@ class _Robot:
     spec: RobotSpec
     body: pymunk.Body
     control: pymunk.Body
+    k: int = 0  # row in the world's arrays
     mode: Mode = "idle"
     cmd_id: str = ""
     job_id: str = ""  # the contract the current command serves (for the log)
     waypoints: list[np.ndarray] = field(default_factory=list)
+    prev: np.ndarray = field(default_factory=lambda: np.zeros(2))  # the waypoint last passed
+    goal: np.ndarray | None = None  # where the current goto goes (kept while the robot makes way)
     dwell_until: float = 0.0
     dwell_kind: str = ""
     load: int = 0
     path_length: float = 0.0
     dwell_total: float = 0.0
     waiting_since: float | None = None
+    evade_from: tuple[str, ...] = ()  # making way for these robots (traffic.py)
+    evade_since: float = 0.0
+    parked: bool = False  # at its passing place, waiting for the other to pass
+    tx: float = 0.0  # the current waypoint and whether it is the last (mirrors of World._tgt, _last)
+    ty: float = 0.0
+    last: bool = False
+    fine_m: float = 0.0  # steered every physics step this close to the last waypoint ...
+    corner_m: float = 0.0  # ... or to a corner
+    route: list[np.ndarray] = field(default_factory=list)  # the remaining route left to make way
+    retry_at: float = 0.0  # no passing place was found: do not look again before this
+    contacts: int = 0
 
     @property
     def speed_limit(self) -> float:
@@ -84,8 +115,18 @@ class _Robot:
 class World:
     """A fixed-step pymunk simulation of a fleet on a layout; deterministic for a seed."""
 
+    CONTROL_HZ = 4.0  # control ticks per simulated second (physics runs at 1 / dt)
+    FINE_HZ = 20.0  # robots about to turn or stop are steered this often (every physics step)
+    FINE_SCALAR = 4  # up to this many robots steered between ticks are steered one by one
+    FINE_FINAL_M = 0.5  # ... and robots this close to their target (the last of the braking)
+    FINE_MARGIN_M = 0.1  # a robot is steered every physics step from one tick before it must brake (+ this)
+    MAX_WAIT_S = 15.0  # no robot waits longer than this for another: it pushes on
+    PUSH_S = 5.0  # ... for this long, then it waits again
+    EVADE_MAX_S = 30.0  # a robot making way resumes its own goal after this at the latest
+    RETRY_S = 1.0  # simulated seconds between two searches for a passing place that failed
+
     def __init__(self, layout: Layout, robots: list[RobotSpec], seed: int = 0, dt: float = 0.05,
-                 dwell_range: tuple[float, float] = (5.0, 8.0)) -> None:
+                 dwell_range: tuple[float, float] = (5.0, 8.0), control_hz: float | None = None) -> None:
         self.layout, self.dt, self.time = layout, dt, 0.0
         self.rng = np.random.default_rng(seed)
         self.dwell_range = dwell_range
@@ -100,7 +141,7 @@ class World:
             box.collision_type, box.friction = STATIC, 0.0
             self.space.add(box)
         self.robots: dict[str, _Robot] = {}
-        for spec in robots:
+        for k, spec in enumerate(robots):
             body = pymunk.Body(spec.mass, pymunk.moment_for_circle(spec.mass, 0, spec.radius))
             body.position = spec.start
             shape = pymunk.Circle(body, spec.radius)
@@ -110,15 +151,55 @@ class World:
             joint = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
             joint.max_bias, joint.max_force = 0.0, spec.mass * spec.accel
             self.space.add(body, shape, control, joint)
-            self.robots[spec.id] = _Robot(spec, body, control)
+            self.robots[spec.id] = _Robot(spec, body, control, k=k, prev=np.array(spec.start, dtype=np.float64))
         self.events: list[TwinEvent] = []
         self.contacts = 0
         self._ids = list(self.robots)
-        self._index = {rid: k for k, rid in enumerate(self._ids)}
-        self._rank = np.argsort(np.argsort(self._ids))  # priority: the smaller id goes first
-        self._radius = np.array([r.spec.radius for r in self.robots.values()])
-        self._pos = np.zeros((len(self._ids), 2))
+        self._list = list(self.robots.values())
+        self._by_body = {r.body: r for r in self._list}
+        n = len(self._ids)
+        # priority among moving robots: the older command goes first (so no robot waits for ever:
+        # the longest waiting becomes the first), then the smaller id
+        self._id_rank = np.argsort(np.argsort(self._ids))
+        self._since = np.zeros(n)  # when each robot's current goto was given
+        self._radius = np.array([r.spec.radius for r in self._list])
+        self._accel = np.array([r.spec.accel for r in self._list])
+        self._brake_a = 2.0 * 0.9 * self._accel  # v^2 = 2 (0.9 a) d, as in _law
+        self._v_empty = np.array([r.spec.speed_empty for r in self._list])
+        self._v_loaded = np.array([r.spec.speed_loaded for r in self._list])
+        self._loaded = np.zeros(n, dtype=bool)  # mirrors load > 0 (the speed limit)
+        self._pos = np.array([r.spec.start for r in self._list], dtype=np.float64).reshape(-1, 2)
+        self._vel = np.zeros((n, 2))
+        self._driving = np.zeros(n, dtype=bool)  # following waypoints (a goto, or making way)
+        self._tgt = self._pos.copy()  # current waypoint
+        self._prev = self._pos.copy()  # the waypoint last passed
+        self._last = np.zeros(n, dtype=bool)  # ... is the final one
+        self._wait = np.zeros(n, dtype=bool)  # held back by the passing rule at the last tick
+        self._cmd = np.zeros((n, 2))  # the control velocities as last set
+        self._fine: set[int] = set()  # steered every physics step (final metre)
+        self._dwell_next = np.inf  # the earliest end of an arm dwell
+        self._io = BodyIO(self.space, [r.body for r in self._list], [r.control for r in self._list])
+        hz = self.CONTROL_HZ if control_hz is None else control_hz
+        self._every = max(1, round(1.0 / (hz * dt)))  # physics steps per control tick
+        self._fine_every = max(1, round(1.0 / (self.FINE_HZ * dt)))  # ... per steering of the few near a turn
+        self._steps = 0
+        # braking from full speed takes v^2 / (2 * 0.9 a) metres (the law in _law); the final approach is
+        # steered every physics step from one control period's travel before that
+        vmax = np.array([max(r.spec.speed_empty, r.spec.speed_loaded) for r in self._list])
+        self._fine_m = np.full(n, self.FINE_FINAL_M)
+        self._corner_m = vmax * self.control_period + 0.15 + self.FINE_MARGIN_M
+        for r in self._list:
+            r.fine_m, r.corner_m = float(self._fine_m[r.k]), float(self._corner_m[r.k])
         self.space.on_collision(ROBOT, ROBOT, begin=self._on_contact)
+
+    @property
+    def control_period(self) -> float:
+        return self._every * self.dt
+
+    def contacts_per_robot_hour(self) -> float:
+        """Robot-robot contacts (each touch counted once) per robot and simulated hour."""
+        hours = self.time / 3600.0
+        return self.contacts / (len(self.robots) * hours) if self.robots and hours > 0 else 0.0
 
     # --- commands -----------------------------------------------------------------------
 
@@ -133,29 +214,58 @@ class World:
         self.events.append(ev)
         return ev
 
-    def goto(self, robot: str, target: tuple[float, float], cmd_id: str, job_id: str = "") -> float:
-        """Drive to ``target`` along the shortest collision-free path; returns its length."""
-        r = self.robots[robot]
+    def _set_path(self, r: _Robot, path: np.ndarray) -> None:
+        """Follow ``path`` (its first point is where the robot is)."""
+        r.prev = np.array(path[0], dtype=np.float64)
+        r.waypoints = [np.array(p, dtype=np.float64) for p in path[1:]] or [r.prev.copy()]
+        r.tx, r.ty = r.waypoints[0].tolist()
+        r.last = len(r.waypoints) == 1
+        self._prev[r.k] = r.prev
+        self._driving[r.k] = True
+        self._tgt[r.k] = r.waypoints[0]
+        self._last[r.k] = len(r.waypoints) == 1
+        self._wait[r.k] = False
+        self._steer(r, report=False)  # start now, not at the next tick
+
+    def _plan(self, r: _Robot, target: tuple[float, float]) -> np.ndarray:
         here = tuple(r.body.position)
         start = self.roadmap.free_point(here)  # pressed against a shelf: step off it first
         path = self.roadmap.path(start, target)
         if start != here:
             path = np.vstack([np.array([here]), path])
-        r.waypoints = [np.array(p) for p in path[1:]]
+        return path
+
+    def goto(self, robot: str, target: tuple[float, float], cmd_id: str, job_id: str = "") -> float:
+        """Drive to ``target`` along the shortest collision-free path; returns its length."""
+        r = self.robots[robot]
+        path = self._plan(r, target)
         length = float(np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum())
         r.mode, r.cmd_id, r.job_id, r.path_length = "moving", cmd_id, job_id, r.path_length + length
+        r.goal = np.array(target, dtype=np.float64)
+        self._since[r.k] = self.time
+        r.evade_from, r.parked, r.waiting_since = (), False, None
         self._log(robot, "goto", cmd_id, target=(float(target[0]), float(target[1])), length_m=length)
+        self._set_path(r, path)
         return length
+
+    def _hold(self, r: _Robot) -> None:
+        """Stop following waypoints; the chassis brakes to a standstill."""
+        r.waypoints, r.goal, r.evade_from, r.parked, r.waiting_since = [], None, (), False, None
+        self._driving[r.k] = self._wait[r.k] = False
+        self._fine.discard(r.k)
+        self._set_cmd(r, 0.0, 0.0)
 
     def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "") -> float:
         """Arm dwell for ``pieces`` picks (kind "pick") or places ("place"); returns the dwell."""
         r = self.robots[robot]
         dwell = float(self.rng.uniform(*self.dwell_range, size=max(pieces, 0)).sum())
+        self._hold(r)
         r.mode, r.cmd_id, r.job_id, r.dwell_kind = "dwell", cmd_id, job_id, kind
         r.dwell_until, r.dwell_total = self.time + dwell, r.dwell_total + dwell
-        r.waypoints = []
+        self._dwell_next = min(self._dwell_next, r.dwell_until)
         if kind == "pick":
             r.load += pieces
+            self._loaded[r.k] = r.load > 0
         self._log(robot, "pick" if kind == "pick" else "place", cmd_id, pieces=pieces, dwell_s=dwell)
         return dwell
 
@@ -163,80 +273,311 @@ class World:
         r = self.robots[robot]
         if r.mode != "idle":
             self._log(robot, "cancel", r.cmd_id)
-        r.mode, r.waypoints, r.cmd_id = "idle", [], ""
+        self._hold(r)
+        r.mode, r.cmd_id = "idle", ""
 
     # --- stepping -----------------------------------------------------------------------
 
     def _on_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        a, b = arbiter.shapes
-        names = sorted(rid for rid, r in self.robots.items() if r.body in (a.body, b.body))
+        touched = [self._by_body[s.body] for s in arbiter.shapes if s.body in self._by_body]
+        names = sorted(r.spec.id for r in touched)
         self.contacts += 1
+        for r in touched:
+            r.contacts += 1
         if names:
             self._log(names[0], "contact", "", other="-".join(names[1:]))
 
-    def _blocked_by(self, k: int, direction: np.ndarray) -> str | None:
-        """Another robot with priority (a smaller id) close ahead: this one yields (waits)."""
-        gap = self._pos - self._pos[k]
-        dist = np.hypot(gap[:, 0], gap[:, 1])
-        near = dist < 2.2 * (self._radius + self._radius[k])
-        ahead = gap @ direction > 0.3 * dist
-        hit = np.flatnonzero(near & ahead & (self._rank < self._rank[k]))
-        return self._ids[int(hit[0])] if hit.size else None
+    def _set_cmd(self, r: _Robot, cx: float, cy: float) -> None:
+        _SET_VELOCITY(r.control, (cx, cy))
+        self._cmd[r.k] = (cx, cy)
 
-    def _control(self, rid: str, r: _Robot) -> list[TwinEvent]:
+    def _law(self, r: _Robot, x: float, y: float, vx: float, vy: float) -> tuple[float, float, bool]:
+        """(control velocity, arrived) for one robot at its current waypoint: the speed limit,
+        braking for the last waypoint (v^2 = 2 a d, with a margin).  Plain floats: this runs
+        every physics step for the robots near a corner or their target."""
+        gx, gy = r.tx - x, r.ty - y
+        dist = math.hypot(gx, gy)
+        if r.last and dist < _ARRIVE_TOL and math.hypot(vx, vy) < _STOP_SPEED:
+            return 0.0, 0.0, True
+        speed = r.spec.speed_loaded if r.load > 0 else r.spec.speed_empty
+        if r.last:
+            speed = min(speed, math.sqrt(1.8 * r.spec.accel * dist) + 0.02)
+        f = speed / max(dist, 1e-9)
+        return gx * f, gy * f, False
+
+    def _advance_waypoints(self, r: _Robot, x: float, y: float) -> None:
+        """Drop corners reached or passed (crossed the line through the corner across the leg),
+        so a robot moving 0.3 m per tick never turns back for one."""
+        popped = False
+        while len(r.waypoints) > 1:
+            wx, wy = r.tx, r.ty
+            px, py = r.prev.tolist()
+            if math.hypot(wx - x, wy - y) >= 0.15 and (x - wx) * (wx - px) + (y - wy) * (wy - py) < 0.0:
+                break
+            r.prev = r.waypoints.pop(0)
+            r.tx, r.ty = r.waypoints[0].tolist()
+            popped = True
+        if popped:
+            r.last = len(r.waypoints) == 1
+            self._tgt[r.k] = r.waypoints[0]
+            self._prev[r.k] = r.prev
+            self._last[r.k] = r.last
+
+    def _steer(self, r: _Robot, report: bool = True) -> list[TwinEvent]:
+        """One robot's control now (a new command, or its final metre between ticks).  Completions
+        are reported only from :meth:`step` (``report``), whose caller publishes them: a command
+        given while the robot already stands at its target completes at the next step."""
+        k = r.k
+        x, y = r.body.position
+        vx, vy = r.body.velocity
+        self._advance_waypoints(r, x, y)
+        cx, cy, arrived = self._law(r, x, y, vx, vy)
+        if arrived and not report:
+            self._set_cmd(r, 0.0, 0.0)
+            self._fine.add(k)
+            return []
+        if arrived:
+            return self._arrive(r)
+        if self._wait[k] or r.parked:
+            cx = cy = 0.0
+        self._set_cmd(r, cx, cy)
+        if math.hypot(r.tx - x, r.ty - y) < (r.fine_m if r.last else r.corner_m):
+            self._fine.add(k)
+        return []
+
+    def _arrive(self, r: _Robot) -> list[TwinEvent]:
+        k = r.k
+        self._fine.discard(k)
+        self._set_cmd(r, 0.0, 0.0)
+        if r.evade_from:  # at the passing place: park until the other has passed
+            r.parked, r.waypoints = True, [self._tgt[k].copy()]
+            self._driving[k] = False
+            return []
+        self._hold(r)
+        r.mode = "idle"
+        return [self._log(r.spec.id, "arrived", r.cmd_id)]
+
+    def _finish_dwells(self) -> list[TwinEvent]:
         done: list[TwinEvent] = []
-        if r.mode == "dwell":
-            r.control.velocity = (0.0, 0.0)
+        nxt = np.inf
+        for r in self._list:
+            if r.mode != "dwell":
+                continue
             if self.time >= r.dwell_until - 1e-9:
                 if r.dwell_kind == "place":
                     r.load = 0
+                    self._loaded[r.k] = False
                 r.mode = "idle"
-                done.append(self._log(rid, "done", r.cmd_id))
+                done.append(self._log(r.spec.id, "done", r.cmd_id))
+            else:
+                nxt = min(nxt, r.dwell_until)
+        self._dwell_next = nxt
+        return done
+
+    def _pass_corners(self, pos: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """Corners reached or passed (a vectorised test; the few that were are popped one by one).
+        ``rows`` None: every robot (whole arrays, no gathering)."""
+        tgt, prev = (self._tgt, self._prev) if rows is None else (self._tgt[rows], self._prev[rows])
+        p = pos if rows is None else pos[rows]
+        wp, leg = tgt - p, tgt - prev
+        passed = (np.hypot(wp[:, 0], wp[:, 1]) < 0.15) | ((-wp * leg).sum(axis=1) >= 0.0)
+        turning = (self._driving & ~self._last) if rows is None else (self._driving[rows] & ~self._last[rows])
+        hit = np.nonzero(turning & passed)[0]
+        for k in (hit if rows is None else rows[hit]).tolist():
+            self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
+
+    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray | None = None) -> tuple[list[TwinEvent],
+                                                                                                 np.ndarray | None]:
+        """Robots of ``rows`` (None: all) at their final waypoint and at rest: (their events, the rows
+        still driving)."""
+        sel = slice(None) if rows is None else rows
+        gap = self._tgt[sel] - pos[sel]
+        v = vel[sel]
+        at = self._driving[sel] & self._last[sel] & (np.hypot(gap[:, 0], gap[:, 1]) < _ARRIVE_TOL) \
+            & (np.hypot(v[:, 0], v[:, 1]) < _STOP_SPEED)
+        done: list[TwinEvent] = []
+        hit = np.nonzero(at)[0]
+        for k in (hit if rows is None else rows[hit]).tolist():
+            done += self._arrive(self._list[k])
+        return done, None if rows is None else rows[~at]
+
+    def _commands(self, pos: np.ndarray, rows: np.ndarray | None = None, ahead_s: float = 0.0,
+                  vel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(control velocities, distances to the current waypoint) of ``rows`` (None: all): the speed
+        limit, braking for the last waypoint (the same law as :meth:`_law`).  A command held for a
+        control period brakes for where the robot will be ``ahead_s`` from now, so it is never
+        above the braking curve when the per-step steering takes over."""
+        sel = slice(None) if rows is None else rows
+        gap = self._tgt[sel] - pos[sel]
+        dist = np.hypot(gap[:, 0], gap[:, 1])
+        speed = np.where(self._loaded[sel], self._v_loaded[sel], self._v_empty[sel])
+        left = dist if vel is None else np.maximum(dist - np.hypot(vel[sel, 0], vel[sel, 1]) * ahead_s, 0.0)
+        brake = np.sqrt(self._brake_a[sel] * left) + 0.02
+        speed = np.where(self._last[sel], np.minimum(speed, brake), speed)
+        cmd = gap * (speed / np.maximum(dist, 1e-9))[:, None]
+        cmd[~self._driving[sel] | self._wait[sel]] = 0.0
+        return cmd, dist
+
+    def _tick(self) -> list[TwinEvent]:
+        """The control of every robot at once (vectorised); the passing rule for the few in conflict."""
+        pos, vel = self._io.read()
+        self._pos, self._vel = pos, vel
+        self._pass_corners(pos)
+        done, _ = self._arrivals(pos, vel)
+        gap = self._tgt - pos
+        heading = gap / np.maximum(np.hypot(gap[:, 0], gap[:, 1]), 1e-9)[:, None]
+        parked = np.array([r.parked for r in self._list], dtype=bool)
+        if any(r.evade_from for r in self._list):
+            self._resume_evaders(pos, heading)
+        blocked = traffic.blocking(pos, heading, self._radius, self._driving.copy())
+        self._wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
+        free = (~blocked.any(axis=1)).tolist()
+        for r in self._list:
+            if r.waiting_since is not None and free[r.k]:
+                r.waiting_since = None
+        cmd, dist = self._commands(pos, None, self.control_period, vel)  # after the passing rule: new paths
+        self._cmd = cmd
+        self._io.write_controls(cmd)
+        # the final approach, and corners reached before the next tick, are steered every physics step
+        near = np.where(self._last, dist < self._fine_m, dist < self._corner_m)
+        self._fine = set(np.nonzero(self._driving & near & ~self._wait)[0].tolist())
+        return done
+
+    def _fine_step(self) -> list[TwinEvent]:
+        """Between ticks: steer the robots near a corner or their target (same law, all at once)."""
+        driving, wait = self._driving, self._wait
+        picked = [k for k in sorted(self._fine) if driving[k] and not wait[k]]
+        if len(picked) <= self.FINE_SCALAR:  # a few: one by one is cheaper than a batch read and write
+            done: list[TwinEvent] = []
+            for k in picked:
+                done += self._steer(self._list[k])
             return done
-        if r.mode != "moving":
-            r.control.velocity = (0.0, 0.0)
-            return done
-        pos = np.array(r.body.position)
-        while len(r.waypoints) > 1 and np.hypot(*(r.waypoints[0] - pos)) < 0.15:
-            r.waypoints.pop(0)  # an intermediate corner: turn towards the next one now
-        target = r.waypoints[0]
-        gap = target - pos
-        dist = float(np.hypot(*gap))
-        if len(r.waypoints) == 1 and dist < _ARRIVE_TOL and np.hypot(*r.body.velocity) < _STOP_SPEED:
-            r.mode, r.waypoints = "idle", []
-            r.control.velocity = (0.0, 0.0)
-            done.append(self._log(rid, "arrived", r.cmd_id))
-            return done
-        direction = gap / max(dist, 1e-9)
-        blocker = self._blocked_by(self._index[rid], direction)
-        if blocker is not None:
+        rows = np.array(picked, dtype=np.intp)
+        pos, vel = self._io.read()
+        self._pass_corners(pos, rows)
+        done, rows = self._arrivals(pos, vel, rows)
+        cmd, _ = self._commands(pos, rows)
+        self._cmd[rows] = cmd
+        self._io.write_controls(self._cmd)
+        return done
+
+    # --- the passing rule (traffic.py) --------------------------------------------------
+
+    def _give_way(self, blocked: np.ndarray, pos: np.ndarray, heading: np.ndarray, parked: np.ndarray) -> np.ndarray:
+        wait = np.zeros(len(pos), dtype=bool)
+        moving = (self._driving & ~parked).tolist()
+        order = np.lexsort((self._id_rank, self._since))
+        rank_arr = np.empty(len(order), dtype=np.intp)
+        rank_arr[order] = np.arange(len(order))
+        rank = rank_arr.tolist()
+        demands: dict[int, list[int]] = {}  # robot -> the robots with priority it must make way for
+        for k, j in np.argwhere(blocked).tolist():
+            wait[k] = True
+            rj = self._list[j]
+            # the arm at work (an obstacle for a bounded time), or a robot with priority on its way
+            # (driving, or parked at a passing place, about to go on): k waits
+            if rj.mode == "dwell" or (rj.mode == "moving" and rank[j] < rank[k]):
+                continue
+            bx, by = (pos[k] - pos[j]).tolist()
+            hx, hy = heading[j].tolist()
+            coming = moving[j] and hx * bx + hy * by > traffic.CONE * math.hypot(bx, by)
+            if not moving[j] or coming:  # standing in k's way or coming at it: j makes way
+                demands.setdefault(j, []).append(k)
+        for j, ks in demands.items():
+            self._make_way(self._list[j], [self._list[k] for k in ks], pos)
+        for k in np.nonzero(wait)[0]:
+            r = self._list[k]
             if r.waiting_since is None:
                 r.waiting_since = self.time
-                self._log(rid, "yield", r.cmd_id, other=blocker)
-            if self.time - r.waiting_since < 10.0:  # bounded: then push on (a contact may follow)
-                r.control.velocity = (0.0, 0.0)
-                return done
-        else:
-            r.waiting_since = None
-        speed = r.speed_limit
-        if len(r.waypoints) == 1:  # slow down to stop at the target: v^2 = 2 a d
-            speed = min(speed, float(np.sqrt(2.0 * r.spec.accel * 0.9 * dist)) + 0.02)
-        r.control.velocity = tuple(direction * speed)
-        return done
+                others = [self._ids[j] for j in np.nonzero(blocked[k])[0]]
+                self._log(r.spec.id, "yield", r.cmd_id, other=others[0] if others else "")
+            elif self.time - r.waiting_since >= self.MAX_WAIT_S + self.PUSH_S:  # pushed long enough: wait afresh
+                r.waiting_since = None
+            elif self.time - r.waiting_since >= self.MAX_WAIT_S:  # bounded: push on (a contact may follow)
+                wait[k] = False
+        return wait
+
+    def _lane(self, r: _Robot, pos: np.ndarray) -> np.ndarray:
+        return np.vstack([pos[r.k], *r.waypoints]) if r.waypoints and self._driving[r.k] else pos[r.k : r.k + 1]
+
+    def _make_way(self, r: _Robot, thems: list[_Robot], pos: np.ndarray) -> None:
+        """``r`` drives to a passing place off the remaining paths of ``thems`` (or stays, if none is near)."""
+        if r.mode == "dwell" or self.time < r.retry_at:
+            return
+        if r.evade_from and not r.parked and all(t.spec.id in r.evade_from for t in thems):
+            return  # already on its way to a place off their lanes
+        if self._driving[r.k] and not r.parked and not r.evade_from:
+            # coming at them now, but only a robot whose own path runs through them must make way
+            lane = self._lane(r, pos)
+            thems = [t for t in thems if traffic.polyline_distance(pos[t.k : t.k + 1], lane)[0]
+                     < r.spec.radius + t.spec.radius + traffic.LANE_M]
+            if not thems:
+                return
+        if r.evade_from and not r.parked:  # on its way to a passing place: keep it if it is off their lanes too
+            place = r.waypoints[-1][None] if r.waypoints else pos[r.k : r.k + 1]
+            new = [t for t in thems if t.spec.id not in r.evade_from]
+            if all(traffic.polyline_distance(place, self._lane(t, pos))[0]
+                   >= r.spec.radius + t.spec.radius + traffic.CLEARANCE_M for t in new):
+                r.evade_from = r.evade_from + tuple(t.spec.id for t in new)
+                return
+        if r.evade_from:
+            thems = thems + [self.robots[i] for i in r.evade_from if i not in {t.spec.id for t in thems}]
+        drop = {r.k, *(t.k for t in thems)}
+        rest = [i for i in range(len(pos)) if i not in drop]
+        lanes = [(self._lane(t, pos), t.spec.radius) for t in thems]
+        path = traffic.passing_place(self.roadmap, pos[r.k], r.spec.radius, lanes, pos[rest], self._radius[rest])
+        if path is None:
+            r.retry_at = self.time + self.RETRY_S
+            return
+        if not r.evade_from:  # the route it leaves, to rejoin afterwards
+            r.route = [w.copy() for w in r.waypoints] if r.mode == "moving" and self._driving[r.k] else []
+        r.evade_from, r.evade_since, r.parked, r.waiting_since = tuple(t.spec.id for t in thems), self.time, False, None
+        self._log(r.spec.id, "yield", r.cmd_id, other=thems[0].spec.id)
+        self._set_path(r, path)
+
+    def _resume_evaders(self, pos: np.ndarray, heading: np.ndarray) -> None:
+        """A robot that made way goes on once the others have passed it (or stopped), or after a bound."""
+        for r in [r for r in self._list if r.evade_from]:
+            k = r.k
+            x, y = pos[k].tolist()
+            passed = True
+            for other in r.evade_from:
+                them = self.robots[other]
+                j = them.k
+                gx, gy = x - float(pos[j, 0]), y - float(pos[j, 1])
+                hx, hy = heading[j].tolist()
+                far = math.hypot(gx, gy) > traffic.LOOK_AHEAD * (r.spec.radius + them.spec.radius) + 0.5
+                passed = passed and (not self._driving[j] or them.parked or (far and gx * hx + gy * hy < 0.0))
+            if not (passed and (r.parked or not self._driving[k])) and self.time - r.evade_since < self.EVADE_MAX_S:
+                continue
+            r.evade_from, r.parked = (), False
+            if r.mode == "moving" and r.goal is not None:
+                here = pos[k]
+                if r.route and self.roadmap.visible_from(here, r.route[0][None])[0]:
+                    self._set_path(r, np.vstack([here, *r.route]))  # rejoin its route where it left it
+                else:
+                    self._set_path(r, self._plan(r, (float(r.goal[0]), float(r.goal[1]))))
+            else:
+                self._hold(r)
+            r.route = []
 
     def step(self) -> list[TwinEvent]:
         """One fixed step; returns the completions (arrived / done) that happened in it."""
         done: list[TwinEvent] = []
-        self._pos = np.array([tuple(r.body.position) for r in self.robots.values()])
-        for rid, r in self.robots.items():
-            done += self._control(rid, r)
+        if self.time >= self._dwell_next - 1e-9:
+            done += self._finish_dwells()
+        if self._steps % self._every == 0:
+            done += self._tick()
+        elif self._fine and self._steps % self._fine_every == 0:
+            done += self._fine_step()
         self.space.step(self.dt)
         self.time += self.dt
+        self._steps += 1
         return done
 
     def run_until_idle(self, max_s: float = 10_000.0) -> None:
         end = self.time + max_s
-        while self.time < end and any(r.mode != "idle" for r in self.robots.values()):
+        while self.time < end and any(r.mode != "idle" for r in self._list):
             self.step()
 
     def state(self, robot: str) -> BodyState:

@@ -24,6 +24,7 @@ from tendernet.agent.cli.app import (
     fleet_name,
     out,
     positive,
+    speedup_range,
 )
 from tendernet.agent.cli.planning import plan_summary, print_plan_json
 
@@ -190,35 +191,64 @@ def up(
     seed: Seed = 0,
     fresh: Annotated[bool, typer.Option(help="Forget the contracts journaled by an earlier run.")] = False,
     as_: As = None,
+    twin: Annotated[bool, typer.Option("--twin", help="Also start the digital twin; robots execute in it.")] = False,
+    layout: Annotated[str | None, typer.Option(help="The twin's layout (name or file; default: the fleet file's).")]
+    = None,
+    speedup: Annotated[float | None, typer.Option(help="The twin's simulated seconds per wall second.",
+                                                  callback=speedup_range)] = None,
 ) -> None:
-    """Start one agent process per robot of a fleet file; Ctrl-C stops them all."""
+    """Start one agent process per robot of a fleet file (and the twin, with --twin); Ctrl-C stops them all."""
     from tendernet.agent.catalog import load_instance
-    from tendernet.agent.runtime.fleetctl import run_up, state_dir
+    from tendernet.agent.runtime.fleetctl import run_up, state_dir, with_twin
     from tendernet.protocol.fleet import load_fleet
+    from tendernet.sim2d.layout import load_layout
 
     cfg = load_fleet(fleet_file)
+    if (layout is not None or speedup is not None) and not twin:
+        raise typer.BadParameter("--layout and --speedup are the twin's: add --twin", param_hint="--layout")
+    config_path: Path | None = fleet_file
+    if twin:
+        cfg = with_twin(cfg, layout, speedup)
+        load_layout(cfg.twin.layout)  # a bad layout is one line now, not a dead twin later
+        config_path = None  # the agents read the fleet file with the twin's endpoint (written to the log dir)
     inst = load_instance(orders) if orders else None
     logdir = logs or state_dir(cfg.name) / "logs"
-    code = run_up(cfg, fleet_file, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop, seed,
-                  fresh=fresh, identity=as_)
+    code = run_up(cfg, config_path, logdir, lambda m: err.print(m, highlight=False, markup=False), inst, drop,
+                  seed, fresh=fresh, identity=as_, twin=twin)
     raise typer.Exit(code)
 
 
 @app.command()
 def order(
-    instance: Annotated[str, typer.Argument(help="Instance file or shipped name whose tasks to submit.")],
+    instance: Annotated[str, typer.Argument(
+        help="Instance file or shipped name whose tasks to submit, or an order file (ORDERS.jsonl) to feed.")],
     fleet: FleetName = None,
     config: FleetFile = None,
     order_id: Annotated[str, typer.Option("--id", help="Order id (one order per wave: ID, ID-w1, ...).")] = "order1",
     wait_s: Annotated[float, typer.Option("--wait-s", help="Wait this long for allocation (0: do not wait).")] = 60.0,
     as_: As = None,
 ) -> None:
-    """Submit orders to a running fleet and wait until they are allocated."""
+    """Submit orders to a running fleet and wait until they are allocated.
+
+    Given an order file (ORDERS.jsonl, docs/order-format.md), feed its customer orders at
+    their arrival times (on the twin's clock with `up --twin`) as pick-by-order jobs.
+    """
     from tendernet.agent.catalog import load_instance
-    from tendernet.agent.runtime.fleetctl import submit_orders
+    from tendernet.agent.runtime.fleetctl import feed_orders, submit_orders
     from tendernet.agent.runtime.negotiate import NegotiationError
 
     cfg = fleet_config(fleet, config)
+    if instance.endswith(".jsonl"):
+        from tendernet.agent.warehouse.catalogue import load_catalogue
+        from tendernet.protocol.orders import read_orders
+
+        orders = read_orders(Path(instance), {s.id for s in load_catalogue().skus})
+        try:
+            n = feed_orders(cfg, orders, lambda m: out.print(m, highlight=False, markup=False), identity=as_)
+        except RuntimeError as exc:
+            fail(str(exc))
+        out.print(f"{n} orders fed; follow them with `tendernet top --fleet {cfg.name}`", highlight=False)
+        return
     try:
         held = submit_orders(cfg, load_instance(instance), order_id, wait_s, lambda m: out.print(m), identity=as_)
     except (RuntimeError, NegotiationError) as exc:

@@ -17,6 +17,7 @@ import numpy as np
 
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.distance import Metric, distance_matrix
+from tendernet.agent.planning.jobs import job_dwell, job_route, node_matrix
 from tendernet.agent.planning.objective import better as improves
 from tendernet.agent.planning.objective import plan_key, route_times
 from tendernet.agent.planning.polish import polish_routes
@@ -51,6 +52,7 @@ class TransferSearch:
     speed: np.ndarray | None = None
     service: np.ndarray | None = None
     offset: np.ndarray | None = None
+    internal: np.ndarray | None = None  # jobs' internal route lengths folded into dist (planning.jobs)
 
 
 def transfer_search(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
@@ -75,8 +77,10 @@ def transfer_search(order_id: str, caps: dict[str, Capabilities], contracts: dic
     def costs(points: np.ndarray) -> np.ndarray:  # the same travel costs the bidders price with
         return distance_matrix(points, metric=metric) if cost_fn is None else cost_fn(points)
 
-    prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask,
-                               dist=costs(np.vstack([starts, points])))
+    # jobs with stops: entered at `at`, left from the last stop, internal route folded in (planning.jobs)
+    dist, internal = node_matrix(costs, [starts[i : i + 1] for i in range(n)] + [job_route(j.at, j.stops)
+                                                                                 for j in jobs])
+    prob = problem_from_arrays(starts, points, metric=metric, capable_mask=mask, dist=dist, internal=internal)
     node_of = {j.job_id: n + k for k, j in enumerate(jobs)}
     nodes = {r: [node_of[h.job.job_id] for h in open_lists[r]] for r in robots}
     fixed = {r: 1 if contracts[r].executing and nodes[r] else 0 for r in robots}
@@ -84,11 +88,11 @@ def transfer_search(order_id: str, caps: dict[str, Capabilities], contracts: dic
     current = [nodes[r][fixed[r]:] for r in robots]
     committed = sum(float(prob.dist[i, nodes[r][0]]) for i, r in enumerate(robots) if fixed[r])
     search = TransferSearch(objective, prob.dist, anchors, current, mask, n, robots, [j.job_id for j in jobs],
-                            committed, min_gain, rounds)
+                            committed, min_gain, rounds, internal=internal)
     if objective != "makespan":
         return search
     speed = np.array([caps[r].speed for r in robots], dtype=np.float64)
-    service = np.array([j.service_s for j in jobs], dtype=np.float64)
+    service = np.array([job_dwell(j.service_s, j.stops) for j in jobs], dtype=np.float64)
     offset = np.array([prob.dist[i, nodes[r][0]] / speed[i] + service[nodes[r][0] - n] if fixed[r] else 0.0
                        for i, r in enumerate(robots)])
     return replace(search, speed=speed, service=service, offset=offset)
@@ -106,8 +110,10 @@ def search_routes(s: TransferSearch, rng: np.random.Generator,
         # spent here: the distance's budget, bounded in time by ``stop`` (the agent's budget)
         budget = s.rounds if s.rounds is not None else int(min(400, 40 + 2 * len(s.job_ids)))
         return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=budget,
-                             objective=s.objective, speed=s.speed, service=s.service, offset=s.offset, stop=stop)
-    return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=s.rounds, stop=stop)
+                             objective=s.objective, speed=s.speed, service=s.service, offset=s.offset,
+                             internal=s.internal, stop=stop)
+    return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=s.rounds,
+                         internal=s.internal, stop=stop)
 
 
 def search_key(s: TransferSearch, routes: list[list[int]]) -> tuple[float, float]:

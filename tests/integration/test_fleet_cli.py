@@ -130,3 +130,76 @@ def test_the_console_script_works_beside_the_users_own_top_level_names(tmp_path)
                              text=True, timeout=240)
         assert res.returncode == 0, (command, res.stderr[-2000:])
         assert '"routes"' in res.stdout, command
+
+
+def test_up_with_the_twin_executes_what_the_fleet_is_ordered(tmp_path):
+    """Issue 11, part 5: `up --twin` starts the twin as well; an order is then driven, not only held."""
+    from tendernet.agent.runtime.feeder import FleetClient, jobs_of
+    from tendernet.protocol.fleet import load_fleet
+    from tendernet.protocol.twinlog import read_events
+
+    inst = load_instance("paper-fig10")
+    name = f"tw{os.getpid()}"
+    fleet_file = dump_fleet(fleet_for(inst, name, free_ports(3), FAST), tmp_path / "fleet.json")
+    logs = tmp_path / "logs"
+    up, reader = start_up(str(fleet_file), "--twin", "--speedup", "60", "--logs", str(logs), cwd=tmp_path)
+    try:
+        reader.until(lambda ln: "robots live" in ln, timeout_s=60)
+        assert any("the twin live" in ln for ln in reader.lines), reader.lines
+        cfg = load_fleet(logs / "fleet.json")  # what the agents read: the twin's endpoint added
+        assert cfg.twin.listen is not None
+        with FleetClient(cfg) as client:
+            order = client.order("o1", jobs_of(inst, 0))
+            client.submit(order)
+            contracts = client.wait_done({"o1": [j.job_id for j in order.jobs]}, 120.0)
+        assert sum(h.done for c in contracts.values() for h in c.contracts) == len(order.jobs)
+        res = cli("top", "--fleet", name, "--once", cwd=tmp_path)  # the live view, one frame of it
+        assert res.returncode == 0, res.stderr
+        assert "3 of 3 robots live" in res.stdout and "sim s" in res.stdout, res.stdout
+        assert "1 delivered" in res.stdout, res.stdout
+    finally:
+        rest = stop_up(up, reader)
+    assert "the twin's record" in rest
+    arrived = {e.job_id for e in read_events(logs / "twin-events.jsonl") if e.kind == "arrived"}
+    assert arrived == {j.job_id for j in order.jobs}  # every job driven to, in the twin
+
+
+def test_up_refuses_twin_options_without_the_twin(tmp_path):
+    inst = load_instance("paper-fig10")
+    fleet_file = dump_fleet(fleet_for(inst, "x", free_ports(3), FAST), tmp_path / "fleet.json")
+    res = cli("up", str(fleet_file), "--layout", "paper-warehouse", cwd=tmp_path)
+    assert res.returncode == 2 and "add --twin" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_up_twin_then_order_feeds_customer_orders_that_get_delivered(tmp_path):
+    """`up --twin` on the warehouse fleet, `order ORDERS.jsonl` feeds it, `top` shows them delivered."""
+    import time
+
+    from tendernet.agent.runtime.feeder import FleetClient
+    from tendernet.agent.runtime.shiftrun import shift_fleet
+    from tendernet.protocol.fleet import load_fleet
+
+    root = Path(__file__).resolve().parents[2]
+    base = load_fleet(root / "deploy" / "fleets" / "paper-warehouse.toml")
+    cfg = shift_fleet(base, "paper-warehouse", 60.0)  # free loopback ports, its own name
+    fleet_file = dump_fleet(cfg, tmp_path / "fleet.json")
+    assert cli("orders", "generate", "--count", "4", "--seed", "3", "--out", "o.jsonl", cwd=tmp_path).returncode == 0
+    logs = tmp_path / "logs"
+    up, reader = start_up(str(fleet_file), "--twin", "--speedup", "60", "--logs", str(logs), cwd=tmp_path)
+    try:
+        reader.until(lambda ln: "robots live" in ln, timeout_s=60)
+        res = cli("order", "o.jsonl", "--fleet", cfg.name, cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        assert "4 orders fed" in res.stdout and "twin clock" in res.stdout, res.stdout
+        done: set[str] = set()
+        with FleetClient(load_fleet(logs / "fleet.json")) as client:
+            deadline = time.monotonic() + 120
+            while len(done) < 4 and time.monotonic() < deadline:  # bounded
+                for c in client.contracts().values():
+                    done |= {h.job.job_id for h in c.contracts if h.done}
+                time.sleep(0.5)
+        assert len(done) >= 4, done
+        res = cli("top", "--fleet", cfg.name, "--once", cwd=tmp_path)
+        assert res.returncode == 0 and "delivered" in res.stdout, res.stdout
+    finally:
+        stop_up(up, reader)
