@@ -10,10 +10,11 @@ if __name__ == "__main__":
     import sys
 
     if sys.argv[1:2] == ["agent"]:
-        from tendernet.agent.runtime.entry import fast_agent
+        from tendernet.agent.runtime.entry import fast_agent_exit
 
-        if fast_agent(sys.argv[2:]):
-            sys.exit(0)
+        code = fast_agent_exit(sys.argv[2:])
+        if code is not None:
+            sys.exit(code)
     from tendernet.agent.cli import _entry
 
     _entry()

@@ -83,3 +83,31 @@ def fast_agent(argv: list[str]) -> bool:
         return False  # the app says what is wrong, in its words
     run_agent(ns.robot, cfg, ns.journal, ns.drop, ns.seed, ns.max_s, ns.faults)
     return True
+
+
+def fast_agent_exit(argv: list[str]) -> int | None:
+    """:func:`fast_agent` with the app's exit rules: its status, or None when the app should handle ``argv``.
+
+    What the agent raises for a user's mistake (a robot id already live, an endpoint
+    that cannot be opened: :class:`~tendernet.protocol.errors.TendernetError`) is one
+    line on stderr and status 2, a failed run status 1, as every command reports them.
+    """
+    import sys
+
+    from tendernet.protocol.errors import RunError, TendernetError
+
+    try:
+        return 0 if fast_agent(argv) else None
+    except RunError as exc:
+        sys.stderr.write(f"tendernet: failed: {' '.join(str(exc).split())}\n")
+        return 1
+    except TendernetError as exc:
+        sys.stderr.write(f"tendernet: error: {' '.join(str(exc).split())}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("tendernet: interrupted\n")
+        return 130
+    except OSError as exc:  # e.g. a journal folder that cannot be written
+        where = f": {exc.filename}" if exc.filename else ""
+        sys.stderr.write(f"tendernet: error: {exc.strerror or exc}{where}\n")
+        return 2
