@@ -234,7 +234,7 @@ class CreditUpdate(Msg, frozen=True, tag="credit"):
 class DriveCommand(Msg, frozen=True, tag="drive"):
     robot: Id
     cmd_id: Id
-    action: Literal["goto", "pick", "place", "cancel"]
+    action: Literal["goto", "pick", "place", "cancel", "charge"]  # charge: at a free charger, to full
     x: Finite = 0.0
     y: Finite = 0.0
     pieces: Count = 0

@@ -20,7 +20,7 @@ import msgspec
 from tendernet.protocol.errors import TendernetError
 
 TwinEventKind = Literal["goto", "arrived", "pick", "place", "done", "cancel", "cancelled", "rejected",
-                        "contact", "yield"]
+                        "contact", "yield", "charge", "charged", "empty"]
 
 
 class TwinLogError(TendernetError, ValueError):
@@ -43,6 +43,8 @@ class TwinEvent(msgspec.Struct, frozen=True, kw_only=True):
     dwell_s: float = 0.0  # pick / place: the arm's dwell
     other: str = ""  # contact / yield: the other robot
     reason: str = ""  # rejected: why
+    soc: float | None = None  # charge / charged: the state of charge then
+    charger: int = -1  # charge: which charger point (protocol/chargers.py)
 
 
 class RobotRecord(msgspec.Struct, frozen=True, kw_only=True):
@@ -58,6 +60,11 @@ class TwinRecord(msgspec.Struct, kw_only=True):
     events: list[TwinEvent]
     contacts: int = 0  # robot-robot touches, each counted once
     contacts_per_robot_hour: float = 0.0  # ... per robot and simulated hour
+    # with a battery: robot -> [(t, state of charge)] sampled like the trails, fractions of a
+    # full charge drawn, and the lowest state of charge reached
+    soc: dict[str, list[tuple[float, float]]] = {}
+    energy_used: dict[str, float] = {}
+    soc_min: dict[str, float] = {}
 
 
 _EVENT = msgspec.json.Decoder(TwinEvent)

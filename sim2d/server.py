@@ -39,7 +39,7 @@ def world_for(config: FleetConfig, layout_name: str | None = None, seed: int | N
     specs = [RobotSpec(id=r.id, start=tuple(r.start), radius=r.radius or max(layout.robot_radius, MIN_RADIUS_M),
                        speed_empty=r.speed, speed_loaded=r.speed_loaded or r.speed * 2.0 / 3.0)
              for r in config.robots]
-    return World(layout, specs, seed=config.twin.seed if seed is None else seed)
+    return World(layout, specs, seed=config.twin.seed if seed is None else seed, battery=config.battery)
 
 
 class TwinServer:
@@ -54,6 +54,7 @@ class TwinServer:
         self.applied: OrderedDict[tuple[str, str], None] = OrderedDict()
         self._next_trail = 0.0
         self.trails: dict[str, list[list[float]]] = {rid: [] for rid in world.robots}
+        self.socs: dict[str, list[list[float]]] = {rid: [] for rid in world.robots}  # with a battery
         self.bad = BadMessages(log, what="dropping bad drive command")  # counted per key, rate-limited
         self._n = 0
         self._written = 0
@@ -77,6 +78,8 @@ class TwinServer:
         try:
             if cmd.action == "goto":
                 self.world.goto(cmd.robot, (cmd.x, cmd.y), cmd.cmd_id, cmd.job_id)
+            elif cmd.action == "charge":
+                self.world.charge(cmd.robot, cmd.cmd_id, cmd.job_id)
             elif cmd.action in ("pick", "place"):
                 self.world.work(cmd.robot, cmd.action, cmd.pieces, cmd.cmd_id, cmd.job_id)
             else:
@@ -91,7 +94,8 @@ class TwinServer:
                                    job_id=cmd.job_id, reason="internal error in the twin"), tr)
 
     def _finish(self, ev: TwinEvent, tr: Bus) -> None:
-        kind = {"arrived": "arrived", "done": "done", "cancelled": "cancelled", "rejected": "rejected"}[ev.kind]
+        kind = {"arrived": "arrived", "done": "done", "cancelled": "cancelled", "rejected": "rejected",
+                "charged": "done", "empty": "cancelled"}[ev.kind]
         msg = DriveEvent(sender=keys.TWIN, msg_id=self._id(), robot=ev.robot, cmd_id=ev.cmd_id or "none", kind=kind,
                          t=ev.t, detail=ev.reason)
         self.done_cmds[(ev.robot, ev.cmd_id)] = msg
@@ -105,7 +109,7 @@ class TwinServer:
             s = self.world.state(rid)
             tr.put(keys.twin_state(f, rid), encode(DriveState(
                 sender=keys.TWIN, msg_id=self._id(), robot=rid, t=s.t, x=s.x, y=s.y, vx=s.vx, vy=s.vy,
-                mode=s.mode, cmd_id=s.cmd_id, load=s.load)))
+                mode=s.mode, cmd_id=s.cmd_id, load=s.load, soc=None if s.soc is None else min(max(s.soc, 0.0), 1.0))))
         tr.put(keys.twin_clock(f), encode(Clock(sender=keys.TWIN, msg_id=self._id(), t=self.world.time,
                                                 speedup=self.speedup)))
 
@@ -149,6 +153,9 @@ class TwinServer:
                 for rid, r in self.world.robots.items():
                     x, y = r.body.position
                     self.trails[rid].append([round(self.world.time, 3), round(x, 3), round(y, 3)])
+                    soc = self.world.soc(rid)
+                    if soc is not None:
+                        self.socs[rid].append([round(self.world.time, 3), round(soc, 6)])
 
     def run(self, stop, max_s: float | None = None) -> None:
         assert self.config.twin.listen is not None
@@ -176,14 +183,19 @@ class TwinServer:
             log.info("twin stopping at simulated t=%.2f s; %d contacts (%.1f per robot-hour)", self.world.time,
                      self.world.contacts, self.world.contacts_per_robot_hour())
         if self.record is not None:
-            write_record(self.record, self.world, self.trails)
+            write_record(self.record, self.world, self.trails, self.socs)
 
 
-def write_record(path: Path, world: World, trails: dict[str, list[list[float]]]) -> None:
+def write_record(path: Path, world: World, trails: dict[str, list[list[float]]],
+                 socs: dict[str, list[list[float]]] | None = None) -> None:
+    battery = world.battery is not None
     record = TwinRecord(layout=world.layout.name, t_end=world.time,
                         robots={rid: RobotRecord(radius=r.spec.radius, start=tuple(r.spec.start))  # type: ignore[arg-type]
                                 for rid, r in world.robots.items()},
                         trails={rid: [tuple(p) for p in tr] for rid, tr in trails.items()},  # type: ignore[misc]
                         events=list(world.events), contacts=world.contacts,
-                        contacts_per_robot_hour=round(world.contacts_per_robot_hour(), 3))
+                        contacts_per_robot_hour=round(world.contacts_per_robot_hour(), 3),
+                        soc={rid: [(p[0], p[1]) for p in s] for rid, s in (socs or {}).items()} if battery else {},
+                        energy_used={rid: round(world.energy_used(rid), 6) for rid in world.robots} if battery else {},
+                        soc_min={rid: round(world.soc_min(rid) or 0.0, 6) for rid in world.robots} if battery else {})
     write_twin_record(path, record)

@@ -21,6 +21,16 @@ so robots turn and stop at their targets as when every robot was steered every s
 5 cm).  Precision: ``arrived`` and ``done`` are stamped to one physics step (0.05 s), as
 before; yielding, making way and resuming happen on the control tick (0.25 s).
 
+Battery (a fleet with ``[battery]``, ``World(battery=...)``): every body has a state of
+charge drained each physics step by what it does (:func:`tendernet.protocol.energy.drain_per_s`:
+driving empty or loaded, the arm working, standing idle), never below 0: a body that
+reaches 0 stops (its command ends, event ``empty``) and takes no command but ``charge``.
+:meth:`World.charge` is valid only at a free charger point of a charging zone
+(:mod:`tendernet.protocol.chargers`; one robot per charger); the body charges at
+``charge_per_h`` to full, logged ``charge`` then ``charged``.  The world counts pieces,
+not kilograms: a loaded body is taken to carry :data:`PIECE_KG` per piece (the goods weigh
+0.1-3.5 kg), which against Table 7's 300 kg changes the draw by well under 1 %.
+
 :attr:`World.events` is the ground-truth log (every move, pick and place actually done,
 with simulated times).  Robot-robot contacts are recorded and counted per robot.
 """
@@ -34,6 +44,8 @@ from typing import Literal
 import numpy as np
 import pymunk
 
+from tendernet.protocol.chargers import CHARGER_TOL_M, charger_points
+from tendernet.protocol.energy import BatterySettings, charge_time_s, drain_per_s
 from tendernet.protocol.twinlog import TwinEvent, TwinEventKind
 from tendernet.sim2d import traffic
 from tendernet.sim2d.bodyio import BodyIO
@@ -46,6 +58,7 @@ ROBOT, STATIC = 1, 2
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _ARRIVE_TOL = 0.05  # m: a goto is done this close to its target and nearly at rest
 _STOP_SPEED = 0.05  # m/s
+PIECE_KG = 1.8  # the mass of one piece on board, for the battery's draw (the goods: 0.1-3.5 kg)
 
 
 @dataclass(frozen=True)
@@ -75,6 +88,7 @@ class BodyState:
     mode: Mode
     cmd_id: str
     load: int
+    soc: float | None = None  # state of charge 0..1, with a battery
 
 
 @dataclass
@@ -106,6 +120,8 @@ class _Robot:
     route: list[np.ndarray] = field(default_factory=list)  # the remaining route left to make way
     retry_at: float = 0.0  # no passing place was found: do not look again before this
     contacts: int = 0
+    empty: bool = False  # the battery reached 0: stopped until charged
+    charger: int = -1  # the charger it is charging at
 
     @property
     def speed_limit(self) -> float:
@@ -126,8 +142,10 @@ class World:
     RETRY_S = 1.0  # simulated seconds between two searches for a passing place that failed
 
     def __init__(self, layout: Layout, robots: list[RobotSpec], seed: int = 0, dt: float = 0.05,
-                 dwell_range: tuple[float, float] = (5.0, 8.0), control_hz: float | None = None) -> None:
+                 dwell_range: tuple[float, float] = (5.0, 8.0), control_hz: float | None = None,
+                 battery: BatterySettings | None = None) -> None:
         self.layout, self.dt, self.time = layout, dt, 0.0
+        self.battery = battery
         self.rng = np.random.default_rng(seed)
         self.dwell_range = dwell_range
         radius = max((r.radius for r in robots), default=layout.robot_radius)
@@ -191,6 +209,15 @@ class World:
         for r in self._list:
             r.fine_m, r.corner_m = float(self._fine_m[r.k]), float(self._corner_m[r.k])
         self.space.on_collision(ROBOT, ROBOT, begin=self._on_contact)
+        self.chargers = charger_points((z.min, z.max) for z in layout.zones if z.kind == "charging")
+        self._charging: dict[int, str] = {}  # charger -> the robot charging there
+        start_soc = battery.initial if battery is not None else 1.0
+        self._soc = np.full(n, start_soc)
+        self._soc_min = self._soc.copy()
+        self._used = np.zeros(n)  # fraction of a full charge drawn (charging not counted)
+        self._rate = np.zeros(n)  # drain per second now (negative while charging)
+        for r in self._list:
+            self._set_rate(r)
 
     @property
     def control_period(self) -> float:
@@ -238,12 +265,15 @@ class World:
     def goto(self, robot: str, target: tuple[float, float], cmd_id: str, job_id: str = "") -> float:
         """Drive to ``target`` along the shortest collision-free path; returns its length."""
         r = self.robots[robot]
+        self._check_charge(r)
         path = self._plan(r, target)
         length = float(np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1)).sum())
         r.mode, r.cmd_id, r.job_id, r.path_length = "moving", cmd_id, job_id, r.path_length + length
         r.goal = np.array(target, dtype=np.float64)
         self._since[r.k] = self.time
         r.evade_from, r.parked, r.waiting_since = (), False, None
+        self._leave_charger(r)
+        self._set_rate(r)
         self._log(robot, "goto", cmd_id, target=(float(target[0]), float(target[1])), length_m=length)
         self._set_path(r, path)
         return length
@@ -258,6 +288,8 @@ class World:
     def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "") -> float:
         """Arm dwell for ``pieces`` picks (kind "pick") or places ("place"); returns the dwell."""
         r = self.robots[robot]
+        self._check_charge(r)
+        self._leave_charger(r)
         dwell = float(self.rng.uniform(*self.dwell_range, size=max(pieces, 0)).sum())
         self._hold(r)
         r.mode, r.cmd_id, r.job_id, r.dwell_kind = "dwell", cmd_id, job_id, kind
@@ -266,6 +298,7 @@ class World:
         if kind == "pick":
             r.load += pieces
             self._loaded[r.k] = r.load > 0
+        self._set_rate(r)
         self._log(robot, "pick" if kind == "pick" else "place", cmd_id, pieces=pieces, dwell_s=dwell)
         return dwell
 
@@ -274,7 +307,100 @@ class World:
         if r.mode != "idle":
             self._log(robot, "cancel", r.cmd_id)
         self._hold(r)
+        self._leave_charger(r)
         r.mode, r.cmd_id = "idle", ""
+        self._set_rate(r)
+
+    # --- battery ------------------------------------------------------------------------
+
+    def _set_rate(self, r: _Robot) -> None:
+        """The body's draw for what it does now (called whenever its mode or load changes)."""
+        b = self.battery
+        if b is None:
+            return
+        if r.empty and not (r.mode == "dwell" and r.dwell_kind == "charge"):
+            rate = 0.0
+        elif r.mode == "moving":
+            rate = drain_per_s(b, "drive", r.load * PIECE_KG)
+        elif r.mode == "dwell":
+            rate = drain_per_s(b, "charge" if r.dwell_kind == "charge" else "arm")
+        else:
+            rate = drain_per_s(b, "idle")
+        self._rate[r.k] = rate
+
+    def _leave_charger(self, r: _Robot) -> None:
+        if r.charger >= 0:
+            self._charging.pop(r.charger, None)
+            r.charger = -1
+
+    def _check_charge(self, r: _Robot) -> None:
+        if r.empty:
+            raise ValueError(f"{r.spec.id}: battery empty (only charge is possible)")
+
+    def charger_at(self, x: float, y: float) -> int:
+        """The charger point at (x, y) (within CHARGER_TOL_M), or -1."""
+        for i, (cx, cy) in enumerate(self.chargers):
+            if math.hypot(cx - x, cy - y) <= CHARGER_TOL_M:
+                return i
+        return -1
+
+    def charge(self, robot: str, cmd_id: str, job_id: str = "") -> float:
+        """Charge to full at the charger the robot stands at; returns the time it takes.
+
+        Refused (ValueError) without a battery, away from a charger, or at a charger another
+        robot is charging at."""
+        r = self.robots[robot]
+        if self.battery is None:
+            raise ValueError("this fleet has no battery")
+        x, y = r.body.position
+        i = self.charger_at(float(x), float(y))
+        if i < 0:
+            raise ValueError(f"{robot} is not at a charger ({float(x):.2f}, {float(y):.2f})")
+        other = self._charging.get(i)
+        if other is not None and other != robot:
+            raise ValueError(f"charger {i} is occupied by {other}")
+        self._leave_charger(r)
+        self._hold(r)
+        soc = float(self._soc[r.k])
+        span = charge_time_s(self.battery, soc)
+        r.mode, r.cmd_id, r.job_id, r.dwell_kind, r.charger = "dwell", cmd_id, job_id, "charge", i
+        r.dwell_until = self.time + span
+        self._charging[i] = robot
+        self._dwell_next = min(self._dwell_next, r.dwell_until)
+        self._set_rate(r)
+        self._log(robot, "charge", cmd_id, soc=round(soc, 6), dwell_s=span, charger=i)
+        return span
+
+    def _drain(self) -> list[TwinEvent]:
+        """One physics step of every battery; bodies that reach 0 stop."""
+        soc = self._soc
+        soc -= self._rate * self.dt
+        self._used += np.maximum(self._rate, 0.0) * self.dt
+        np.minimum(soc, 1.0, out=soc)
+        out: list[TwinEvent] = []
+        if soc.min() <= 0.0:
+            for k in np.nonzero((soc <= 0.0) & (self._rate > 0.0))[0].tolist():
+                r = self._list[k]
+                soc[k] = 0.0
+                r.empty = True
+                cmd = r.cmd_id if r.mode != "idle" else ""
+                self._hold(r)
+                r.mode = "idle"
+                self._set_rate(r)
+                out.append(self._log(r.spec.id, "empty", cmd, reason="battery empty"))
+            np.maximum(soc, 0.0, out=soc)
+        np.minimum(self._soc_min, soc, out=self._soc_min)
+        return [e for e in out if e.cmd_id]
+
+    def soc(self, robot: str) -> float | None:
+        return None if self.battery is None else float(self._soc[self.robots[robot].k])
+
+    def soc_min(self, robot: str) -> float | None:
+        return None if self.battery is None else float(self._soc_min[self.robots[robot].k])
+
+    def energy_used(self, robot: str) -> float:
+        """Fractions of a full charge the body has drawn (what it charged back not subtracted)."""
+        return float(self._used[self.robots[robot].k])
 
     # --- stepping -----------------------------------------------------------------------
 
@@ -355,6 +481,7 @@ class World:
             return []
         self._hold(r)
         r.mode = "idle"
+        self._set_rate(r)
         return [self._log(r.spec.id, "arrived", r.cmd_id)]
 
     def _finish_dwells(self) -> list[TwinEvent]:
@@ -368,6 +495,13 @@ class World:
                     r.load = 0
                     self._loaded[r.k] = False
                 r.mode = "idle"
+                if r.dwell_kind == "charge":
+                    self._soc[r.k], r.empty = 1.0, False
+                    self._leave_charger(r)
+                    self._set_rate(r)
+                    done.append(self._log(r.spec.id, "charged", r.cmd_id, soc=1.0))
+                    continue
+                self._set_rate(r)
                 done.append(self._log(r.spec.id, "done", r.cmd_id))
             else:
                 nxt = min(nxt, r.dwell_until)
@@ -573,6 +707,8 @@ class World:
         self.space.step(self.dt)
         self.time += self.dt
         self._steps += 1
+        if self.battery is not None:
+            done += self._drain()
         return done
 
     def run_until_idle(self, max_s: float = 10_000.0) -> None:
@@ -585,4 +721,5 @@ class World:
         x, y = r.body.position
         vx, vy = r.body.velocity
         return BodyState(robot=robot, t=self.time, x=float(x), y=float(y), vx=float(vx), vy=float(vy),
-                         mode=r.mode, cmd_id=r.cmd_id, load=r.load)
+                         mode=r.mode, cmd_id=r.cmd_id, load=r.load,
+                         soc=None if self.battery is None else float(self._soc[r.k]))
