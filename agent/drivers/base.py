@@ -13,6 +13,10 @@ A driver turns the executor's intentions into a robot's actions and reports back
 
 Commands return at once; a driver never blocks the agent's loop.
 
+Optional: a driver of a body with a battery reports ``DriverState.soc`` and may offer
+``charge(cmd_id, job_id)`` (:class:`Charger`): charge to full at the charger it stands at,
+completed ``done`` when full, ``rejected`` away from a charger or at an occupied one.
+
 A job with stops (a pick by order) needs nothing more of a driver: the executor sends it
 as a sequence of these commands, one at a time, each after the previous one completed
 (goto and pick at each pick point, goto and place at the last stop;
@@ -35,6 +39,7 @@ class DriverState:
     mode: Literal["idle", "moving", "dwell"]
     t: float  # the robot's clock: wall seconds for a real robot, simulated for the twin
     load: int = 0
+    soc: float | None = None  # state of charge 0..1, if the body reports one
 
 
 @dataclass(frozen=True)
@@ -58,3 +63,10 @@ class Driver(Protocol):
     def state(self) -> DriverState | None: ...
 
     def on_complete(self, callback: Callable[[Completion], None]) -> None: ...
+
+
+@runtime_checkable
+class Charger(Protocol):
+    """A driver whose body can charge (the twin's, with a ``[battery]``)."""
+
+    def charge(self, cmd_id: str, job_id: str = "") -> None: ...

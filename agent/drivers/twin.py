@@ -42,7 +42,7 @@ class TwinDriver:
         msg = _decode(payload)
         if isinstance(msg, DriveState) and msg.robot == self.robot and msg.sender == keys.TWIN:
             with self._lock:
-                self._state = DriverState(msg.x, msg.y, msg.mode, msg.t, msg.load)
+                self._state = DriverState(msg.x, msg.y, msg.mode, msg.t, msg.load, msg.soc)
 
     def _on_event(self, key: str, payload: bytes) -> None:
         msg = _decode(payload)
@@ -71,6 +71,9 @@ class TwinDriver:
 
     def place(self, pieces: int, cmd_id: str, job_id: str = "") -> None:
         self._send("place", cmd_id, pieces=pieces, job_id=job_id)
+
+    def charge(self, cmd_id: str, job_id: str = "") -> None:
+        self._send("charge", cmd_id, job_id=job_id)
 
     def cancel(self) -> None:
         self._send("cancel", f"cancel.{next(self._ids)}")

@@ -25,6 +25,7 @@ from tendernet.agent.planning.jobs import job_dwell, job_end, job_route, node_ma
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import completion_time, route_cost
 from tendernet.agent.planning.stop import Deadline, FirstOf, StopCriterion
+from tendernet.agent.roles.battery import BatteryGuard
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -86,6 +87,7 @@ class Bidder:
     # "distance": bids (14) price route lengths; "makespan": completion times in seconds
     # (travel at this robot's speed plus service), which the tenderer scales to distance units
     objective: str = "distance"
+    battery: BatteryGuard | None = None  # with a [battery]: no bid for a list it cannot finish above reserve
     held: list[HeldContract] = field(default_factory=list)
     completed: list[HeldContract] = field(default_factory=list)  # done, in order; the last COMPLETED_KEPT
     executing: int = 0  # 1 while the first held job is being executed (stays first)
@@ -179,6 +181,9 @@ class Bidder:
         job_id = priced.order[node - 1 - len(self.held)]
         jobs = [h.job for h in self.held] + [priced.jobs[job_id]]
         new_cost = float(priced.priced.new_costs[k])
+        if self.battery is not None and not self.battery.affords(new_cost, jobs):
+            return NoBid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
+                         robot=self.robot.id, current_s=now_s, reason="battery: would end below the reserve")
         return Bid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
                    robot=self.robot.id, job_id=job_id, bid=float(priced.priced.bids[k]), new_cost=new_cost,
                    completion_s=self.time_for(new_cost, jobs), current_s=now_s)

@@ -15,6 +15,10 @@ Before each step's command goes out, the step and its id are recorded in the
 :class:`~tendernet.agent.roles.steplog.StepLog` (a file beside the journal, when the
 agent has one): a restarted agent resumes the job it was executing at that step, with
 that id, so pieces already picked are not picked again (``steplog.py``).
+
+With a battery (a :class:`~tendernet.agent.roles.battery.Recharger`): when the list is
+empty and the charge is low the robot drives to a charger and charges; no job starts
+until it is full (contracts that arrive meanwhile wait in the list; ``battery.py``).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from tendernet.agent.drivers.base import Completion, Driver
+from tendernet.agent.roles.battery import Recharger
 from tendernet.agent.roles.bidder import Bidder
 from tendernet.agent.roles.jobsteps import ARM_ACTION, Step, job_steps
 from tendernet.agent.roles.send import Send
@@ -57,8 +62,10 @@ class _Running:
 
 class Executor:
     def __init__(self, bidder: Bidder, driver: Driver, next_id: Callable[[], str], resend_s: float = RESEND_S,
-                 wake: Callable[[], None] = lambda: None, steplog: StepLog | None = None) -> None:
+                 wake: Callable[[], None] = lambda: None, steplog: StepLog | None = None,
+                 recharger: Recharger | None = None) -> None:
         self.bidder, self.driver, self.next_id, self.resend_s = bidder, driver, next_id, resend_s
+        self.recharger = recharger
         self.steplog = StepLog() if steplog is None else steplog
         # records of jobs this robot no longer holds (withdrawn while it was down) go
         self.steplog.keep_only({StepLog.key(h.order_id, h.job.job_id) for h in bidder.held})
@@ -129,6 +136,8 @@ class Executor:
                 done = self.completions.get_nowait()
             except queue.Empty:
                 break
+            if self.recharger is not None and self.recharger.on_completion(done, now):
+                continue
             out += self._on_completion(done, now)
         run = self.running
         held = self.bidder.held
@@ -137,7 +146,13 @@ class Executor:
             self._finish(run)
             self.bidder.stop_executing()
             run = None
-        if run is None and held:
+        charging = self.recharger is not None and self.recharger.away
+        if charging:
+            self.recharger.tick(now)  # type: ignore[union-attr]
+        elif run is None and not held and self.recharger is not None:
+            self.recharger.maybe_start(now, self.driver.state())
+            charging = self.recharger.away
+        if run is None and held and not charging:
             head = self.bidder.start_executing()
             steps = job_steps(head.job)
             self.running = run = _Running(head, steps, 0, "", now)

@@ -55,6 +55,7 @@ from tendernet.agent.roles.steplog import StepLog
 from tendernet.agent.roles.tenderer import OrderTender, Timing
 from tendernet.agent.runtime.journal import Journal
 from tendernet.agent.runtime.limits import TokenBuckets
+from tendernet.agent.runtime.power import attach_battery, soc_of
 from tendernet.protocol import keys, security
 from tendernet.protocol.badlog import BadMessages
 from tendernet.protocol.bus import Bus, BusEvent, peer_config
@@ -270,7 +271,9 @@ class Agent:
             if driver is not None:  # execute the list (else: plan, hold contracts, never move)
                 steps = None if self.journal_path is None else self.journal_path.with_name(
                     self.journal_path.name + ".steps")  # how far it got inside a job (roles/steplog.py)
-                self.executor = Executor(self.bidder, driver, self.next_id, wake=bus.wake, steplog=StepLog(steps))
+                power = attach_battery(self.fleet, self.me, self.bidder, driver, self.next_id)  # [battery]
+                self.executor = Executor(self.bidder, driver, self.next_id, wake=bus.wake, steplog=StepLog(steps),
+                                         recharger=power)
         except BaseException:
             self.close()  # a session left open hangs the process at exit (ZENOH.md pitfall 1)
             raise
@@ -306,7 +309,8 @@ class Agent:
         # position: where this robot's open list starts (it moves as contracts complete)
         return Capabilities(sender=self.me.id, msg_id=self.next_id(), robot=self.me.id,
                             capabilities=dict(self.me.capabilities), speed=self.me.speed,
-                            position=tuple(self.bidder.robot.start), sees=sorted(self.live)[:MAX_SEES])
+                            position=tuple(self.bidder.robot.start), sees=sorted(self.live)[:MAX_SEES],
+                            soc=soc_of(None if self.executor is None else self.executor.driver))
 
     def _send(self, out: list[Send]) -> None:
         assert self.bus is not None

@@ -135,7 +135,7 @@ def test_the_agent_uses_the_twin_only_through_the_cost_seam_and_the_cli():
     assert wrong == []
 
 
-GEOMETRY_USERS = {"tendernet.agent.costs", "tendernet.agent.catalog"}
+GEOMETRY_USERS = {"tendernet.agent.costs", "tendernet.agent.catalog", "tendernet.agent.chargers"}
 
 
 @pytest.mark.parametrize("line, expect", [

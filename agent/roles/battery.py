@@ -1,0 +1,132 @@
+"""A robot's battery as its roles see it: the bidder's reserve rule and the trip to a charger.
+
+* :class:`BatteryGuard` (the bidder asks it before it bids): a robot bids for a job only
+  if its whole list with that job (the queued jobs and the new one, the route the bidder
+  priced, with the travel costs it prices with) leaves it at or above ``reserve``
+  (:func:`tendernet.protocol.energy.job_energy`).  Conservative on purpose: every metre
+  is taken at the loaded speed and the loaded draw of the heaviest job, the arm's dwell at
+  the arm's draw.  A robot on its way to a charger or charging does not bid at all.
+* :class:`Recharger` (the executor runs it): a robot with nothing to execute and a state of
+  charge below ``low`` (:func:`should_charge`) drives to the nearest charger point of the
+  charging zone (``protocol/chargers.py``), charges to full and goes back to work.  Which
+  charger is free is the twin's physical fact: a charge refused there (occupied) sends the
+  robot to the next nearest, in order; when every one refused, it tries again after
+  :data:`RETRY_S`.
+
+Jobs and charging: the robot **keeps holding its queued contracts while it charges**
+(no re-tendering).  It only leaves when its list is empty, it bids for nothing while away,
+and a contract that reaches it meanwhile (the tenderer's improvement step) waits in its
+list and is executed once the battery is full; so no job is lost, and none is done twice.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+from tendernet.agent.drivers.base import Completion, DriverState
+from tendernet.agent.planning.jobs import job_dwell
+from tendernet.protocol.energy import BatterySettings, can_afford, job_energy
+from tendernet.protocol.messages import JobSpec
+
+PAYLOAD = "payload_kg"  # a job's goods mass (agent/warehouse/jobs.py)
+RESEND_S = 2.0  # a charging command with no word back is sent again (same id)
+RETRY_S = 5.0  # every charger refused: look again after this long
+
+
+def list_energy(settings: BatterySettings, route_m: float, jobs: Sequence[JobSpec], drive_speed: float) -> float:
+    """Fraction of a full charge a list of route length ``route_m`` with ``jobs`` costs (conservative)."""
+    load = max((float(j.requires.get(PAYLOAD, 0.0)) for j in jobs), default=0.0)
+    arm = sum(job_dwell(j.service_s, j.stops) for j in jobs)
+    return job_energy(settings, 0.0, max(route_m, 0.0) / max(drive_speed, 1e-6), arm, load)
+
+
+def should_charge(settings: BatterySettings, soc: float | None, idle: bool) -> bool:
+    """A robot with nothing to execute goes to charge below ``low``."""
+    return idle and soc is not None and soc < settings.low
+
+
+def charger_order(chargers: Sequence[tuple[float, float]], at: tuple[float, float]) -> list[int]:
+    """Charger indices, nearest first (straight-line: the order to try them in)."""
+    return sorted(range(len(chargers)), key=lambda i: (math.dist(chargers[i], at), i))
+
+
+@dataclass
+class BatteryGuard:
+    settings: BatterySettings
+    soc: Callable[[], float | None]  # the body's state of charge now (None: not known yet)
+    drive_speed: float  # m/s to time the route with (the loaded speed: conservative)
+    away: Callable[[], bool] = lambda: False  # on its way to a charger, or charging
+
+    def affords(self, route_m: float, jobs: Sequence[JobSpec]) -> bool:
+        if self.away():
+            return False
+        soc = self.soc()
+        if soc is None:
+            return True
+        return can_afford(self.settings, soc, list_energy(self.settings, route_m, jobs, self.drive_speed))
+
+
+Phase = Literal["off", "going", "charging"]
+
+
+@dataclass
+class Recharger:
+    settings: BatterySettings
+    chargers: list[tuple[float, float]]
+    driver: object  # a Driver that is also a drivers.base.Charger
+    next_id: Callable[[], str]
+    phase: Phase = "off"
+    cmd_id: str = ""
+    sent_at: float = 0.0
+    retry_at: float = 0.0
+    charges: int = 0  # completed charges
+    _todo: list[int] = field(default_factory=list)  # chargers still to try, in order
+
+    @property
+    def away(self) -> bool:
+        return self.phase != "off"
+
+    def maybe_start(self, now: float, state: DriverState | None) -> None:
+        """The executor has nothing to do: go and charge if low."""
+        if self.away or now < self.retry_at or state is None or not self.chargers:
+            return
+        if should_charge(self.settings, state.soc, idle=True):
+            self._todo = charger_order(self.chargers, (state.x, state.y))
+            self._next(now)
+
+    def _next(self, now: float) -> None:
+        if not self._todo:  # every charger refused: back to work, look again later
+            self.phase, self.retry_at = "off", now + RETRY_S
+            return
+        self.phase = "going"
+        self.cmd_id = f"{self.next_id()}.charge.goto"
+        self._send(now)
+
+    def _send(self, now: float) -> None:
+        self.sent_at = now
+        if self.phase == "going":
+            x, y = self.chargers[self._todo[0]]
+            self.driver.goto(x, y, self.cmd_id, job_id="charge")  # type: ignore[attr-defined]
+        elif self.phase == "charging":
+            self.driver.charge(self.cmd_id, job_id="charge")  # type: ignore[attr-defined]
+
+    def tick(self, now: float) -> None:
+        if self.away and now - self.sent_at >= RESEND_S:
+            self._send(now)  # no word yet: again, same id (the body runs an id once)
+
+    def on_completion(self, done: Completion, now: float) -> bool:
+        """Whether ``done`` was this role's (then it is handled here)."""
+        if not self.away or done.cmd_id != self.cmd_id:
+            return False
+        if done.kind in ("cancelled", "rejected"):
+            self._todo.pop(0)  # occupied (or unreachable): the next charger
+            self._next(now)
+        elif self.phase == "going":
+            self.phase, self.cmd_id = "charging", f"{self.next_id()}.charge"
+            self._send(now)
+        else:
+            self.phase, self.charges, self._todo = "off", self.charges + 1, []
+        return True
