@@ -115,24 +115,26 @@ def gantt(doc: TwinRecord, out: Path) -> Path:
     started: dict[tuple[str, str], tuple[float, str]] = {}
     for e in doc.events:
         key = (e.robot, e.cmd_id)
-        if e.kind in ("goto", "pick", "place"):
+        if e.kind in ("goto", "pick", "place", "charge"):
             started[key] = (e.t, e.kind)
-        elif e.kind in ("arrived", "done") and key in started:
+        elif e.kind in ("arrived", "done", "charged") and key in started:
             t0, kind = started.pop(key)
-            bars.setdefault(e.robot, []).append((t0, e.t - t0, "travel" if kind == "goto" else "arm", e.job_id))
+            what = {"goto": "travel", "charge": "charge"}.get(kind, "arm")
+            bars.setdefault(e.robot, []).append((t0, e.t - t0, what, e.job_id))
     robots = sorted(doc.trails)
     fig, ax = plt.subplots(figsize=(10, 0.6 * len(robots) + 1.5))
     for i, rid in enumerate(robots):
         for t0, dur, what, job in bars.get(rid, []):
-            ax.barh(i, dur, left=t0, height=0.6 if what == "travel" else 0.35,
-                    color=_COLOURS[i % 10] if what == "travel" else "0.25", edgecolor="white", lw=0.5)
+            colour = _COLOURS[i % 10] if what == "travel" else ("tab:green" if what == "charge" else "0.25")
+            ax.barh(i, dur, left=t0, height=0.6 if what == "travel" else 0.35, color=colour, edgecolor="white",
+                    lw=0.5, hatch="//" if what == "charge" else None)
             if what == "travel" and job and dur > 0.02 * (ax.get_xlim()[1] or 1):
                 ax.text(t0 + dur / 2, i, job, ha="center", va="center", fontsize=6, color="white")
     ax.set_yticks(range(len(robots)))
     ax.set_yticklabels(robots)
     ax.invert_yaxis()
     ax.set_xlabel("simulated time (s)")
-    ax.set_title("travel (coloured, labelled with the job) and arm dwell (dark)", fontsize=10)
+    ax.set_title("travel (coloured, labelled with the job), arm dwell (dark), charging (green, hatched)", fontsize=10)
     ax.grid(axis="x", alpha=0.3)
     path = out / "gantt.png"
     fig.tight_layout()
@@ -145,3 +147,31 @@ def replay(record: Path, out: Path, frame_count: int = 8) -> list[Path]:
     doc = load_record(record)
     out.mkdir(parents=True, exist_ok=True)
     return [*frames(doc, out, frame_count), gif(doc, out), gantt(doc, out)]
+
+
+def soc_plot(doc: TwinRecord, out: Path, reserve: float | None = None, low: float | None = None) -> Path | None:
+    """State of charge over simulated time per robot (a record of a fleet with a battery), or None."""
+    if not doc.soc:
+        return None
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for i, rid in enumerate(sorted(doc.soc)):
+        pts = np.array(doc.soc[rid], dtype=np.float64).reshape(-1, 2)
+        ax.plot(pts[:, 0], 100.0 * pts[:, 1], color=_COLOURS[i % 10], lw=1.2, label=rid)
+        for e in doc.events:
+            if e.robot == rid and e.kind == "charge":
+                ax.axvline(e.t, color=_COLOURS[i % 10], lw=0.5, ls=":", alpha=0.6)
+    for level, name in ((reserve, "reserve"), (low, "low")):
+        if level is not None:
+            ax.axhline(100.0 * level, color="0.4", lw=0.8, ls="--")
+            ax.text(ax.get_xlim()[0], 100.0 * level, f" {name}", va="bottom", fontsize=7, color="0.3")
+    ax.set_ylim(0, 102)
+    ax.set_xlabel("simulated time (s)")
+    ax.set_ylabel("state of charge (%)")
+    ax.set_title("state of charge over time (dotted: a charge starts)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower left")
+    path = out / "soc.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

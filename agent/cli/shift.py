@@ -23,6 +23,10 @@ def shift_lines(res) -> list[str]:
         sh = u.shares()
         lines.append(f"{rid:10s} drove {res.driven_m.get(rid, 0.0):8.1f} m; driving {sh['driving_s']:5.1%}, "
                      f"arm {sh['arm_s']:5.1%}, charging {sh['charging_s']:5.1%}, idle {sh['idle_s']:5.1%}")
+    if res.energy_used is not None:
+        for rid in rep.utilisation:
+            lines.append(f"{rid:10s} battery: used {res.energy_used.get(rid, 0.0):6.1%} of a full charge, "
+                         f"lowest {res.soc_min.get(rid, 0.0):6.1%}, charged {res.charges.get(rid, 0)} times")
     ratio = rep.completion_s / res.lower_bound_s if res.lower_bound_s > 0 else float("nan")
     lines.append(f"{rep.delivered} of {rep.orders} orders delivered ({res.jobs} jobs, {res.split} orders split), "
                  f"{rep.pieces_picked} of {rep.pieces_ordered} pieces picked, {rep.pieces_placed} placed")
@@ -58,10 +62,12 @@ def run_orders(orders_file: Path, config: Path | None, layout: str | None, speed
         fail(f"run: {exc}")
     data = res.as_dict()
     if keep is not None:
-        from tendernet.sim2d.replay import frames, gantt, load_record
+        from tendernet.sim2d.replay import frames, gantt, load_record, soc_plot
 
         doc = load_record(keep / "record.json")
-        pics = [*frames(doc, keep, 1), gantt(doc, keep)]
+        b = cfg.battery
+        soc = soc_plot(doc, keep, b.reserve if b else None, b.low if b else None)  # None without a battery
+        pics = [*frames(doc, keep, 1), gantt(doc, keep), *([soc] if soc is not None else [])]
         (keep / "report.json").write_text(json.dumps(data, indent=1))
         data["pictures"] = [str(p) for p in pics]
     if as_json:

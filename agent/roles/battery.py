@@ -7,7 +7,9 @@
   is taken at the loaded speed and the loaded draw of the heaviest job, the arm's dwell at
   the arm's draw.  A robot on its way to a charger or charging does not bid at all.
 * :class:`Recharger` (the executor runs it): a robot with nothing to execute and a state of
-  charge below ``low`` (:func:`should_charge`) drives to the nearest charger point of the
+  charge below ``low`` (:func:`should_charge`), or one that refused a job for its battery
+  since it last charged (above ``low`` but too low for the work on offer: without this it
+  would stand idle for ever), drives to the nearest charger point of the
   charging zone (``protocol/chargers.py``), charges to full and goes back to work.  Which
   charger is free is the twin's physical fact: a charge refused there (occupied) sends the
   robot to the next nearest, in order; when every one refused, it tries again after
@@ -59,6 +61,7 @@ class BatteryGuard:
     soc: Callable[[], float | None]  # the body's state of charge now (None: not known yet)
     drive_speed: float  # m/s to time the route with (the loaded speed: conservative)
     away: Callable[[], bool] = lambda: False  # on its way to a charger, or charging
+    starved: bool = False  # refused a job for its battery since it last charged
 
     def affords(self, route_m: float, jobs: Sequence[JobSpec]) -> bool:
         if self.away():
@@ -66,7 +69,9 @@ class BatteryGuard:
         soc = self.soc()
         if soc is None:
             return True
-        return can_afford(self.settings, soc, list_energy(self.settings, route_m, jobs, self.drive_speed))
+        ok = can_afford(self.settings, soc, list_energy(self.settings, route_m, jobs, self.drive_speed))
+        self.starved |= not ok
+        return ok
 
 
 Phase = Literal["off", "going", "charging"]
@@ -83,6 +88,7 @@ class Recharger:
     sent_at: float = 0.0
     retry_at: float = 0.0
     charges: int = 0  # completed charges
+    guard: BatteryGuard | None = None  # the bidder's: a robot it starved goes to charge too
     _todo: list[int] = field(default_factory=list)  # chargers still to try, in order
 
     @property
@@ -93,7 +99,8 @@ class Recharger:
         """The executor has nothing to do: go and charge if low."""
         if self.away or now < self.retry_at or state is None or not self.chargers:
             return
-        if should_charge(self.settings, state.soc, idle=True):
+        starved = self.guard is not None and self.guard.starved and state.soc is not None and state.soc < 1.0
+        if should_charge(self.settings, state.soc, idle=True) or starved:
             self._todo = charger_order(self.chargers, (state.x, state.y))
             self._next(now)
 
@@ -129,4 +136,6 @@ class Recharger:
             self._send(now)
         else:
             self.phase, self.charges, self._todo = "off", self.charges + 1, []
+            if self.guard is not None:
+                self.guard.starved = False
         return True

@@ -50,6 +50,11 @@ class ShiftRun:
     split: int  # orders cut into more than one job (payload, tote)
     wall_s: float
     workdir: Path | None  # the kept folder (events.jsonl, record.json, logs), if kept
+    # with a battery (the twin's ground truth): fractions of a full charge drawn, the lowest
+    # state of charge reached, completed charges, per robot
+    energy_used: dict[str, float] | None = None
+    soc_min: dict[str, float] | None = None
+    charges: dict[str, int] | None = None
 
     def as_dict(self) -> dict:
         out = self.report.as_dict()
@@ -57,6 +62,9 @@ class ShiftRun:
         out.update(lower_bound_s=self.lower_bound_s, ratio_to_bound=ratio, driven_m=self.driven_m,
                    driven_total_m=sum(self.driven_m.values()), jobs=self.jobs, orders_split=self.split,
                    wall_s=self.wall_s)
+        if self.energy_used is not None:
+            out.update(energy_used=self.energy_used, energy_total=round(sum(self.energy_used.values()), 6),
+                       soc_min=self.soc_min, charges=self.charges)
         return out
 
 
@@ -169,7 +177,11 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
                     say(f"{len(done)} of {len(expected)} jobs done")
         fleet.stop()  # the twin writes its event log and record as it stops
         events = read_events(events_path)
-        driven = {r: round(v, 3) for r, v in robot_path_lengths(read_record(record_path)).items()}
+        record = read_record(record_path)
+        driven = {r: round(v, 3) for r, v in robot_path_lengths(record).items()}
         report = shift_report(events, orders, job_order, feed.submitted_at, [r.id for r in cfg.robots])
+        battery = {} if cfg.battery is None else dict(
+            energy_used=dict(record.energy_used), soc_min=dict(record.soc_min),
+            charges={r.id: sum(1 for e in events if e.robot == r.id and e.kind == "charged") for r in cfg.robots})
         return ShiftRun(report, bound, driven, len(jobs), sum(1 for js in by_order.values() if len(js) > 1),
-                        time.monotonic() - t_wall, keep)
+                        time.monotonic() - t_wall, keep, **battery)

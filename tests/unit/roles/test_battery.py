@@ -128,3 +128,20 @@ def test_every_charger_refused_back_to_work_and_try_later():
     assert len(driver.commands) == n  # not before the retry
     ex.tick(6.0)
     assert rc.away
+
+
+def test_a_robot_refused_work_for_its_battery_goes_to_charge_even_above_low():
+    bidder, driver, ex, rc = _executor(0.4)
+    guard = BatteryGuard(BAT, lambda: 0.4, drive_speed=1.0, away=lambda: rc.away)
+    bidder.battery, rc.guard = guard, guard
+    ex.tick(0.0)
+    assert not rc.away  # 0.4 is above low
+    far = 0.35 / drain_per_s(BAT, "drive")
+    assert isinstance(bidder.on_cfp(_cfp(far)), NoBid) and guard.starved
+    ex.tick(0.1)
+    assert rc.away and driver.last.action == "goto"
+    driver.complete()
+    ex.tick(0.2)
+    driver.complete()  # charged
+    ex.tick(0.3)
+    assert not rc.away and not guard.starved
