@@ -5,7 +5,10 @@
   priced, with the travel costs it prices with) leaves it at or above ``reserve``
   (:func:`tendernet.protocol.energy.job_energy`).  Conservative on purpose: every metre
   is taken at the loaded speed and the loaded draw of the heaviest job, the arm's dwell at
-  the arm's draw.  A robot on its way to a charger or charging does not bid at all.
+  the arm's draw, and the arm at its slowest: the larger of the job's dwell and
+  :data:`ARM_MAX_S_PER_PIECE` for every piece picked and every piece placed (a
+  catalogue's place time can be shorter than what the body takes).  ``reserve`` is what
+  is left for the drive to a charger.  A robot on its way to a charger or charging does not bid at all.
 * :class:`Recharger` (the executor runs it): a robot with nothing to execute and a state of
   charge below ``low`` (:func:`should_charge`), or one that refused a job for its battery
   since it last charged (above ``low`` but too low for the work on offer: without this it
@@ -36,12 +39,20 @@ from tendernet.protocol.messages import JobSpec
 PAYLOAD = "payload_kg"  # a job's goods mass (agent/warehouse/jobs.py)
 RESEND_S = 2.0  # a charging command with no word back is sent again (same id)
 RETRY_S = 5.0  # every charger refused: look again after this long
+ARM_MAX_S_PER_PIECE = 8.0  # the paper's arm: 5-8 s per piece; the estimate takes the slowest
+
+
+def arm_s(job: JobSpec) -> float:
+    """The arm's time for ``job``, at the slowest: its dwell, or 8 s per piece picked and per piece placed."""
+    picks = job.pieces + sum(s.pieces for s in job.stops[:-1]) if job.stops else job.pieces
+    pieces = 2 * picks if job.stops else picks
+    return max(job_dwell(job.service_s, job.stops), ARM_MAX_S_PER_PIECE * pieces)
 
 
 def list_energy(settings: BatterySettings, route_m: float, jobs: Sequence[JobSpec], drive_speed: float) -> float:
     """Fraction of a full charge a list of route length ``route_m`` with ``jobs`` costs (conservative)."""
     load = max((float(j.requires.get(PAYLOAD, 0.0)) for j in jobs), default=0.0)
-    arm = sum(job_dwell(j.service_s, j.stops) for j in jobs)
+    arm = sum(arm_s(j) for j in jobs)
     return job_energy(settings, 0.0, max(route_m, 0.0) / max(drive_speed, 1e-6), arm, load)
 
 

@@ -32,7 +32,7 @@ class ChargingDriver(FakeDriver):
 def test_list_energy_counts_the_route_at_the_loaded_draw_and_the_arm():
     job = JobSpec(job_id="j", at=(10.0, 0.0), service_s=20.0, requires={"payload_kg": 150.0})
     e = list_energy(BAT, 100.0, [job], drive_speed=1.0)
-    assert e == pytest.approx(100.0 * drain_per_s(BAT, "drive", 150.0) + 20.0 * drain_per_s(BAT, "arm"))
+    assert e == pytest.approx(100.0 * drain_per_s(BAT, "drive", 150.0) + 20.0 * drain_per_s(BAT, "arm"))  # 1 piece: 8 s
 
 
 def _bidder(soc: float, away: bool = False) -> Bidder:
@@ -145,3 +145,13 @@ def test_a_robot_refused_work_for_its_battery_goes_to_charge_even_above_low():
     driver.complete()  # charged
     ex.tick(0.3)
     assert not rc.away and not guard.starved
+
+
+def test_the_arm_is_estimated_at_its_slowest_picks_and_places():
+    from tendernet.agent.roles.battery import arm_s
+    from tendernet.protocol.types import Stop
+
+    job = JobSpec(job_id="j", at=(0.0, 0.0), service_s=5.0, pieces=2,
+                  stops=[Stop(at=(1.0, 0.0), service_s=5.0, pieces=3), Stop(at=(2.0, 0.0), service_s=4.0)])
+    assert arm_s(job) == 8.0 * (2 + 3) * 2  # five picked, five placed
+    assert arm_s(JobSpec(job_id="p", at=(0.0, 0.0), service_s=100.0, pieces=1)) == 100.0
