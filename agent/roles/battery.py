@@ -13,10 +13,11 @@
   charge below ``low`` (:func:`should_charge`), or one that refused a job for its battery
   since it last charged (above ``low`` but too low for the work on offer: without this it
   would stand idle for ever), drives to the nearest charger point of the
-  charging zone (``protocol/chargers.py``), charges to full and goes back to work.  Which
-  charger is free is the twin's physical fact: a charge refused there (occupied) sends the
-  robot to the next nearest, in order; when every one refused, it tries again after
-  :data:`RETRY_S`.
+  charging zone (``protocol/chargers.py``), charges to full and goes back to work.  Its
+  home charger (the one it starts at, as in ``paper-warehouse``: one charger per robot)
+  comes first, so robots do not queue at one charger.  Which charger is free is the twin's
+  physical fact: a charge refused there (occupied) sends the robot to the next nearest;
+  when every one refused, it tries again after :data:`RETRY_S`.
 
 Jobs and charging: the robot **keeps holding its queued contracts while it charges**
 (no re-tendering).  It only leaves when its list is empty, it bids for nothing while away,
@@ -39,6 +40,7 @@ from tendernet.protocol.messages import JobSpec
 PAYLOAD = "payload_kg"  # a job's goods mass (agent/warehouse/jobs.py)
 RESEND_S = 2.0  # a charging command with no word back is sent again (same id)
 RETRY_S = 5.0  # every charger refused: look again after this long
+HOME_TOL_M = 1.0  # a robot starting this close to a charger has it as its home charger
 ARM_MAX_S_PER_PIECE = 8.0  # the paper's arm: 5-8 s per piece; the estimate takes the slowest
 
 
@@ -61,9 +63,16 @@ def should_charge(settings: BatterySettings, soc: float | None, idle: bool) -> b
     return idle and soc is not None and soc < settings.low
 
 
-def charger_order(chargers: Sequence[tuple[float, float]], at: tuple[float, float]) -> list[int]:
-    """Charger indices, nearest first (straight-line: the order to try them in)."""
-    return sorted(range(len(chargers)), key=lambda i: (math.dist(chargers[i], at), i))
+def charger_order(chargers: Sequence[tuple[float, float]], at: tuple[float, float],
+                  home: tuple[float, float] | None = None) -> list[int]:
+    """Charger indices in the order to try them: the robot's home charger first (the one it
+    starts at, if it starts at one), then the nearest first (straight line)."""
+    order = sorted(range(len(chargers)), key=lambda i: (math.dist(chargers[i], at), i))
+    if home is not None and order:
+        h = min(order, key=lambda i: math.dist(chargers[i], home))
+        if math.dist(chargers[h], home) <= HOME_TOL_M:
+            order = [h, *[i for i in order if i != h]]
+    return order
 
 
 @dataclass
@@ -100,6 +109,7 @@ class Recharger:
     retry_at: float = 0.0
     charges: int = 0  # completed charges
     guard: BatteryGuard | None = None  # the bidder's: a robot it starved goes to charge too
+    home: tuple[float, float] | None = None  # where the robot starts: a charger there is tried first
     _todo: list[int] = field(default_factory=list)  # chargers still to try, in order
 
     @property
@@ -112,7 +122,7 @@ class Recharger:
             return
         starved = self.guard is not None and self.guard.starved and state.soc is not None and state.soc < 1.0
         if should_charge(self.settings, state.soc, idle=True) or starved:
-            self._todo = charger_order(self.chargers, (state.x, state.y))
+            self._todo = charger_order(self.chargers, (state.x, state.y), self.home)
             self._next(now)
 
     def _next(self, now: float) -> None:

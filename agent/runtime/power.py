@@ -21,7 +21,7 @@ def attach_battery(fleet: FleetConfig, me: RobotEntry, bidder: Bidder, driver: D
     if fleet.battery is None:
         return None
     chargers = list(layout_chargers(fleet.twin.layout)) if fleet.twin.layout else []
-    recharger = Recharger(fleet.battery, chargers, driver, next_id) \
+    recharger = Recharger(fleet.battery, chargers, driver, next_id, home=(float(me.start[0]), float(me.start[1]))) \
         if chargers and isinstance(driver, Charger) else None
 
     def soc() -> float | None:

@@ -71,6 +71,8 @@ def test_should_charge_only_idle_and_below_low():
     assert not should_charge(BAT, 0.1, idle=False)
     assert not should_charge(BAT, None, idle=True)
     assert charger_order(CHARGERS, (5.0, 9.0)) == [2, 1, 0]
+    assert charger_order(CHARGERS, (5.0, 9.0), home=(0.2, 10.1)) == [0, 2, 1]  # its own charger first
+    assert charger_order(CHARGERS, (5.0, 9.0), home=(30.0, 0.0)) == [2, 1, 0]  # starts at none
 
 
 def _executor(soc: float, jobs=()):
