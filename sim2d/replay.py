@@ -125,7 +125,7 @@ def gantt(doc: TwinRecord, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(10, 0.6 * len(robots) + 1.5))
     for i, rid in enumerate(robots):
         for t0, dur, what, job in bars.get(rid, []):
-            colour = _COLOURS[i % 10] if what == "travel" else ("tab:green" if what == "charge" else "0.25")
+            colour = _COLOURS[i % 10] if what == "travel" else ("gold" if what == "charge" else "0.25")
             ax.barh(i, dur, left=t0, height=0.6 if what == "travel" else 0.35, color=colour, edgecolor="white",
                     lw=0.5, hatch="//" if what == "charge" else None)
             if what == "travel" and job and dur > 0.02 * (ax.get_xlim()[1] or 1):
@@ -134,7 +134,7 @@ def gantt(doc: TwinRecord, out: Path) -> Path:
     ax.set_yticklabels(robots)
     ax.invert_yaxis()
     ax.set_xlabel("simulated time (s)")
-    ax.set_title("travel (coloured, labelled with the job), arm dwell (dark), charging (green, hatched)", fontsize=10)
+    ax.set_title("travel (coloured, labelled with the job), arm dwell (dark), charging (gold, hatched)", fontsize=10)
     ax.grid(axis="x", alpha=0.3)
     path = out / "gantt.png"
     fig.tight_layout()
