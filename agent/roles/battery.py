@@ -110,6 +110,7 @@ class Recharger:
     charges: int = 0  # completed charges
     guard: BatteryGuard | None = None  # the bidder's: a robot it starved goes to charge too
     home: tuple[float, float] | None = None  # where the robot starts: a charger there is tried first
+    on_moved: Callable[[tuple[float, float]], None] = lambda at: None  # at a charger: the bidder prices from there
     _todo: list[int] = field(default_factory=list)  # chargers still to try, in order
 
     @property
@@ -153,6 +154,7 @@ class Recharger:
             self._todo.pop(0)  # occupied (or unreachable): the next charger
             self._next(now)
         elif self.phase == "going":
+            self.on_moved(self.chargers[self._todo[0]])
             self.phase, self.cmd_id = "charging", f"{self.next_id()}.charge"
             self._send(now)
         else:

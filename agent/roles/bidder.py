@@ -306,6 +306,11 @@ class Bidder:
         self.executing = 0
         self._changed()
 
+    def moved_to(self, position: tuple[float, float]) -> None:
+        """The robot stands elsewhere with an empty list (it went to charge): price from there."""
+        self.robot.start = position
+        self._changed()
+
     def _changed(self) -> None:
         self.version += 1
         self._pools.clear()  # every cached price assumed the old list

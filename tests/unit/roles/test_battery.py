@@ -81,7 +81,7 @@ def _executor(soc: float, jobs=()):
     for k, job in enumerate(jobs):
         bidder.on_award(Award(sender="t", msg_id=f"a{k}", order_id="o", round=k + 1, robot="r", job=job))
     driver = ChargingDriver(DriverState(5.0, 9.0, "idle", 0.0, soc=soc))
-    rc = Recharger(BAT, CHARGERS, driver, nid)
+    rc = Recharger(BAT, CHARGERS, driver, nid, on_moved=bidder.moved_to)
     return bidder, driver, Executor(bidder, driver, nid, recharger=rc), rc
 
 
@@ -98,9 +98,11 @@ def test_an_idle_robot_low_on_charge_goes_to_the_nearest_charger_tries_the_next_
     # a contract arrives while it is away: held, not started
     job = JobSpec(job_id="j", at=(1.0, 1.0))
     bidder.on_award(Award(sender="t", msg_id="a", order_id="o", round=1, robot="r", job=job))
+    assert bidder.robot.start == (0.0, 0.0)
     driver.complete()
     ex.tick(0.3)
     assert driver.last.action == "charge" and ex.running is None
+    assert bidder.robot.start == CHARGERS[1]  # its prices start at the charger now
     driver.complete()  # charged
     driver._state = DriverState(3.0, 10.0, "idle", 0.0, soc=1.0)
     ex.tick(0.4)
