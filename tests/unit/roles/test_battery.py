@@ -98,7 +98,7 @@ def test_an_idle_robot_low_on_charge_goes_to_the_nearest_charger_tries_the_next_
     # a contract arrives while it is away: held, not started
     job = JobSpec(job_id="j", at=(1.0, 1.0))
     bidder.on_award(Award(sender="t", msg_id="a", order_id="o", round=1, robot="r", job=job))
-    assert bidder.robot.start == (0.0, 0.0)
+    assert bidder.robot.start == CHARGERS[2]  # it stood at the first (occupied) one
     driver.complete()
     ex.tick(0.3)
     assert driver.last.action == "charge" and ex.running is None
