@@ -7,8 +7,10 @@
   is taken at the loaded speed and the loaded draw of the heaviest job, the arm's dwell at
   the arm's draw, and the arm at its slowest: the larger of the job's dwell and
   :data:`ARM_MAX_S_PER_PIECE` for every piece picked and every piece placed (a
-  catalogue's place time can be shorter than what the body takes).  ``reserve`` is what
-  is left for the drive to a charger.  A robot on its way to a charger or charging does not bid at all.
+  catalogue's place time can be shorter than what the body takes); then the drive from
+  the farthest job end to its nearest charger (straight line, x :data:`HOME_DETOUR`), and
+  all of it x :data:`MARGIN` (acceleration, waits in traffic).  ``reserve`` stays a
+  reserve.  A robot on its way to a charger or charging does not bid at all.
 * :class:`Recharger` (the executor runs it): a robot with nothing to execute and a state of
   charge below ``low`` (:func:`should_charge`), or one that refused a job for its battery
   since it last charged (above ``low`` but too low for the work on offer: without this it
@@ -33,7 +35,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from tendernet.agent.drivers.base import Completion, DriverState
-from tendernet.agent.planning.jobs import job_dwell
+from tendernet.agent.planning.jobs import job_dwell, job_end
 from tendernet.protocol.energy import BatterySettings, can_afford, job_energy
 from tendernet.protocol.messages import JobSpec
 
@@ -41,6 +43,8 @@ PAYLOAD = "payload_kg"  # a job's goods mass (agent/warehouse/jobs.py)
 RESEND_S = 2.0  # a charging command with no word back is sent again (same id)
 RETRY_S = 5.0  # every charger refused: look again after this long
 HOME_TOL_M = 1.0  # a robot starting this close to a charger has it as its home charger
+MARGIN = 1.2  # the estimate's safety factor: bodies accelerate, turn and wait for each other
+HOME_DETOUR = 1.5  # a path around shelves is up to this much longer than the straight line
 ARM_MAX_S_PER_PIECE = 8.0  # the paper's arm: 5-8 s per piece; the estimate takes the slowest
 
 
@@ -81,6 +85,7 @@ class BatteryGuard:
     soc: Callable[[], float | None]  # the body's state of charge now (None: not known yet)
     drive_speed: float  # m/s to time the route with (the loaded speed: conservative)
     away: Callable[[], bool] = lambda: False  # on its way to a charger, or charging
+    chargers: Sequence[tuple[float, float]] = ()  # the way home from the last job is counted too
     starved: bool = False  # refused a job for its battery since it last charged
 
     def affords(self, route_m: float, jobs: Sequence[JobSpec]) -> bool:
@@ -89,9 +94,16 @@ class BatteryGuard:
         soc = self.soc()
         if soc is None:
             return True
-        ok = can_afford(self.settings, soc, list_energy(self.settings, route_m, jobs, self.drive_speed))
+        ok = can_afford(self.settings, soc, self.estimate(route_m, jobs))
         self.starved |= not ok
         return ok
+
+    def estimate(self, route_m: float, jobs: Sequence[JobSpec]) -> float:
+        """The list's energy (:func:`list_energy`), the drive home after it, the margin."""
+        home = 0.0
+        if self.chargers and jobs:
+            home = max(min(math.dist(job_end(j.at, j.stops), c) for c in self.chargers) for j in jobs) * HOME_DETOUR
+        return MARGIN * list_energy(self.settings, route_m + home, jobs, self.drive_speed)
 
 
 Phase = Literal["off", "going", "charging"]

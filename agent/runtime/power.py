@@ -29,7 +29,7 @@ def attach_battery(fleet: FleetConfig, me: RobotEntry, bidder: Bidder, driver: D
         return None if st is None else st.soc
 
     bidder.battery = BatteryGuard(fleet.battery, soc, me.speed_loaded or me.speed * 2.0 / 3.0,
-                                  away=lambda: recharger is not None and recharger.away)
+                                  away=lambda: recharger is not None and recharger.away, chargers=chargers)
     if recharger is not None:
         recharger.guard, recharger.on_moved = bidder.battery, bidder.moved_to
     return recharger

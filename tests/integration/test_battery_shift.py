@@ -23,12 +23,12 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
 FLEET = ROOT / "deploy" / "fleets" / "paper-warehouse.toml"
 SMALL = """[battery]
-life_empty_h = 0.2
-life_full_h = 0.12
+life_empty_h = 0.3
+life_full_h = 0.2
 charge_per_h = 12.0
-initial = 0.6
+initial = 1.0
 reserve = 0.25
-low = 0.35
+low = 0.45
 """
 
 
@@ -47,8 +47,8 @@ def cli(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProc
 
 def test_a_shift_with_a_small_battery_charges_every_robot_and_loses_no_job(tmp_path):
     fleet = small_battery_fleet(tmp_path / "fleet.toml")
-    assert "life_empty_h = 0.2" in fleet.read_text() and "16.5" not in fleet.read_text().split("[battery]")[1][:80]
-    res = cli("orders", "generate", "--count", "8", "--seed", "3", "--rate", "4", "--out", "o.jsonl", cwd=tmp_path)
+    assert "life_empty_h = 0.3" in fleet.read_text() and "16.5" not in fleet.read_text().split("[battery]")[1][:80]
+    res = cli("orders", "generate", "--count", "12", "--seed", "3", "--rate", "6", "--out", "o.jsonl", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     res = cli("run", "o.jsonl", "--config", str(fleet), "--layout", "paper-warehouse", "--speedup", "60", "--json",
               "--keep", "K", cwd=tmp_path)
@@ -62,7 +62,10 @@ def test_a_shift_with_a_small_battery_charges_every_robot_and_loses_no_job(tmp_p
     events = read_events(keep / "events.jsonl")
     robots = sorted(data["charges"])
     assert len(robots) == 4
-    # every robot charged at least once (the twin's log: charge, then charged, at a charger)
+    # every robot charged at least once, after work (it starts full): the twin's log, charge then charged
+    first_place = {rid: min(e.t for e in events if e.robot == rid and e.kind == "place") for rid in robots}
+    for rid in robots:
+        assert any(e.robot == rid and e.kind == "charge" and e.t > first_place[rid] for e in events), rid
     for rid in robots:
         assert any(e.robot == rid and e.kind == "charged" for e in events), (rid, data["charges"])
     assert all(n >= 1 for n in data["charges"].values())

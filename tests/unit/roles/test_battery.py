@@ -159,3 +159,13 @@ def test_the_arm_is_estimated_at_its_slowest_picks_and_places():
                   stops=[Stop(at=(1.0, 0.0), service_s=5.0, pieces=3), Stop(at=(2.0, 0.0), service_s=4.0)])
     assert arm_s(job) == 8.0 * (2 + 3) * 2  # five picked, five placed
     assert arm_s(JobSpec(job_id="p", at=(0.0, 0.0), service_s=100.0, pieces=1)) == 100.0
+
+
+def test_the_estimate_adds_the_way_home_and_a_margin():
+    from tendernet.agent.roles.battery import HOME_DETOUR, MARGIN
+
+    job = JobSpec(job_id="j", at=(10.0, 0.0), service_s=0.0, pieces=0)
+    bare = BatteryGuard(BAT, lambda: 1.0, drive_speed=1.0)
+    home = BatteryGuard(BAT, lambda: 1.0, drive_speed=1.0, chargers=[(10.0, 20.0), (10.0, 40.0)])
+    assert bare.estimate(10.0, [job]) == pytest.approx(MARGIN * 10.0 * drain_per_s(BAT, "drive"))
+    assert home.estimate(10.0, [job]) == pytest.approx(MARGIN * (10.0 + 20.0 * HOME_DETOUR) * drain_per_s(BAT, "drive"))
