@@ -216,6 +216,8 @@ class World:
         self._soc_min = self._soc.copy()
         self._used = np.zeros(n)  # fraction of a full charge drawn (charging not counted)
         self._rate = np.zeros(n)  # drain per second now (negative while charging)
+        self._step_drain = np.zeros(n)  # ... per physics step
+        self._step_used = np.zeros(n)  # ... of it drawn (not charging)
         for r in self._list:
             self._set_rate(r)
 
@@ -327,6 +329,8 @@ class World:
         else:
             rate = drain_per_s(b, "idle")
         self._rate[r.k] = rate
+        self._step_drain[r.k] = rate * self.dt
+        self._step_used[r.k] = max(rate, 0.0) * self.dt
 
     def _leave_charger(self, r: _Robot) -> None:
         if r.charger >= 0:
@@ -371,11 +375,14 @@ class World:
         self._log(robot, "charge", cmd_id, soc=round(soc, 6), dwell_s=span, charger=i)
         return span
 
-    def _drain(self) -> list[TwinEvent]:
-        """One physics step of every battery; bodies that reach 0 stop."""
+    def _drain(self, check: bool) -> list[TwinEvent]:
+        """One physics step of every battery; bounds are checked (``check``) on control ticks:
+        a body that reached 0 stops there (read through :meth:`soc`, never below 0)."""
         soc = self._soc
-        soc -= self._rate * self.dt
-        self._used += np.maximum(self._rate, 0.0) * self.dt
+        soc -= self._step_drain
+        self._used += self._step_used
+        if not check:
+            return []
         np.minimum(soc, 1.0, out=soc)
         out: list[TwinEvent] = []
         if soc.min() <= 0.0:
@@ -393,7 +400,7 @@ class World:
         return [e for e in out if e.cmd_id]
 
     def soc(self, robot: str) -> float | None:
-        return None if self.battery is None else float(self._soc[self.robots[robot].k])
+        return None if self.battery is None else min(max(float(self._soc[self.robots[robot].k]), 0.0), 1.0)
 
     def soc_min(self, robot: str) -> float | None:
         return None if self.battery is None else float(self._soc_min[self.robots[robot].k])
@@ -708,7 +715,7 @@ class World:
         self.time += self.dt
         self._steps += 1
         if self.battery is not None:
-            done += self._drain()
+            done += self._drain(self._steps % self._every == 0)
         return done
 
     def run_until_idle(self, max_s: float = 10_000.0) -> None:
@@ -722,4 +729,4 @@ class World:
         vx, vy = r.body.velocity
         return BodyState(robot=robot, t=self.time, x=float(x), y=float(y), vx=float(vx), vy=float(vy),
                          mode=r.mode, cmd_id=r.cmd_id, load=r.load,
-                         soc=None if self.battery is None else float(self._soc[r.k]))
+                         soc=self.soc(robot))
