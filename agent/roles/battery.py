@@ -42,6 +42,7 @@ from tendernet.protocol.messages import JobSpec
 PAYLOAD = "payload_kg"  # a job's goods mass (agent/warehouse/jobs.py)
 RESEND_S = 2.0  # a charging command with no word back is sent again (same id)
 RETRY_S = 5.0  # every charger refused: look again after this long
+FULL_ENOUGH = 0.95  # a robot refused work for its battery charges only below this
 HOME_TOL_M = 1.0  # a robot starting this close to a charger has it as its home charger
 MARGIN = 1.2  # the estimate's safety factor: bodies accelerate, turn and wait for each other
 HOME_DETOUR = 1.5  # a path around shelves is up to this much longer than the straight line
@@ -133,7 +134,8 @@ class Recharger:
         """The executor has nothing to do: go and charge if low."""
         if self.away or now < self.retry_at or state is None or not self.chargers:
             return
-        starved = self.guard is not None and self.guard.starved and state.soc is not None and state.soc < 1.0
+        starved = self.guard is not None and self.guard.starved and state.soc is not None \
+            and state.soc < FULL_ENOUGH  # a job too big for a full battery is no reason to charge for ever
         if should_charge(self.settings, state.soc, idle=True) or starved:
             self._todo = charger_order(self.chargers, (state.x, state.y), self.home)
             self._next(now)

@@ -169,3 +169,12 @@ def test_the_estimate_adds_the_way_home_and_a_margin():
     home = BatteryGuard(BAT, lambda: 1.0, drive_speed=1.0, chargers=[(10.0, 20.0), (10.0, 40.0)])
     assert bare.estimate(10.0, [job]) == pytest.approx(MARGIN * 10.0 * drain_per_s(BAT, "drive"))
     assert home.estimate(10.0, [job]) == pytest.approx(MARGIN * (10.0 + 20.0 * HOME_DETOUR) * drain_per_s(BAT, "drive"))
+
+
+def test_a_robot_starved_at_a_nearly_full_battery_does_not_charge():
+    bidder, driver, ex, rc = _executor(0.97)
+    guard = BatteryGuard(BAT, lambda: 0.97, drive_speed=1.0, away=lambda: rc.away)
+    bidder.battery, rc.guard = guard, guard
+    assert isinstance(bidder.on_cfp(_cfp(1.0 / drain_per_s(BAT, "drive"))), NoBid) and guard.starved
+    ex.tick(0.0)
+    assert not rc.away and driver.commands == []
