@@ -206,6 +206,9 @@ class Bidder:
         pool = self._price(award.order_id, [job]) if not self._in_fresh_pool(award) else self._pools[award.order_id]
         node = 1 + len(self.held) + pool.order.index(job.job_id)
         k = int(np.flatnonzero(pool.priced.tasks == node)[0])
+        if self.battery is not None and not self.battery.affords(float(pool.priced.new_costs[k]),
+                                                                 [*(h.job for h in self.held), job]):
+            return self._decline(award, "battery: would end below the reserve")  # a transfer, or charge fell
         order = pool.priced.orders[k]
         by_node = {i + 1: h for i, h in enumerate(self.held)}
         new = HeldContract(order_id=award.order_id, job=job, tenderer=award.sender)

@@ -178,3 +178,14 @@ def test_a_robot_starved_at_a_nearly_full_battery_does_not_charge():
     assert isinstance(bidder.on_cfp(_cfp(1.0 / drain_per_s(BAT, "drive"))), NoBid) and guard.starved
     ex.tick(0.0)
     assert not rc.away and driver.commands == []
+
+
+def test_an_award_the_battery_cannot_finish_is_declined():
+    from tendernet.protocol.messages import Confirm, Decline
+
+    far = 0.15 / drain_per_s(BAT, "drive")
+    job = JobSpec(job_id="j", at=(far, 0.0))
+    low = _bidder(0.2).on_award(Award(sender="t", msg_id="a", order_id="o", round=1, robot="r", job=job))
+    assert isinstance(low, Decline) and "battery" in low.reason
+    ok = _bidder(0.9).on_award(Award(sender="t", msg_id="a", order_id="o", round=1, robot="r", job=job))
+    assert isinstance(ok, Confirm)
