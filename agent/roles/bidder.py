@@ -26,6 +26,7 @@ from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import completion_time, route_cost
 from tendernet.agent.planning.stop import Deadline, FirstOf, StopCriterion
+from tendernet.agent.roles.battery import BatteryGuard
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -87,6 +88,7 @@ class Bidder:
     # "distance": bids (14) price route lengths; "makespan": completion times in seconds
     # (travel at this robot's speed plus service), which the tenderer scales to distance units
     objective: str = "distance"
+    battery: BatteryGuard | None = None  # with a [battery]: no bid for a list it cannot finish above reserve
     held: list[HeldContract] = field(default_factory=list)
     completed: list[HeldContract] = field(default_factory=list)  # done, in order; the last COMPLETED_KEPT
     executing: int = 0  # 1 while the first held job is being executed (stays first)
@@ -186,6 +188,9 @@ class Bidder:
         job_id = priced.order[node - 1 - len(self.held)]
         jobs = [h.job for h in self.held] + [priced.jobs[job_id]]
         new_cost = float(priced.priced.new_costs[k])
+        if self.battery is not None and not self.battery.affords(new_cost, jobs):
+            return NoBid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
+                         robot=self.robot.id, current_s=now_s, reason="battery: would end below the reserve")
         return Bid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
                    robot=self.robot.id, job_id=job_id, bid=float(priced.priced.bids[k]), new_cost=new_cost,
                    completion_s=self.time_for(new_cost, jobs), current_s=now_s)
@@ -209,6 +214,9 @@ class Bidder:
         pool = self._price(award.order_id, [job]) if not fresh else self._pools[award.order_id]
         node = 1 + len(self.held) + pool.order.index(job.job_id)
         k = int(np.flatnonzero(pool.priced.tasks == node)[0])
+        if self.battery is not None and not self.battery.affords(float(pool.priced.new_costs[k]),
+                                                                 [*(h.job for h in self.held), job]):
+            return self._decline(award, "battery: would end below the reserve")  # a transfer, or charge fell
         order = pool.priced.orders[k]
         by_node = {i + 1: h for i, h in enumerate(self.held)}
         new = HeldContract(order_id=award.order_id, job=job, tenderer=award.sender)
@@ -336,6 +344,11 @@ class Bidder:
         if position is not None:
             self.robot.start = position
         self.executing = 0
+        self._changed()
+
+    def moved_to(self, position: tuple[float, float]) -> None:
+        """The robot stands elsewhere with an empty list (it went to charge): price from there."""
+        self.robot.start = position
         self._changed()
 
     def _changed(self) -> None:
