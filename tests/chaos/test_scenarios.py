@@ -25,8 +25,12 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 ROBOTS, TASKS = 5, 24
 # CI's windows: a fixed mechanism must converge within 12 s of the last fault (the issue's
-# target is p99 < 6 s), held for 3 s without a break, watched at least 5 s.
-CI = Windows(phase_s=25.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
+# target is p99 < 6 s), held for 3 s without a break, watched at least 5 s.  A phase (an
+# order allocated, settled) may take 40 s: with 30 % of every message dropped, 5 x 24
+# allocates in a median 22 s (README, "Chaos testing"), so the 25 s this had was a coin
+# toss (it stalled at 26 s in a CI run with every job held once); a stall is "never", not
+# "slower than the median".
+CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
 # "reorder" (and "messages", which reorders too) lost jobs in 1 run of 5, and
 # "partition-tenderer" left two jobs doubly held in 1 run of 14 on main: campaign only, not CI
