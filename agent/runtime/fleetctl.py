@@ -191,8 +191,11 @@ def feed_orders(config: FleetConfig, orders: list, say: Callable[[str], None], i
             say(f"fed {order_id}: {len(jobs)} jobs")
 
         feed = OrderFeed(orders, sj.by_order, submitted)
-        while not feed.done and not stop.is_set() and time.monotonic() - t0 < FEED_MAX_S:
-            feed.pump(twin.now() if use_twin else time.monotonic() - t0)
+        # feed, then repeat what no tenderer has taken yet until every order is taken (bounded)
+        while (not feed.done or feed.unacknowledged) and not stop.is_set() and time.monotonic() - t0 < FEED_MAX_S:
+            wall = time.monotonic()
+            feed.resend(lambda oid: oid in client.states, wall)
+            feed.pump(twin.now() if use_twin else wall - t0, wall)
             client.pump(0.1)
         return len(feed.submitted_at)
 

@@ -37,13 +37,17 @@ class OrderFeed:
     fleet_order: dict[str, str] = field(default_factory=dict)  # customer order -> the fleet order it went in
     _next: int = 0
     _batches: int = 0
+    _unacked: dict[str, tuple[list[JobSpec], float]] = field(default_factory=dict)  # fleet order -> jobs, sent at
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def __post_init__(self) -> None:
         self.orders = sorted(self.orders, key=lambda o: (o.arrival_s, o.id))
 
-    def pump(self, twin_t: float | None) -> int:
-        """Submit what is due at twin time ``twin_t`` (None: the twin's clock not heard yet); how many."""
+    def pump(self, twin_t: float | None, wall: float | None = None) -> int:
+        """Submit what is due at twin time ``twin_t`` (None: the twin's clock not heard yet); how many.
+
+        ``wall``: the wall clock now, remembered for :meth:`resend`.
+        """
         if twin_t is None:
             return 0
         with self._lock:
@@ -61,11 +65,36 @@ class OrderFeed:
             # of four robots idle at 2.85 x the lower bound; as one pool, 1.1-1.4 x).
             self._batches += 1
             fleet_order = due[0].id if len(due) == 1 else f"batch{self._batches:05d}"
-            self.submit(fleet_order, [j for o in due for j in self.jobs[o.id]])
+            jobs = [j for o in due for j in self.jobs[o.id]]
+            self.submit(fleet_order, jobs)
+            self._unacked[fleet_order] = (jobs, wall if wall is not None else 0.0)
             for o in due:
                 self.submitted_at[o.id] = twin_t
                 self.fleet_order[o.id] = fleet_order
             return len(due)
+
+    def resend(self, taken: Callable[[str], bool], wall: float, every_s: float = 1.0) -> int:
+        """Submit again every fleet order no tenderer has taken yet, ``every_s`` after the last send.
+
+        An order is only accepted once a tenderer publishes its state; until then it may have
+        been lost on the way (a flood of 300 orders in 15 s lost one that no agent ever saw),
+        so the feeder repeats it, as ``FleetClient.wait_allocated`` does.  Tenderers take a
+        repeated order once.  Returns how many were sent again.
+        """
+        n = 0
+        with self._lock:
+            for fleet_order, (jobs, sent) in list(self._unacked.items()):
+                if taken(fleet_order):
+                    del self._unacked[fleet_order]
+                elif wall - sent >= every_s:
+                    self.submit(fleet_order, jobs)
+                    self._unacked[fleet_order] = (jobs, wall)
+                    n += 1
+        return n
+
+    @property
+    def unacknowledged(self) -> list[str]:
+        return sorted(self._unacked)
 
     @property
     def done(self) -> bool:

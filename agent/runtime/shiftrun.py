@@ -24,7 +24,7 @@ from pathlib import Path
 
 import msgspec
 
-from tendernet.agent.runtime.feeder import FleetClient, job_spec
+from tendernet.agent.runtime.feeder import ORDER_RESEND_S, FleetClient, job_spec
 from tendernet.agent.runtime.procs import Fleet, NegotiationError, free_ports
 from tendernet.agent.runtime.run import robot_path_lengths
 from tendernet.agent.runtime.shift import OrderFeed, ShiftReport, shift_report
@@ -165,7 +165,8 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
                                        f"({', '.join(left[:6])})")
             fleet.check()
             now_t = clock.now()
-            if feed.pump(now_t):
+            feed.resend(lambda oid: oid in client.states, time.monotonic(), ORDER_RESEND_S)
+            if feed.pump(now_t, time.monotonic()):
                 say(f"t={now_t - (feed.t0 or 0):7.0f} s: {len(feed.submitted_at)} of {len(orders)} orders fed")
             client.pump(0.05)
             if time.monotonic() >= next_poll:

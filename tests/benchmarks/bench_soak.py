@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tendernet.agent.runtime.feeder import FleetClient
+from tendernet.agent.runtime.feeder import ORDER_RESEND_S, FleetClient
 from tendernet.agent.runtime.procs import Fleet
 from tendernet.agent.runtime.run import run_fleet_config
 from tendernet.protocol.instance import Instance, Robot
@@ -31,6 +31,7 @@ from tendernet.protocol.messages import JobSpec
 from tendernet.protocol.twinlog import read_events
 
 SAMPLE_EVERY_S = 10.0
+DRAIN_S = 300.0  # at most this long for the robots to finish what they hold after the last order
 WARMUP_S = 30.0
 
 
@@ -39,6 +40,18 @@ def rss_mib(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
     return float("nan")
+
+
+def resend(client: FleetClient, pending: dict, every_s: float = ORDER_RESEND_S) -> None:
+    """Submit again what no tenderer has taken yet (the feeder's duty: an order may be lost on the way)."""
+    client.pump()
+    now = time.monotonic()
+    for oid, (order, sent) in list(pending.items()):
+        if oid in client.states:
+            del pending[oid]
+        elif now - sent >= every_s:
+            client.submit(order)
+            pending[oid] = (order, now)
 
 
 def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: float = 60.0,
@@ -54,6 +67,7 @@ def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: f
         fleet.start_twin(work / "events.jsonl", work / "record.json")
         fleet.start()
         submitted: list[str] = []
+        pending: dict = {}  # order id -> (order, last sent): not yet taken by a tenderer
         samples: list[tuple[float, int, list[float]]] = []
         try:
             with FleetClient(config, supervisor=fleet) as client:
@@ -65,7 +79,8 @@ def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: f
                 while n < limit and (now := time.monotonic()) - t0 < seconds:
                     jobs = [JobSpec(job_id=f"o{n}j{k}", at=tuple(float(v) for v in rng.uniform(0, 30, 2)),
                                     service_s=2.0) for k in range(3)]
-                    client.submit(client.order(f"o{n}", jobs))
+                    pending[f"o{n}"] = (client.order(f"o{n}", jobs), time.monotonic())
+                    client.submit(pending[f"o{n}"][0])
                     submitted += [j.job_id for j in jobs]
                     n += 1
                     if now >= next_sample:
@@ -76,10 +91,18 @@ def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: f
                     while (left := t0 + n * every - time.monotonic()) > 0:  # pace: one order per `every`
                         client.pump(min(left, 0.1))
                         time.sleep(max(0.0, min(left, 0.1) - 0.001))
+                    resend(client, pending)
                 samples.append((time.monotonic() - t0, n, [rss_mib(p) for p in pids.values()]))
-                # let the last orders finish: the robots work off what they hold
-                last = [f"o{k}" for k in range(max(0, n - 5), n)]
-                client.wait_done({oid: [f"{oid}j{k}" for k in range(3)] for oid in last}, 120.0)
+                # let every order finish: the robots work off what they hold (a job counts once
+                # seen done: finished orders are forgotten after the retention period)
+                done: set[str] = set()
+                until = time.monotonic() + DRAIN_S
+                while len(done) < len(submitted) and time.monotonic() < until:
+                    resend(client, pending)
+                    for c in client.contracts().values():
+                        done |= {h.job.job_id for h in c.contracts if h.done}
+                    client.pump(0.5)
+                drained_s = time.monotonic() - t0 - seconds
         finally:
             fleet.stop()
         arrived = {e.job_id for e in read_events(work / "events.jsonl") if e.kind == "arrived"}
@@ -96,12 +119,14 @@ def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: f
         "growth_mib_per_100_orders_max": float(max(growth)) * 100.0 / orders,
         "jobs_submitted": float(len(submitted)),
         "jobs_not_driven_to": float(len(set(submitted) - arrived)),
+        "drain_s": drained_s,
     }
     out(f"{end[1]} orders ({len(submitted)} jobs) over {end[0]:.0f} s wall = {figures['simulated_h']:.1f} simulated h; "
         f"RSS per agent {figures['rss_warm_mib_mean']:.1f} MiB at {warm[0]:.0f} s -> "
         f"{figures['rss_end_mib_mean']:.1f} MiB at the end; worst growth {figures['growth_mib_max']:+.1f} MiB "
         f"({figures['growth_mib_per_100_orders_max']:+.2f} MiB per 100 orders); "
-        f"jobs never driven to: {int(figures['jobs_not_driven_to'])}")
+        f"jobs never driven to: {int(figures['jobs_not_driven_to'])}; the last job done {drained_s:.0f} s after "
+        "the last order")
     return figures
 
 

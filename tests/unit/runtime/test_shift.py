@@ -69,3 +69,19 @@ def test_a_pick_done_twice_is_counted_as_repeated():
               ev(3, "R1", "pick", "c9", "o1", 1, 1.0), ev(4, "R1", "done", "c9", "o1")]
     rep = shift_report(events, [order("o1", 0.0, 1)], {"o1": "o1"}, {"o1": 0.0}, ["R1"])
     assert rep.picks_repeated == 1 and rep.pieces_picked == 2
+
+
+def test_an_order_no_tenderer_has_taken_is_sent_again_until_one_does():
+    """A flood lost one order of 300 that no agent ever saw: the feed repeats it until taken."""
+    sent = []
+    feed = OrderFeed([order("a", 0.0), order("b", 0.0), order("c", 5.0)],
+                     {o: [JobSpec(job_id=o, at=(0.0, 0.0))] for o in "abc"}, lambda oid, jobs: sent.append(oid))
+    feed.pump(0.0, wall=100.0)
+    taken: set[str] = set()
+    assert feed.resend(taken.__contains__, wall=100.5) == 0  # not yet due again
+    assert feed.resend(taken.__contains__, wall=101.0) == 1 and sent == ["batch00001", "batch00001"]
+    taken.add("batch00001")
+    assert feed.resend(taken.__contains__, wall=105.0) == 0 and feed.unacknowledged == []
+    feed.pump(5.0, wall=106.0)
+    assert feed.resend(taken.__contains__, wall=107.5) == 1 and feed.unacknowledged == ["c"]
+    assert sent == ["batch00001", "batch00001", "c", "c"]
