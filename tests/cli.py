@@ -2,7 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 from tendernet.agent.cli import main
+
+
+def run_cli(*args: str, cwd: Path, timeout: float = 120, wide: bool = False) -> subprocess.CompletedProcess:
+    """Run ``tendernet ARGS`` as a user does, in its own process (``wide``: no line wrapping)."""
+    env = {**os.environ, "COLUMNS": "500"} if wide else None
+    return subprocess.run([sys.executable, "-m", "tendernet.agent", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd, env=env)
 
 
 def one_line_error(capsys, *args: str) -> str:

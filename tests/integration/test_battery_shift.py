@@ -11,12 +11,12 @@ from __future__ import annotations
 import json
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from tendernet.protocol.twinlog import read_events, read_record
+from tests.cli import run_cli
 
 pytestmark = pytest.mark.slow
 
@@ -41,8 +41,7 @@ def small_battery_fleet(out: Path) -> Path:
 
 
 def cli(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tendernet.agent", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd)
+    return run_cli(*args, cwd=cwd, timeout=timeout)
 
 
 def test_a_shift_with_a_small_battery_charges_every_robot_and_loses_no_job(tmp_path):

@@ -16,14 +16,14 @@ from tendernet.agent.runtime.journal import Journal
 from tendernet.agent.runtime.procs import fleet_for, free_ports
 from tendernet.protocol.fleet import dump_fleet
 from tendernet.protocol.messages import HeldContract, JobSpec
+from tests.cli import run_cli
 from tests.integration.conftest import FAST, LineReader
 
 pytestmark = pytest.mark.slow
 
 
 def cli(*args: str, cwd, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tendernet.agent", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd)
+    return run_cli(*args, cwd=cwd, timeout=timeout)
 
 
 def start_up(*args: str, cwd) -> tuple[subprocess.Popen, LineReader]:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -23,6 +22,7 @@ from tendernet.protocol.fleet import load_fleet
 from tendernet.protocol.orders import read_orders
 from tendernet.protocol.twinlog import read_events
 from tendernet.sim2d.layout import load_layout
+from tests.cli import run_cli
 
 pytestmark = pytest.mark.slow
 
@@ -31,8 +31,7 @@ FLEET = ROOT / "deploy" / "fleets" / "paper-warehouse.toml"
 
 
 def cli(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tendernet.agent", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd)
+    return run_cli(*args, cwd=cwd, timeout=timeout)
 
 
 def test_a_shift_of_generated_orders_runs_to_the_last_delivery_with_every_piece_picked_once(tmp_path):

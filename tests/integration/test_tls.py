@@ -30,6 +30,7 @@ import pytest
 
 from tendernet.agent.runtime.procs import LOOPBACK_LEASE_MS, LOOPBACK_TIMING, free_ports
 from tendernet.protocol import keys, security
+from tests.cli import run_cli
 from tests.integration.conftest import LineReader
 
 pytestmark = pytest.mark.slow
@@ -39,8 +40,7 @@ HOSTS = {"Robot1": "127.0.0.11", "Robot2": "127.0.0.12", "Robot3": "127.0.0.13"}
 
 
 def cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tendernet.agent", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd, env={**os.environ, "COLUMNS": "500"})
+    return run_cli(*args, cwd=cwd, timeout=timeout, wide=True)
 
 
 def ok(res: subprocess.CompletedProcess) -> str:
