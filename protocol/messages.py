@@ -193,6 +193,9 @@ class OrderState(Msg, frozen=True, tag="state"):
     # take-over; when two robots both tender an order (a frozen tenderer that came back, a
     # partition that healed) the higher epoch wins, a tie goes to the election's ranking
     epoch: Count = 0
+    # every job completed (or unassignable): the peers keep their copy of the order only
+    # for the finished retention, no longer for the long one kept for take-overs
+    done: bool = False
 
 
 class Cancel(Msg, frozen=True, tag="cancel"):

@@ -140,6 +140,10 @@ class OrderTender:
     def allocated(self) -> bool:
         return not self.pool and self.pending is None and not self.moving
 
+    def finished(self) -> bool:
+        """Settled and every assigned job completed: nothing of this order is left to do."""
+        return self.settled() and set(self.assigned) <= self.completed
+
     def settled(self) -> bool:
         """Allocated and done improving: the plan will not change unless a robot is lost."""
         return self.allocated() and not self.transfers and self.improved
@@ -385,7 +389,7 @@ class OrderTender:
                           settled=self.settled(),
                           pending={**(dict([self.pending]) if self.pending else {}),
                                    **{j: m.new for j, m in self.moving.items()}},
-                          epoch=self.epoch)
+                          epoch=self.epoch, done=self.finished())
 
     def on_answer(self, msg: Bid | NoBid) -> None:
         if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:
@@ -500,6 +504,8 @@ class OrderTender:
         self.credit[(msg.robot, kind)] = new
         if msg.completed:
             self.completed.add(msg.job_id)
+            if self.finished():
+                self.changed_at = max(self.changed_at, now)  # repeat the state: the peers learn it is done
         else:  # failed: back to the pool
             del self.assigned[msg.job_id]
             self.pool[msg.job_id] = self.jobs[msg.job_id]

@@ -773,8 +773,9 @@ class Agent:
                     self._finished_since.pop(order_id, None)
                 elif now - self._finished_since.setdefault(order_id, now) >= FINISHED_RETENTION_S:
                     self._forget(order_id)
-            elif order_id not in open_orders and now - self._heard.get(order_id, now) >= ORDER_RETENTION_S \
-                    and not self._querying("take_over", order_id):
+            elif order_id not in open_orders and not self._querying("take_over", order_id) and (
+                    now - self._heard.get(order_id, now) >= ORDER_RETENTION_S
+                    or now - self._finished_since.get(order_id, now) >= FINISHED_RETENTION_S):
                 self._forget(order_id)
 
     def _forget(self, order_id: str) -> None:
@@ -931,6 +932,8 @@ class Agent:
                     if msg.sender != self._rightful(msg.order_id):
                         self._succeeded_by(msg)
                     self.epochs[msg.order_id] = max(self.epochs.get(msg.order_id, 0), msg.epoch)
+                    if msg.done and msg.sender == self._rightful(msg.order_id) and msg.order_id not in self.tenders:
+                        self._finished_since.setdefault(msg.order_id, now)
                 if msg.order_id in self._resubmit:
                     self._stated.add(msg.order_id)
                 self.bidder.on_state(self._fenced(msg))
