@@ -338,6 +338,16 @@ class Bidder:
         self.executing = 0
         self._changed()
 
+    def forget_order(self, order_id: str) -> None:
+        """The agent forgot a finished order: its completed contracts need not be told any more.
+
+        They are kept only while some tenderer may still audit the order (a restarted or
+        succeeding tenderer must not re-tender what was done), and every peer forgets an
+        order only once its tenderer said it is done or after the long retention.
+        """
+        if any(h.order_id == order_id for h in self.completed):
+            self.completed = [h for h in self.completed if h.order_id != order_id]
+
     def fail(self, contract: HeldContract, position: tuple[float, float] | None = None) -> None:
         """A contract failed: it goes (back to its tenderer); the robot stays where it is."""
         self._take(contract)

@@ -785,6 +785,11 @@ class Agent:
             table.pop(order_id, None)  # type: ignore[attr-defined]
         self._said_settled.discard(order_id)
         self._stated.discard(order_id)
+        self._successions.discard(order_id)
+        for key in [k for k in self._award_seq if k[0] == order_id]:
+            del self._award_seq[key]
+        if not self.bidder.holds_any(order_id):
+            self.bidder.forget_order(order_id)
         if tendered:
             self._journal_orders()
         self._forgotten[order_id] = None

@@ -39,6 +39,10 @@ def test_a_finished_order_is_forgotten_by_every_peer_after_the_finished_retentio
     kept = {r: sorted(a.orders) for r, a in rig.agents.items() if a.orders}
     assert not kept, f"finished order still kept by {kept}"
     assert all("o1" in a._forgotten for a in rig.agents.values())  # and never accepted again
+    # nor its completed contracts, resent in every Contracts answer, nor the awards' numbers
+    told = {r: [h.job.job_id for h in a.bidder.contracts().contracts] for r, a in rig.agents.items()}
+    assert not any(told.values()), f"completed contracts of a forgotten order still told: {told}"
+    assert not any(a._award_seq for a in rig.agents.values())
 
 
 def test_an_order_in_progress_is_kept_by_the_peers():
