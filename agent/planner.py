@@ -30,7 +30,7 @@ from tendernet.agent.planning.auction import AuctionParams
 from tendernet.agent.planning.capability import capability_matrix, capable
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
-from tendernet.agent.planning.jobs import job_dwell, job_route, node_matrix
+from tendernet.agent.planning.jobs import job_dwell, job_route, job_seconds, loaded_factor, node_matrix
 from tendernet.agent.planning.objective import check_objective
 from tendernet.agent.planning.problem import Problem, problem_from_arrays
 from tendernet.agent.planning.route import completion_time, route_cost
@@ -95,14 +95,21 @@ def problem_from_instance(inst: Instance) -> Problem:
     the instance's metric.  A task with ``stops`` is one node whose internal route
     (``at`` then its stops) is folded into the matrix and whose dwell is all of its
     stops' (:mod:`tendernet.agent.planning.jobs`), so the route cost (8) and the
-    completion times count them.
+    completion times count them; its service time also carries its internal route's extra
+    time at the loaded speed (``jobs.job_seconds``).
     """
     b, q, _ = capability_matrix([r.capabilities for r in inst.robots], [t.requires for t in inst.tasks])
     starts = np.array([r.start for r in inst.robots], dtype=np.float64).reshape(-1, 2)
     points = np.array([t.at for t in inst.tasks], dtype=np.float64).reshape(-1, 2)
     routes = [starts[i : i + 1] for i in range(len(starts))] + [job_route(t.at, t.stops) for t in inst.tasks]
     dist, internal = node_matrix(travel_costs(inst.metric, inst.layout or None), routes)
-    return problem_from_arrays(
+    # inside a job the robot carries goods: its internal route at the loaded speed, carried in
+    # the job's service time (planning/jobs.py); one factor per fleet (exact when the robots'
+    # speeds agree, the mean otherwise: service is per job, not per robot and job)
+    loaded = np.array([loaded_factor(r.speed, r.speed_loaded) for r in inst.robots])
+    factor = float(loaded.mean()) if inst.robots else 0.0
+    dwell = np.array([job_dwell(t.service_s, t.stops) for t in inst.tasks])
+    problem = problem_from_arrays(
         starts,
         points,
         metric=inst.metric,
@@ -110,13 +117,14 @@ def problem_from_instance(inst: Instance) -> Problem:
         speed=np.array([r.speed for r in inst.robots]),
         capable_mask=capable(b, q),
         wave=np.array([t.wave for t in inst.tasks], dtype=np.intp),
-        service=np.array([job_dwell(t.service_s, t.stops) for t in inst.tasks]),
+        service=job_seconds(dwell, internal[len(inst.robots):], factor),
         task_kind=[t.kind for t in inst.tasks],
         waves_after=inst.waves_after,
         robot_ids=[r.id for r in inst.robots],
         task_ids=[t.id for t in inst.tasks],
         internal=internal,
     )
+    return replace(problem, loaded=loaded)
 
 
 def ga_params(method: str, options: PlanOptions) -> GAParams:
@@ -164,6 +172,10 @@ def route_times(problem: Problem, routes: list[list[int]]) -> np.ndarray:
     The distance includes the jobs' internal routes and the dwell all of their stops'."""
     lengths = route_lengths(problem, routes)
     dwell = np.array([problem.service[[problem.task_of(n) for n in r]].sum() for r in routes])
+    if problem.loaded is not None and problem.internal is not None and len(routes):
+        # ``service`` carries the fleet's mean loaded surcharge; each robot's own is exact here
+        inside = np.array([problem.internal[r].sum() if r else 0.0 for r in routes])
+        dwell = dwell + inside * (problem.loaded - problem.loaded.mean())
     return completion_time(lengths, problem.speed, dwell)
 
 

@@ -79,6 +79,9 @@ class Robot(msgspec.Struct, frozen=True, kw_only=True):
     start: Point
     speed: Speed = 1.0
     capabilities: Quantities = {}
+    # carrying goods (inside a job with stops, from its first pick to its place); None: 2/3 of
+    # speed (Table 7), as the fleet file and the twin take it
+    speed_loaded: Speed | None = None
 
 
 class Task(msgspec.Struct, frozen=True, kw_only=True):

@@ -101,6 +101,8 @@ class Capabilities(Msg, frozen=True, tag="caps"):
     sees: Annotated[list[Id], msgspec.Meta(max_length=1024)] = []
     # state of charge, 0..1 (protocol/energy.py), when the fleet has a [battery]; None: not measured
     soc: Annotated[float, msgspec.Meta(ge=0, le=1)] | None = None
+    # carrying goods (inside a job with stops); None: 2/3 of speed (Table 7), as the twin drives
+    speed_loaded: Annotated[float, msgspec.Meta(gt=0, le=100)] | None = None
 
 
 # --- orders and tenders ---------------------------------------------------------------
@@ -239,6 +241,8 @@ class DriveCommand(Msg, frozen=True, tag="drive"):
     y: Finite = 0.0
     pieces: Count = 0
     job_id: Annotated[str, msgspec.Meta(max_length=128)] = ""  # the contract served (for the twin's log)
+    # pick / place: the arm's time the job gives (the catalogue's per piece); None: the body's own
+    dwell_s: ServiceTime | None = None
 
 
 class DriveState(Msg, frozen=True, tag="drive_state"):

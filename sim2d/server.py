@@ -81,7 +81,7 @@ class TwinServer:
             elif cmd.action == "charge":
                 self.world.charge(cmd.robot, cmd.cmd_id, cmd.job_id)
             elif cmd.action in ("pick", "place"):
-                self.world.work(cmd.robot, cmd.action, cmd.pieces, cmd.cmd_id, cmd.job_id)
+                self.world.work(cmd.robot, cmd.action, cmd.pieces, cmd.cmd_id, cmd.job_id, cmd.dwell_s)
             else:
                 self.world.cancel(cmd.robot)
                 self._finish(TwinEvent(t=self.world.time, robot=cmd.robot, kind="cancelled", cmd_id=cmd.cmd_id), tr)

@@ -5,8 +5,9 @@ whose force is bounded (pymunk's tank pattern), so acceleration is bounded and t
 physics, not the controller, keeps robots out of shelves: shelves and walls are static
 boxes.  Motion follows the roadmap's shortest path (:mod:`tendernet.sim2d.roadmap`); the chassis
 is omnidirectional, so it steers straight at the next waypoint and slows only for the
-last one.  The arm is simulated as dwell: each pick or place takes a seeded 5-8 s per
-piece, the chassis held still; a robot carrying a load drives at its loaded speed.
+last one.  The arm is simulated as dwell: a pick or place takes the time the job gives
+(its stop's ``service_s``), else a seeded 5-8 s per piece, the chassis held still; a
+robot carrying a load drives at its loaded speed.
 
 Everything runs on the simulated clock ``World.time`` in fixed physics steps of ``dt``
 (20 Hz), unchanged.  Control is slower and vectorised: every ``1 / control_hz`` seconds
@@ -287,12 +288,19 @@ class World:
         self._fine.discard(r.k)
         self._set_cmd(r, 0.0, 0.0)
 
-    def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "") -> float:
-        """Arm dwell for ``pieces`` picks (kind "pick") or places ("place"); returns the dwell."""
+    def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "",
+             dwell_s: float | None = None) -> float:
+        """Arm dwell for ``pieces`` picks (kind "pick") or places ("place"); returns the dwell.
+
+        ``dwell_s``: the arm's time the job gives (the catalogue's per SKU, 3 s per placed
+        piece), so the twin dwells what the plan priced; None: a seeded draw from
+        ``dwell_range`` per piece (5-8 s, section 4.3).
+        """
         r = self.robots[robot]
         self._check_charge(r)
         self._leave_charger(r)
-        dwell = float(self.rng.uniform(*self.dwell_range, size=max(pieces, 0)).sum())
+        dwell = float(dwell_s) if dwell_s is not None else float(
+            self.rng.uniform(*self.dwell_range, size=max(pieces, 0)).sum())
         self._hold(r)
         r.mode, r.cmd_id, r.job_id, r.dwell_kind = "dwell", cmd_id, job_id, kind
         r.dwell_until, r.dwell_total = self.time + dwell, r.dwell_total + dwell

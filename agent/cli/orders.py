@@ -101,7 +101,8 @@ def jobs(
         fail(f"{orders_file}: no orders in the file", code=2)
     chosen = layout or (fleet.twin.layout if fleet.twin.layout != "open" else DEFAULT_LAYOUT)
     storage = classified_storage(cat, chosen, stations)
-    robots = [Robot(id=r.id, start=r.start, speed=r.speed, capabilities=dict(r.capabilities)) for r in fleet.robots]
+    robots = [Robot(id=r.id, start=r.start, speed=r.speed, capabilities=dict(r.capabilities),
+                    speed_loaded=r.speed_loaded) for r in fleet.robots]
     limits = fleet_limits([r.capabilities for r in robots])
     job_list = orders_jobs(orders, cat, storage, limits, wave_s)
     inst = orders_instance(_instance_name(orders_file), robots, job_list, storage,

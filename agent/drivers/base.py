@@ -70,3 +70,16 @@ class Charger(Protocol):
     """A driver whose body can charge (the twin's, with a ``[battery]``)."""
 
     def charge(self, cmd_id: str, job_id: str = "") -> None: ...
+
+
+@runtime_checkable
+class TimedArm(Protocol):
+    """A driver whose arm takes the time it is told (the twin's): ``pick`` and ``place`` accept
+    ``dwell_s``, the job's own arm time, so the body dwells what the plan priced.  A real
+    robot's arm takes what it takes; its driver need not be one."""
+
+    def pick(self, pieces: int, cmd_id: str, job_id: str = "", dwell_s: float | None = None) -> None: ...
+
+    def place(self, pieces: int, cmd_id: str, job_id: str = "", dwell_s: float | None = None) -> None: ...
+
+    def timed_arm(self) -> bool: ...

@@ -57,23 +57,27 @@ class TwinDriver:
         callback(done)
 
     def _send(self, action: str, cmd_id: str, x: float = 0.0, y: float = 0.0, pieces: int = 0,
-              job_id: str = "") -> None:
+              job_id: str = "", dwell_s: float | None = None) -> None:
         cmd = DriveCommand(sender=self.robot, msg_id=f"{self.robot}.drv.{next(self._ids)}", robot=self.robot,
                            cmd_id=cmd_id, action=action, x=x, y=y, pieces=pieces,  # type: ignore[arg-type]
-                           job_id=job_id[:128])
+                           job_id=job_id[:128], dwell_s=dwell_s)
         self.bus.put(keys.twin_cmd(self.fleet, self.robot), encode(cmd))
 
     def goto(self, x: float, y: float, cmd_id: str, job_id: str = "") -> None:
         self._send("goto", cmd_id, x, y, job_id=job_id)
 
-    def pick(self, pieces: int, cmd_id: str, job_id: str = "") -> None:
-        self._send("pick", cmd_id, pieces=pieces, job_id=job_id)
+    def pick(self, pieces: int, cmd_id: str, job_id: str = "", dwell_s: float | None = None) -> None:
+        self._send("pick", cmd_id, pieces=pieces, job_id=job_id, dwell_s=dwell_s)
 
-    def place(self, pieces: int, cmd_id: str, job_id: str = "") -> None:
-        self._send("place", cmd_id, pieces=pieces, job_id=job_id)
+    def place(self, pieces: int, cmd_id: str, job_id: str = "", dwell_s: float | None = None) -> None:
+        self._send("place", cmd_id, pieces=pieces, job_id=job_id, dwell_s=dwell_s)
 
     def charge(self, cmd_id: str, job_id: str = "") -> None:
         self._send("charge", cmd_id, job_id=job_id)
+
+    def timed_arm(self) -> bool:
+        """The twin dwells the time a pick or place command gives (``base.TimedArm``)."""
+        return True
 
     def cancel(self) -> None:
         self._send("cancel", f"cancel.{next(self._ids)}")

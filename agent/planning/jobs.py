@@ -22,6 +22,21 @@ true once a job has stops is symmetry, D[i, j] != D[j, i], which only the moves 
 reverse a stretch of jobs must know about (``polish.py``).  A robot's start node is a
 point: end = start, internal 0.  Without stops D is the travel matrix between the
 points themselves, computed by the same single call as before.
+
+**Time: a job's internal route is driven loaded.**  The robot picks at ``at`` and carries
+the goods to the last stop, so every leg inside a job is driven at the loaded speed
+(Table 7: 1.0 m/s against 1.5 m/s empty; the twin does the same, ``sim2d/world.py``).
+The completion time (16) of a route is therefore its legs between jobs over ``speed``
+plus its jobs' internal routes over ``speed_loaded`` plus the dwell::
+
+    T = C(i, S) / v + sum_j internal_j * (1 / v_loaded - 1 / v) + sum_j dwell_j
+
+with C(i, S) the route cost (8) above (legs and internal routes).  The middle term is a
+constant per job, like its dwell, so planners carry it in the job's service time
+(:func:`job_seconds`): every formula that adds ``length / speed + service`` (the bids (14)
+under the makespan, (16)-(17), the improvement step, the plan's ``makespan_s``) is then
+right, and the GA's order of one robot's list (by length) is unchanged, since a constant
+per job does not depend on the order.  Distances (9) are untouched.
 """
 
 from __future__ import annotations
@@ -48,6 +63,30 @@ def job_end(at: Sequence[float], stops: Sequence[object] = ()) -> tuple[float, f
 def job_dwell(service_s: float, stops: Sequence[object] = ()) -> float:
     """All the dwell of a job: its own ``service_s`` and every stop's, seconds."""
     return float(service_s) + float(sum(s.service_s for s in stops))  # type: ignore[attr-defined]
+
+
+def loaded_factor(speed: float, speed_loaded: float | None) -> float:
+    """Seconds per metre a loaded leg takes beyond the same leg empty: 1 / v_loaded - 1 / v.
+
+    ``speed_loaded`` None: Table 7's ratio, 2/3 of ``speed`` (the fleet file's default).
+    """
+    vl = default_loaded(speed, speed_loaded)
+    return 1.0 / vl - 1.0 / float(speed)
+
+
+def default_loaded(speed: float, speed_loaded: float | None) -> float:
+    """The loaded speed: as given, else 2/3 of ``speed`` (Table 7: 1.0 against 1.5 m/s)."""
+    return float(speed_loaded) if speed_loaded is not None else float(speed) * 2.0 / 3.0
+
+
+def job_seconds(dwell_s: float | np.ndarray, internal_m: float | np.ndarray,
+                factor: float) -> float | np.ndarray:
+    """A job's service time for planning: its dwell plus its internal route's loaded surcharge.
+
+    ``factor`` is :func:`loaded_factor` (s/m); see the module docstring for why the
+    surcharge is carried with the dwell (it is constant per job).
+    """
+    return dwell_s + internal_m * factor
 
 
 def node_matrix(cost: CostFn, routes: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

@@ -35,6 +35,9 @@ class Problem:
     metric: Metric = "euclidean"
     waves_after: str = "allocated"
     internal: np.ndarray | None = None  # (N,) internal route length per node (jobs.py), None = all points
+    # (n,) s/m each robot's loaded legs take beyond empty ones (jobs.loaded_factor); ``service``
+    # carries the fleet's mean of it times each job's internal route; None = no surcharge
+    loaded: np.ndarray | None = None
 
     @property
     def n_robots(self) -> int:

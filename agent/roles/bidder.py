@@ -21,7 +21,7 @@ from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
-from tendernet.agent.planning.jobs import job_dwell, job_end, job_route, node_matrix
+from tendernet.agent.planning.jobs import job_dwell, job_end, job_route, job_seconds, loaded_factor, node_matrix
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import completion_time, route_cost
@@ -50,6 +50,7 @@ class RobotSpec:
     start: tuple[float, float]
     speed: float
     capabilities: dict[str, float]
+    speed_loaded: float | None = None  # inside a job (first pick to place); None: 2/3 of speed (Table 7)
 
 
 @dataclass
@@ -66,6 +67,8 @@ COMPLETED_KEPT = 1000
 # Priced bid pools kept (one per order being tendered to this robot): the least recently
 # priced is dropped beyond this; an award for it is then priced again (as after a change).
 MAX_POOLS = 64
+# Internal route lengths remembered (job id -> metres), the most recent this many.
+MAX_INTERNAL = 4096
 
 
 @dataclass
@@ -95,6 +98,7 @@ class Bidder:
     version: int = 0
     _pools: dict[str, _Pool] = field(default_factory=dict)
     _next_pool: tuple[str, list[JobSpec]] | None = None  # what prefetch() prices: (order, pool)
+    _internal: dict[str, float] = field(default_factory=dict)  # job id -> its internal route length
 
     # --- pricing ---------------------------------------------------------------------
 
@@ -110,7 +114,28 @@ class Bidder:
         """
         jobs = [*[h.job for h in self.held], *extra]
         routes = [np.array([self.robot.start], dtype=np.float64), *[job_route(j.at, j.stops) for j in jobs]]
-        return node_matrix(self._dist, routes)[0]
+        dist, internal = node_matrix(self._dist, routes)
+        for j, length in zip(jobs, internal[1:].tolist(), strict=True):
+            self._remember(j.job_id, length)
+        return dist
+
+    def _remember(self, job_id: str, length: float) -> None:
+        self._internal.pop(job_id, None)
+        self._internal[job_id] = length  # most recent last
+        while len(self._internal) > MAX_INTERNAL:  # bounded: a long-lived robot sees many jobs
+            self._internal.pop(next(iter(self._internal)))
+
+    def job_s(self, job: JobSpec) -> float:
+        """A job's service time as planning counts it: its dwell plus its internal route's
+        extra time at the loaded speed (``planning.jobs.job_seconds``)."""
+        dwell = job_dwell(job.service_s, job.stops)
+        if not job.stops:
+            return dwell
+        length = self._internal.get(job.job_id)
+        if length is None:  # not priced yet (e.g. a resumed journal): its route alone
+            length = float(node_matrix(self._dist, [job_route(job.at, job.stops)])[1][0])
+            self._remember(job.job_id, length)
+        return float(job_seconds(dwell, length, loaded_factor(self.robot.speed, self.robot.speed_loaded)))
 
     def _list_state(self) -> TaskList:
         """The held list as planning's S_i: the robot is node 0, the held jobs nodes 1..H."""
@@ -138,7 +163,7 @@ class Bidder:
 
     def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
         """Completion time of a list of route cost ``cost`` with ``jobs``' dwell, as (16) uses it."""
-        return completion_time(cost, self.robot.speed, sum(job_dwell(j.service_s, j.stops) for j in jobs))
+        return completion_time(cost, self.robot.speed, sum(self.job_s(j) for j in jobs))
 
     def current_s(self) -> float:
         return self.time_for(self.current_cost(), [h.job for h in self.held])
@@ -158,8 +183,8 @@ class Bidder:
         credit = np.array([self.credit.get(j.kind, cp.initial) for j in mine]) / cp.beta
         timing = {} if self.objective == "distance" else dict(
             objective=self.objective, speed=self.robot.speed, ref_speed=1.0,
-            dwell=float(sum(job_dwell(h.job.service_s, h.job.stops) for h in self.held)),
-            task_dwell=np.array([job_dwell(j.service_s, j.stops) for j in mine]))
+            dwell=float(sum(self.job_s(h.job) for h in self.held)),
+            task_dwell=np.array([self.job_s(j) for j in mine]))
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
                             stop=self._pricing_stop(since), **timing)
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])

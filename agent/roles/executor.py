@@ -28,7 +28,7 @@ import queue
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from tendernet.agent.drivers.base import Completion, Driver
+from tendernet.agent.drivers.base import Completion, Driver, TimedArm
 from tendernet.agent.roles.battery import Recharger
 from tendernet.agent.roles.bidder import Bidder
 from tendernet.agent.roles.jobsteps import ARM_ACTION, Step, job_steps
@@ -94,6 +94,12 @@ class Executor:
             cmd_id = f"{hashlib.blake2b(cmd_id.encode(), digest_size=16).hexdigest()}.{phase}"
         return cmd_id
 
+    def _arm_time(self, step: Step) -> dict[str, float]:
+        """The job's arm time for a driver that takes it (the twin: it then dwells what was priced)."""
+        if step.dwell_s is None or not isinstance(self.driver, TimedArm):
+            return {}
+        return {"dwell_s": step.dwell_s}
+
     def _send(self, now: float) -> None:
         assert self.running is not None
         run, job_id = self.running, self.running.contract.job.job_id
@@ -101,9 +107,9 @@ class Executor:
         if step.action == "goto":
             self.driver.goto(step.x, step.y, run.cmd_id, job_id=job_id)
         elif step.action == "pick":
-            self.driver.pick(step.pieces, run.cmd_id, job_id=job_id)
+            self.driver.pick(step.pieces, run.cmd_id, job_id=job_id, **self._arm_time(step))
         else:
-            self.driver.place(step.pieces, run.cmd_id, job_id=job_id)
+            self.driver.place(step.pieces, run.cmd_id, job_id=job_id, **self._arm_time(step))
         run.sent_at = now
 
     def _begin(self, run: _Running, index: int, now: float, cmd_id: str | None = None) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.distance import Metric, distance_matrix
-from tendernet.agent.planning.jobs import job_dwell, job_route, node_matrix
+from tendernet.agent.planning.jobs import job_dwell, job_route, job_seconds, loaded_factor, node_matrix
 from tendernet.agent.planning.objective import better as improves
 from tendernet.agent.planning.objective import plan_key, route_times
 from tendernet.agent.planning.polish import polish_routes
@@ -92,7 +92,11 @@ def transfer_search(order_id: str, caps: dict[str, Capabilities], contracts: dic
     if objective != "makespan":
         return search
     speed = np.array([caps[r].speed for r in robots], dtype=np.float64)
-    service = np.array([job_dwell(j.service_s, j.stops) for j in jobs], dtype=np.float64)
+    # a job's internal route is driven loaded: its extra time rides with its dwell (planning.jobs);
+    # one factor for the fleet, as in-process (exact when the robots' speeds agree)
+    factor = float(np.mean([loaded_factor(caps[r].speed, caps[r].speed_loaded) for r in robots]))
+    dwell = np.array([job_dwell(j.service_s, j.stops) for j in jobs], dtype=np.float64)
+    service = np.asarray(job_seconds(dwell, internal[n:], factor), dtype=np.float64)
     offset = np.array([prob.dist[i, nodes[r][0]] / speed[i] + service[nodes[r][0] - n] if fixed[r] else 0.0
                        for i, r in enumerate(robots)])
     return replace(search, speed=speed, service=service, offset=offset)

@@ -33,12 +33,20 @@ class Step:
     x: float = 0.0
     y: float = 0.0
     pieces: int = 0
+    # the arm's time the job gives this step (its ``service_s`` or its stop's), None: not given
+    # (0), the body takes its own; the twin then dwells exactly what the planner priced
+    dwell_s: float | None = None
 
     @property
     def phase(self) -> str:
         """The tail of this step's command id: ``goto``/``work`` at ``at``, ``goto.k``/``work.k`` at stop k."""
         word = "goto" if self.action == "goto" else "work"
         return word if self.point == 0 else f"{word}.{self.point}"
+
+
+def _given(service_s: float) -> float | None:
+    """A dwell the job gives (> 0), else None: 0 is the format's default, "not said"."""
+    return float(service_s) if service_s > 0 else None
 
 
 def job_steps(job: JobSpec) -> list[Step]:
@@ -48,18 +56,18 @@ def job_steps(job: JobSpec) -> list[Step]:
     if not job.stops:
         action = ARM_ACTION.get(job.kind)
         if action is not None and job.pieces > 0:
-            steps.append(Step(action, 0, pieces=job.pieces))  # type: ignore[arg-type]
+            steps.append(Step(action, 0, pieces=job.pieces, dwell_s=_given(job.service_s)))  # type: ignore[arg-type]
         return steps
     picked = 0
     if job.pieces > 0:
-        steps.append(Step("pick", 0, pieces=job.pieces))
+        steps.append(Step("pick", 0, pieces=job.pieces, dwell_s=_given(job.service_s)))
         picked += job.pieces
     for k, stop in enumerate(job.stops, start=1):
         steps.append(Step("goto", k, float(stop.at[0]), float(stop.at[1])))
         last = k == len(job.stops)
         if last and picked > 0:
-            steps.append(Step("place", k, pieces=picked))
+            steps.append(Step("place", k, pieces=picked, dwell_s=_given(stop.service_s)))
         elif not last and stop.pieces > 0:
-            steps.append(Step("pick", k, pieces=stop.pieces))
+            steps.append(Step("pick", k, pieces=stop.pieces, dwell_s=_given(stop.service_s)))
             picked += stop.pieces
     return steps

@@ -186,7 +186,8 @@ class Agent:
         self.journal = Journal(self.journal_path, me.id)
         # the fleet file's credit section, as the roles' parameter object (validated there)
         self.credit_params = CreditParams(**msgspec.structs.asdict(self.fleet.credit))
-        self.bidder = Bidder(RobotSpec(me.id, tuple(me.start), me.speed, dict(me.capabilities)), self.fleet.metric,
+        self.bidder = Bidder(RobotSpec(me.id, tuple(me.start), me.speed, dict(me.capabilities),
+                                       me.speed_loaded), self.fleet.metric,
                              np.random.default_rng(self.seed), GAParams(), next_id=self.next_id,
                              credit_params=self.credit_params,
                              on_change=self.journal.save, objective=self.fleet.objective)
@@ -336,7 +337,8 @@ class Agent:
         # position: where this robot's open list starts (it moves as contracts complete)
         return Capabilities(sender=self.me.id, msg_id=self.next_id(), robot=self.me.id,
                             capabilities=dict(self.me.capabilities), speed=self.me.speed,
-                            position=tuple(self.bidder.robot.start), sees=sorted(self.live)[:MAX_SEES],
+                            speed_loaded=self.me.speed_loaded, position=tuple(self.bidder.robot.start),
+                            sees=sorted(self.live)[:MAX_SEES],
                             soc=soc_of(None if self.executor is None else self.executor.driver))
 
     def _send(self, out: list[Send]) -> None:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import msgspec
 
+from tendernet.agent.planning.jobs import default_loaded
 from tendernet.agent.runtime.feeder import ORDER_RESEND_S, FleetClient, job_spec
 from tendernet.agent.runtime.procs import Fleet, NegotiationError, free_ports
 from tendernet.agent.runtime.run import robot_path_lengths
@@ -44,7 +45,7 @@ POLL_S = 0.5  # how often the robots' contracts are read while the shift runs
 @dataclass
 class ShiftRun:
     report: ShiftReport
-    lower_bound_s: float  # (arm dwell + internal routes at full speed) / robots: no fleet can finish sooner
+    lower_bound_s: float  # (arm dwell + internal routes at the loaded speed) / robots: none finishes sooner
     driven_m: dict[str, float]
     jobs: int
     split: int  # orders cut into more than one job (payload, tote)
@@ -104,8 +105,8 @@ def shift_jobs(orders: list[CustomerOrder], config: FleetConfig, layout: str, st
     if len(job_order) != len(jobs):  # an order named like another's split part ("o1" split into "o1.1")
         dup = sorted({j.task.id for j in jobs if sum(k.task.id == j.task.id for k in jobs) > 1})
         raise WarehouseError(f"job ids collide: {', '.join(dup[:5])} (rename the orders)")
-    speed = max(r.speed for r in config.robots)
-    return ShiftJobs(jobs, by_order, job_order, lower_bound(jobs, len(config.robots), speed))
+    speed_loaded = max(default_loaded(r.speed, r.speed_loaded) for r in config.robots)
+    return ShiftJobs(jobs, by_order, job_order, lower_bound(jobs, len(config.robots), speed_loaded))
 
 
 class TwinClock:

@@ -8,7 +8,7 @@ set at once for the makespan (the objective of the planning issue).
 
 The completion time is evaluated here under the job semantics of ``protocol.types.Stop``
 from the plan's routes: for each robot, the approach to each job's first pick over its
-speed, the job's internal route over its speed and the arm's dwell at every pick and at
+speed, the job's internal route over its loaded speed (it carries the goods) and the arm's dwell at every pick and at
 the station, summed along its route; the latest robot's is the plan's completion time.
 It is what the planner's ``makespan_s`` is once the planner prices stops; the JSON gives
 both and their largest difference (until then the planner's ignores the internal route
@@ -16,7 +16,7 @@ and the dwell after the first pick, so it is far lower, and allocations balance 
 wrong cost).
 
 The lower bound: every job's arm dwell plus its shortest internal route driven at the
-robots' speed, summed and shared over the robots (sum / n); at least the longest single
+robots' loaded speed, summed and shared over the robots (sum / n); at least the longest single
 job.  No plan can finish earlier.
 
 Cost: a run is dominated by the GA pricing at 200 orders; the SGA-CNP baseline re-prices
@@ -34,6 +34,7 @@ import numpy as np
 from tendernet.agent import costs
 from tendernet.agent.experiments import _write_json, progress_bar
 from tendernet.agent.planner import PlanOptions, plan_instance
+from tendernet.agent.planning.jobs import default_loaded
 from tendernet.agent.warehouse.catalogue import load_catalogue
 from tendernet.agent.warehouse.figures import save_completion_curves
 from tendernet.agent.warehouse.generate import generate_orders
@@ -46,17 +47,22 @@ FIG13_SEEDS = 3
 METHODS = (("AGA-CNP", "aga-cnp"), ("SGA-CNP", "sga-cnp"), ("traditional auction", "auction"))
 PRICE_TOP_K = 8  # both GAs: see the module docstring
 
-# deploy/fleets/paper-warehouse.toml's robots (a test keeps the two in step): Table 7's no-load speed,
-# starting in the charging area
+# deploy/fleets/paper-warehouse.toml's robots (a test keeps the two in step): Table 7's no-load and
+# loaded speeds, starting in the charging area
 PAPER_ROBOTS = tuple(
-    Robot(id=f"CR{k + 1}", start=start, speed=1.5,
+    Robot(id=f"CR{k + 1}", start=start, speed=1.5, speed_loaded=1.0,
           capabilities={"move": 1, "pick": 1, "payload_kg": 30, "tote_l": 8})
     for k, start in enumerate([(16.5, 39.5), (19.5, 39.5), (16.5, 42.5), (19.5, 42.5)]))
 
 
-def lower_bound(jobs: list[Job], n_robots: int, speed: float) -> float:
-    """(sum of each job's arm dwell + internal route / speed) / n_robots, at least the longest job."""
-    each = np.array([j.dwell_s + j.route_m / speed for j in jobs])
+def lower_bound(jobs: list[Job], n_robots: int, speed_loaded: float) -> float:
+    """(sum of each job's arm dwell + internal route / speed_loaded) / n_robots, at least the longest job.
+
+    The internal route (first pick to the place) is driven carrying the goods, so at the
+    loaded speed (Table 7); the approach to a job's first pick, which a plan can make
+    short, is left out, so no plan finishes sooner.
+    """
+    each = np.array([j.dwell_s + j.route_m / speed_loaded for j in jobs])
     return float(max(each.sum() / n_robots, each.max(initial=0.0)))
 
 
@@ -76,10 +82,11 @@ def completion_times(plan: Plan, inst: Instance, jobs: list[Job]) -> dict[str, f
     out: dict[str, float] = {}
     for rid, route in plan.routes.items():
         v = robots[rid].speed
+        vl = default_loaded(v, robots[rid].speed_loaded)
         here, t = start_row[rid], 0.0
         for tid in route:
             job = by_id[tid]
-            t += dist[here, at_row[tid]] / v + job.route_m / v + job.dwell_s
+            t += dist[here, at_row[tid]] / v + job.route_m / vl + job.dwell_s
             here = end_row[tid]
         out[rid] = t
     return out
@@ -92,7 +99,7 @@ def fig13(out: Path, seeds: int = FIG13_SEEDS, quiet: bool = False, counts: tupl
     storage = classified_storage(cat, layout)
     robots = list(PAPER_ROBOTS)
     limits = fleet_limits([r.capabilities for r in robots])
-    speed = max(r.speed for r in robots)
+    speed = max(default_loaded(r.speed, r.speed_loaded) for r in robots)
     names = [name for name, _ in METHODS]
     completion = {name: np.zeros((seeds, len(counts))) for name in names}
     planned = {name: np.zeros((seeds, len(counts))) for name in names}

@@ -29,8 +29,8 @@ ORDER = JobSpec(job_id="o1", kind="pick", at=(1.0, 0.0), pieces=1, service_s=6.0
 
 def test_the_steps_of_a_job_with_stops_pick_on_the_way_and_place_everything_at_the_last_stop():
     assert job_steps(ORDER) == [
-        Step("goto", 0, 1.0, 0.0), Step("pick", 0, pieces=1),
-        Step("goto", 1, 1.0, 3.0), Step("pick", 1, pieces=2),
+        Step("goto", 0, 1.0, 0.0), Step("pick", 0, pieces=1, dwell_s=6.0),
+        Step("goto", 1, 1.0, 3.0), Step("pick", 1, pieces=2, dwell_s=12.0),
         Step("goto", 2, 2.0, 3.0),
         Step("goto", 3, 0.0, 5.0), Step("place", 3, pieces=3),  # what was picked, not the stop's 99
     ]

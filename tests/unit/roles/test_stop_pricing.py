@@ -44,7 +44,8 @@ def test_the_price_of_a_stop_job_counts_its_internal_route_and_all_its_dwell():
     bid = b.on_cfp(_cfp(ORDER))
     assert isinstance(bid, Bid)
     assert bid.new_cost == pytest.approx(2.0 + 3.0 + 2.0)  # to `at`, then inside the job
-    assert bid.completion_s == pytest.approx(7.0 / 0.5 + 5.0 + 10.0 + 4.0)
+    # the approach (2) at speed, the internal route (3 + 2) carrying goods at 2/3 of it (Table 7)
+    assert bid.completion_s == pytest.approx(2.0 / 0.5 + 5.0 / (0.5 * 2 / 3) + 5.0 + 10.0 + 4.0)
 
 
 def test_after_a_stop_job_the_next_leg_starts_at_its_last_stop():
@@ -64,8 +65,9 @@ def test_the_makespan_price_counts_every_stop_s_dwell():
     b.on_award(Award(sender="t", msg_id=nid(), order_id="o", round=1, robot="r", job=ORDER))
     bid = b.on_cfp(_cfp(POINT, order="q"))
     assert isinstance(bid, Bid)
-    assert bid.current_s == pytest.approx(7.0 / 0.5 + 19.0)
-    assert bid.completion_s == pytest.approx(8.0 / 0.5 + 19.0 + 1.0)
+    loaded = 5.0 / (0.5 * 2 / 3) - 5.0 / 0.5  # the internal route's extra time carrying the goods
+    assert bid.current_s == pytest.approx(7.0 / 0.5 + loaded + 19.0)
+    assert bid.completion_s == pytest.approx(8.0 / 0.5 + loaded + 19.0 + 1.0)
 
 
 def _caps(robot: str, at: tuple[float, float]) -> Capabilities:

@@ -195,9 +195,14 @@ def test_completion_time_follows_the_job_semantics(cat, storage):
     from tendernet.agent.costs import travel_costs
 
     approach = travel_costs("euclidean", "paper-warehouse")(np.array([robot.start, job.task.at]))[0, 1]
-    want = approach / robot.speed + job.route_m / robot.speed + job.dwell_s
+    # the approach empty, the job's internal route carrying its goods (Table 7's loaded speed)
+    assert robot.speed_loaded == 1.0
+    want = approach / robot.speed + job.route_m / robot.speed_loaded + job.dwell_s
     assert completion_times(plan, inst, [job])[robot.id] == pytest.approx(want)
-    assert lower_bound([job], 1, robot.speed) == pytest.approx(job.route_m / robot.speed + job.dwell_s)
+    assert lower_bound([job], 1, robot.speed_loaded) == pytest.approx(job.route_m / robot.speed_loaded + job.dwell_s)
+    # and the planner's own makespan is that completion time (it prices loaded legs too)
+    planned, _, _ = plan_instance(inst, "aga-cnp", seed=0)
+    assert planned.makespan_s == pytest.approx(want, rel=1e-6)
 
 
 def test_no_plan_beats_the_lower_bound(cat, storage):
