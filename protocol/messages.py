@@ -134,6 +134,8 @@ class Bid(Msg, frozen=True, tag="bid"):
     new_cost: NonNegative  # C(i, S + t_j)
     completion_s: NonNegative  # time to finish S_i + t_j, for (16)
     current_s: NonNegative  # time to finish S_i as it stands, for D(r, S) of (16)
+    # jobs of the pool this robot can never do: more than a full charge, the reserve kept (issue 11)
+    beyond_battery: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []
 
 
 class NoBid(Msg, frozen=True, tag="nobid"):
@@ -144,6 +146,7 @@ class NoBid(Msg, frozen=True, tag="nobid"):
     robot: Id
     current_s: NonNegative = 0.0
     reason: str = ""
+    beyond_battery: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []  # as in Bid
 
 
 class Award(Msg, frozen=True, tag="award"):

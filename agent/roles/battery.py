@@ -99,6 +99,15 @@ class BatteryGuard:
         self.starved |= not ok
         return ok
 
+    def beyond_full(self, job: JobSpec, internal_m: float) -> bool:
+        """Whether ``job`` needs more than a full charge: even from the charger nearest its first
+        pick (straight line x :data:`HOME_DETOUR`), on a full battery, the job and the drive home
+        after it (:meth:`estimate`) would end below ``reserve``.  Such a job is never worth
+        charging for: the bidder says so and the tenderer reports it unassignable for this robot
+        (it used to be declined round after round, silently, for ever)."""
+        approach = min((math.dist(job.at, c) for c in self.chargers), default=0.0) * HOME_DETOUR
+        return not can_afford(self.settings, 1.0, self.estimate(approach + internal_m, [job]))
+
     def estimate(self, route_m: float, jobs: Sequence[JobSpec]) -> float:
         """The list's energy (:func:`list_energy`), the drive home after it, the margin."""
         home = 0.0

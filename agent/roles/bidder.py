@@ -59,6 +59,7 @@ class _Pool:
     jobs: dict[str, JobSpec]
     priced: BidPool  # task nodes are local: 1 + len(held) + index into ``order``
     order: list[str]  # job ids in node order
+    beyond: list[str] = field(default_factory=list)  # jobs more than a full charge needs (not priced)
 
 
 # Completed contracts kept (and sent in every Contracts answer), newest last: a long-lived
@@ -168,13 +169,33 @@ class Bidder:
     def current_s(self) -> float:
         return self.time_for(self.current_cost(), [h.job for h in self.held])
 
+    def _learn_internal(self, jobs: list[JobSpec]) -> None:
+        """Remember the internal route length of every job with stops not yet known (one cost call)."""
+        new = [j for j in jobs if j.stops and j.job_id not in self._internal]
+        if new:
+            internal = node_matrix(self._dist, [job_route(j.at, j.stops) for j in new])[1]
+            for j, length in zip(new, internal.tolist(), strict=True):
+                self._remember(j.job_id, length)
+
+    def _beyond_battery(self, jobs: list[JobSpec]) -> list[str]:
+        """The jobs this robot could not do even on a full charge (``BatteryGuard.beyond_full``)."""
+        if self.battery is None or not jobs:
+            return []
+        self._learn_internal(jobs)
+        return [j.job_id for j in jobs if self.battery.beyond_full(j, self._internal.get(j.job_id, 0.0))]
+
     def _price(self, order_id: str, pool: list[JobSpec], since: float | None = None) -> _Pool:
         mine = [j for j in pool if capable_one(self.robot.capabilities, j.requires)]
+        # a job beyond a full battery is, for this robot, like one it lacks the capability for
+        beyond = self._beyond_battery(mine)
+        if beyond:
+            mine = [j for j in mine if j.job_id not in set(beyond)]
         cached = self._pools.get(order_id)
         if cached is not None and cached.version == self.version and all(j.job_id in cached.jobs for j in mine):
             keep = {j.job_id for j in mine}
             for jid in [jid for jid in cached.jobs if jid not in keep]:
                 self._drop(cached, jid)
+            cached.beyond = beyond
             return cached
         dist = self._node_costs(mine)
         base = 1 + len(self.held)
@@ -187,7 +208,7 @@ class Bidder:
             task_dwell=np.array([self.job_s(j) for j in mine]))
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
                             stop=self._pricing_stop(since), **timing)
-        entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
+        entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine], beyond)
         self._pools.pop(order_id, None)
         self._pools[order_id] = entry  # most recent last
         while len(self._pools) > MAX_POOLS:  # bounded: a stream of calls for bids cannot grow memory
@@ -206,19 +227,23 @@ class Bidder:
         priced = self._price(cfp.order_id, cfp.pool, received_at)
         k = priced.priced.best()
         now_s = self.current_s()
+        beyond = priced.beyond
         if k is None:
             return NoBid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
-                         robot=self.robot.id, current_s=now_s, reason="no capable task in the pool")
+                         robot=self.robot.id, current_s=now_s, beyond_battery=beyond,
+                         reason="battery: every capable job needs more than a full charge" if beyond
+                         else "no capable task in the pool")
         node = int(priced.priced.tasks[k])
         job_id = priced.order[node - 1 - len(self.held)]
         jobs = [h.job for h in self.held] + [priced.jobs[job_id]]
         new_cost = float(priced.priced.new_costs[k])
         if self.battery is not None and not self.battery.affords(new_cost, jobs):
             return NoBid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
-                         robot=self.robot.id, current_s=now_s, reason="battery: would end below the reserve")
+                         robot=self.robot.id, current_s=now_s, beyond_battery=beyond,
+                         reason="battery: would end below the reserve")
         return Bid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
                    robot=self.robot.id, job_id=job_id, bid=float(priced.priced.bids[k]), new_cost=new_cost,
-                   completion_s=self.time_for(new_cost, jobs), current_s=now_s)
+                   completion_s=self.time_for(new_cost, jobs), current_s=now_s, beyond_battery=beyond)
 
     def holds_any(self, order_id: str) -> bool:
         return any(h.order_id == order_id for h in self.held)
@@ -235,6 +260,8 @@ class Bidder:
             return self._decline(award, "not the tenderer of this order")
         if not capable_one(self.robot.capabilities, job.requires):
             return self._decline(award, "not capable")
+        if self._beyond_battery([job]):  # a transfer the improvement step proposed, or a stale award
+            return self._decline(award, "battery: needs more than a full charge")
         fresh = self._in_fresh_pool(award)
         pool = self._price(award.order_id, [job]) if not fresh else self._pools[award.order_id]
         node = 1 + len(self.held) + pool.order.index(job.job_id)

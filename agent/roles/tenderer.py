@@ -15,6 +15,7 @@ to the pool.  Results update the credit (7) of the contractor for the job's kind
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
@@ -43,6 +44,8 @@ from tendernet.protocol.messages import (
     Progress,
     Result,
 )
+
+log = logging.getLogger(__name__)
 
 Phase = Literal["idle", "collecting", "awarding", "done"]
 # After an order's last change its state is repeated this much longer: enough for a
@@ -105,6 +108,8 @@ class OrderTender:
     former: dict[str, set[str]] = field(default_factory=dict)
     started: set[str] = field(default_factory=set)  # execution began: no longer transferable
     unassignable: list[str] = field(default_factory=list)
+    # job -> robots that said it needs more than their full charge (Bid/NoBid.beyond_battery)
+    beyond: dict[str, set[str]] = field(default_factory=dict)
     round: int = 0
     phase: Phase = "idle"  # idle -> collecting -> awarding -> idle ... ; "done" when the pool is empty
     expected: set[str] = field(default_factory=set)
@@ -293,7 +298,27 @@ class OrderTender:
         self.cfp, self.resend_at, self.opened_at = cfp, now + self.timing.bid_deadline_s / 3, now
         return [Send("inbox", r, cfp) for r in sorted(eligible)]
 
+    def _drop_beyond_battery(self, live: dict[str, Capabilities]) -> None:
+        """A job every live robot capable of it said needs more than its full charge is dropped
+        and reported, as one no robot is capable of (step 2): retried, it would be declined for
+        ever.  Robots' batteries do not grow, so what each said is kept for the order."""
+        for a in self.answers.values():
+            for jid in a.beyond_battery:
+                if jid in self.pool:
+                    self.beyond.setdefault(jid, set()).add(a.robot)
+        for jid, robots in list(self.beyond.items()):
+            job = self.pool.get(jid)
+            if job is None:
+                continue
+            capable = {r for r, c in live.items() if capable_one(c.capabilities, job.requires)}
+            if capable and capable <= robots:
+                self.unassignable.append(jid)
+                del self.pool[jid]
+                log.warning("order %s: job %s is unassignable: it needs more than a full charge of every "
+                            "robot capable of it (%s)", self.order.order_id, jid, ", ".join(sorted(capable)))
+
     def _close_round(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
+        self._drop_beyond_battery(live)
         bids = [a for r, a in sorted(self.answers.items()) if isinstance(a, Bid) and r in live
                 and a.job_id in self.pool and self.strikes.get((a.job_id, r), 0) < self.timing.strikes]
         self.phase, self.deadline = "idle", now

@@ -19,7 +19,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import msgspec
@@ -56,13 +56,14 @@ class ShiftRun:
     energy_used: dict[str, float] | None = None
     soc_min: dict[str, float] | None = None
     charges: dict[str, int] | None = None
+    unassignable: list[str] = field(default_factory=list)  # jobs no robot could do (reported, not waited for)
 
     def as_dict(self) -> dict:
         out = self.report.as_dict()
         ratio = self.report.completion_s / self.lower_bound_s if self.lower_bound_s > 0 else None
         out.update(lower_bound_s=self.lower_bound_s, ratio_to_bound=ratio, driven_m=self.driven_m,
                    driven_total_m=sum(self.driven_m.values()), jobs=self.jobs, orders_split=self.split,
-                   wall_s=self.wall_s)
+                   wall_s=self.wall_s, unassignable=self.unassignable)
         if self.energy_used is not None:
             out.update(energy_used=self.energy_used, energy_total=round(sum(self.energy_used.values()), 6),
                        soc_min=self.soc_min, charges=self.charges)
@@ -156,6 +157,7 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
         say(f"fleet {cfg.name}: {len(cfg.robots)} robots and the twin live ({speedup:g}x)")
         feed = OrderFeed(orders, by_order, lambda oid, js: client.submit(client.order(oid, js)))
         expected = {j.task.id for j in jobs}
+        unassignable: set[str] = set()
         done: set[str] = set()
         deadline = time.monotonic() + timeout_s
         next_poll = 0.0
@@ -172,6 +174,13 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
             client.pump(0.05)
             if time.monotonic() >= next_poll:
                 next_poll = time.monotonic() + POLL_S
+                # a job no robot can do (capability (4), or more than a full charge) is reported
+                # by its tenderer, not waited for
+                dropped = {j for st in client.states.values() for j in st.unassignable} & expected
+                if dropped - unassignable:
+                    say(f"unassignable (no robot can do them): {', '.join(sorted(dropped - unassignable))}")
+                    unassignable |= dropped
+                    expected -= dropped
                 before = len(done)
                 for c in client.contracts().values():
                     done |= {h.job.job_id for h in c.contracts if h.done} & expected  # job ids are unique
@@ -186,4 +195,4 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
             energy_used=dict(record.energy_used), soc_min=dict(record.soc_min),
             charges={r.id: sum(1 for e in events if e.robot == r.id and e.kind == "charged") for r in cfg.robots})
         return ShiftRun(report, bound, driven, len(jobs), sum(1 for js in by_order.values() if len(js) > 1),
-                        time.monotonic() - t_wall, keep, **battery)
+                        time.monotonic() - t_wall, keep, **battery, unassignable=sorted(unassignable))
