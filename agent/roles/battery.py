@@ -15,9 +15,12 @@
   charge below ``low`` (:func:`should_charge`), or one that refused a job for its battery
   since it last charged (above ``low`` but too low for the work on offer: without this it
   would stand idle for ever), drives to the nearest charger point of the
-  charging zone (``protocol/chargers.py``), charges to full and goes back to work.  Its
-  home charger (the one it starts at, as in ``paper-warehouse``: one charger per robot)
-  comes first, so robots do not queue at one charger.  Which charger is free is the twin's
+  charging zone (``protocol/chargers.py``), charges to full and goes back to work.  A free
+  charger comes first (one no other robot announces it stands at), its home charger (the
+  one it starts at, as in ``paper-warehouse``: one charger per robot) first among them, so
+  robots do not queue at one charger.  A robot with nothing to do stays where it is (also
+  on a charger after charging: driving off to somewhere would be a guess at where the next
+  job is); the others see it there and charge elsewhere.  Which charger is free is the twin's
   physical fact: a charge refused there (occupied) sends the robot to the next nearest;
   when every one refused, it tries again after :data:`RETRY_S`.
 
@@ -69,15 +72,22 @@ def should_charge(settings: BatterySettings, soc: float | None, idle: bool) -> b
 
 
 def charger_order(chargers: Sequence[tuple[float, float]], at: tuple[float, float],
-                  home: tuple[float, float] | None = None) -> list[int]:
-    """Charger indices in the order to try them: the robot's home charger first (the one it
-    starts at, if it starts at one), then the nearest first (straight line)."""
+                  home: tuple[float, float] | None = None,
+                  taken: Sequence[tuple[float, float]] = ()) -> list[int]:
+    """Charger indices in the order to try them: the free ones first, the robot's home charger
+    first among them (the one it starts at, if it starts at one), then the nearest first
+    (straight line); last the chargers another robot stands at (``taken``: where the others
+    announce they are; within :data:`HOME_TOL_M` of a charger), in the same order.  An idle robot
+    stays where it is, on a charger too after charging, so a charger may be taken by a robot
+    that is not charging: going there first would only be refused by the twin (or meet the
+    robot parked on it)."""
     order = sorted(range(len(chargers)), key=lambda i: (math.dist(chargers[i], at), i))
     if home is not None and order:
         h = min(order, key=lambda i: math.dist(chargers[i], home))
         if math.dist(chargers[h], home) <= HOME_TOL_M:
             order = [h, *[i for i in order if i != h]]
-    return order
+    busy = {i for i in order if any(math.dist(chargers[i], p) <= HOME_TOL_M for p in taken)}
+    return [i for i in order if i not in busy] + [i for i in order if i in busy]
 
 
 @dataclass
@@ -133,6 +143,9 @@ class Recharger:
     guard: BatteryGuard | None = None  # the bidder's: a robot it starved goes to charge too
     home: tuple[float, float] | None = None  # where the robot starts: a charger there is tried first
     on_moved: Callable[[tuple[float, float]], None] = lambda at: None  # at a charger: the bidder prices from there
+    # where the other live robots announce they are (Capabilities.position): a charger one of them
+    # stands at is tried last
+    taken: Callable[[], Sequence[tuple[float, float]]] = lambda: ()
     _todo: list[int] = field(default_factory=list)  # chargers still to try, in order
 
     @property
@@ -146,7 +159,7 @@ class Recharger:
         starved = self.guard is not None and self.guard.starved and state.soc is not None \
             and state.soc < FULL_ENOUGH  # a job too big for a full battery is no reason to charge for ever
         if should_charge(self.settings, state.soc, idle=True) or starved:
-            self._todo = charger_order(self.chargers, (state.x, state.y), self.home)
+            self._todo = charger_order(self.chargers, (state.x, state.y), self.home, self.taken())
             self._next(now)
 
     def _next(self, now: float) -> None:

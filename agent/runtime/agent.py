@@ -291,7 +291,9 @@ class Agent:
             if driver is not None:  # execute the list (else: plan, hold contracts, never move)
                 steps = None if self.journal_path is None else self.journal_path.with_name(
                     self.journal_path.name + ".steps")  # how far it got inside a job (roles/steplog.py)
-                power = attach_battery(self.fleet, self.me, self.bidder, driver, self.next_id)  # [battery]
+                power = attach_battery(self.fleet, self.me, self.bidder, driver, self.next_id,  # [battery]
+                                       taken=lambda: [tuple(c.position) for r, c in list(self.caps.items())
+                                                      if r != self.me.id and r in self.live])
                 self.executor = Executor(self.bidder, driver, self.next_id, wake=bus.wake, steplog=StepLog(steps),
                                          recharger=power)
         except BaseException:

@@ -7,7 +7,7 @@ bidder gets its reserve rule, the executor a :class:`~tendernet.agent.roles.batt
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from tendernet.agent.chargers import layout_chargers
 from tendernet.agent.drivers.base import Charger, Driver
@@ -17,12 +17,14 @@ from tendernet.protocol.fleet import FleetConfig, RobotEntry
 
 
 def attach_battery(fleet: FleetConfig, me: RobotEntry, bidder: Bidder, driver: Driver,
-                   next_id: Callable[[], str]) -> Recharger | None:
+                   next_id: Callable[[], str],
+                   taken: Callable[[], Sequence[tuple[float, float]]] = lambda: ()) -> Recharger | None:
+    """The battery roles of one robot; ``taken``: where the other live robots announce they are."""
     if fleet.battery is None:
         return None
     chargers = list(layout_chargers(fleet.twin.layout)) if fleet.twin.layout else []
-    recharger = Recharger(fleet.battery, chargers, driver, next_id, home=(float(me.start[0]), float(me.start[1]))) \
-        if chargers and isinstance(driver, Charger) else None
+    recharger = Recharger(fleet.battery, chargers, driver, next_id, home=(float(me.start[0]), float(me.start[1])),
+                          taken=taken) if chargers and isinstance(driver, Charger) else None
 
     def soc() -> float | None:
         st = driver.state()

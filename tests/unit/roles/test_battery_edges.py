@@ -138,3 +138,35 @@ def test_a_transfer_the_receiver_cannot_afford_is_declined_and_the_job_stays_wit
     assert not any(isinstance(s.msg, Cancel) for s in sent)  # the holder is never told to let go
     assert t.assigned == {"far": "a"} and [h.job.job_id for h in holder.held] == ["far"]
     assert receiver.held == [] and t.settled()
+
+
+# --- an idle robot low on charge parks on a free charger --------------------------------
+
+def test_the_chargers_other_robots_stand_at_are_tried_last():
+    from tendernet.agent.roles.battery import charger_order
+
+    chargers = [(0.0, 10.0), (3.0, 10.0), (6.0, 10.0)]
+    # home (0) first, then the nearest; a robot parked at home and one at charger 2: 1 first
+    assert charger_order(chargers, (5.0, 9.0), home=(0.0, 10.0)) == [0, 2, 1]
+    assert charger_order(chargers, (5.0, 9.0), home=(0.0, 10.0), taken=[(0.1, 10.2), (6.0, 10.0)]) == [1, 0, 2]
+
+
+def test_an_idle_robot_low_on_charge_drives_to_a_free_charger_not_to_its_occupied_home():
+    from tendernet.agent.drivers.base import DriverState
+    from tendernet.agent.roles.battery import Recharger
+    from tendernet.agent.roles.executor import Executor
+    from tests.fakes import Command, FakeDriver
+
+    class ChargingDriver(FakeDriver):
+        def charge(self, cmd_id: str, job_id: str = "") -> None:
+            self.commands.append(Command("charge", cmd_id, job_id))
+
+    chargers = [(0.0, 10.0), (3.0, 10.0), (6.0, 10.0)]
+    bidder = Bidder(RobotSpec("r", (0.0, 10.0), 1.0, {"move": 1}), "euclidean", np.random.default_rng(0),
+                    next_id=nid)
+    driver = ChargingDriver(DriverState(0.5, 8.0, "idle", 0.0, soc=0.2))
+    # another robot, idle after charging, stands on r's home charger
+    rc = Recharger(BAT, chargers, driver, nid, home=(0.0, 10.0), on_moved=bidder.moved_to,
+                   taken=lambda: [(0.0, 10.0)])
+    Executor(bidder, driver, nid, recharger=rc).tick(0.0)
+    assert driver.last.action == "goto" and (driver.last.x, driver.last.y) == (3.0, 10.0) and rc.away
