@@ -85,6 +85,9 @@ class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
     service_s: ServiceTime = 0.0
     pieces: Annotated[int, msgspec.Meta(ge=0, le=10_000)] = 1  # items the arm picks or places here
     stops: Stops = []  # further points after `at`; the job ends at the last one (types.Stop)
+    # the customer order this job serves (docs/order-format.md), when a feeder batched several
+    # into one fleet order: observers (``top``) follow customer orders by it; None: not one
+    customer: Id | None = None
 
 
 # --- membership -----------------------------------------------------------------------

@@ -61,8 +61,11 @@ def solve(problem: Problem, time_limit_s: float = 5.0, objective: str = "distanc
         dist[end, :] = 0.0
         transits = []
         for r in range(n):
-            t = np.rint((dist / problem.speed[r] + svc[:, None]) * _SCALE).astype(np.int64)
-            t[:, end] = np.rint(svc * _SCALE).astype(np.int64)  # the last task's dwell counts
+            own = svc.copy()  # service carries the fleet's mean loaded surcharge: this robot's own (jobs.py)
+            if problem.loaded is not None and problem.internal is not None:
+                own[n : n + m] += problem.internal[n:] * (problem.loaded[r] - problem.loaded.mean())
+            t = np.rint((dist / problem.speed[r] + own[:, None]) * _SCALE).astype(np.int64)
+            t[:, end] = np.rint(own * _SCALE).astype(np.int64)  # the last task's dwell counts
             t_table = t.tolist()
 
             def transit(i: int, j: int, t_table=t_table) -> int:

@@ -40,10 +40,19 @@ def render(snap, fleet: str, last: int = 12) -> Group:
     stages = ", ".join(f"{snap.stages.get(s, 0)} {s}" for s in ("accepted", "allocated", "picking", "delivered"))
     lead = (f"; lead time p50 {snap.lead_p50_s:.1f} / max {snap.lead_max_s:.1f} {snap.clock_name}"
             if snap.lead_p50_s is not None else "")
-    orders = Table(title=f"orders: {stages}{lead}", title_justify="left")
-    for col in ("order", "tenderer", "stage", "jobs", "done", "unassignable", f"lead ({snap.clock_name})"):
+    if snap.customers:  # a feeder batched customer orders: show those, the fleet's batches in the title
+        c_stages = ", ".join(f"{snap.customer_stages.get(s, 0)} {s}"
+                             for s in ("accepted", "allocated", "picking", "delivered"))
+        c_lead = (f"; lead time p50 {snap.customer_lead_p50_s:.1f} / max {snap.customer_lead_max_s:.1f} "
+                  f"{snap.clock_name}" if snap.customer_lead_p50_s is not None else "")
+        title = f"customer orders: {c_stages}{c_lead} (fleet orders: {stages})"
+        shown, first = snap.customers, "customer order"
+    else:
+        title, shown, first = f"orders: {stages}{lead}", snap.orders, "order"
+    orders = Table(title=title, title_justify="left")
+    for col in (first, "tenderer", "stage", "jobs", "done", "unassignable", f"lead ({snap.clock_name})"):
         orders.add_column(col)
-    for o in snap.orders[-last:]:
+    for o in shown[-last:]:
         orders.add_row(o.order_id, o.tenderer, o.stage, str(o.jobs), str(o.done), str(o.unassignable) or "0",
                        f"{o.lead_s:.1f}" if o.lead_s is not None else "-")
     rates = Table(title=f"messages/s by channel (last {RATE_WINDOW_S:g} s)", title_justify="left")
@@ -68,13 +77,20 @@ def top(
     from tendernet.agent.runtime.feeder import FleetClient
     from tendernet.agent.runtime.watch import FleetWatch
     from tendernet.protocol import keys
-    from tendernet.protocol.messages import Clock, DriveState, WireError, decode
+    from tendernet.protocol.messages import Clock, DriveState, Order, WireError, decode
 
     cfg = fleet_config(fleet, config)
     watch = FleetWatch([r.id for r in cfg.robots])
 
     def on_any(key: str, payload: bytes) -> None:  # a Zenoh thread: count, store, never block
         watch.count(key, time.monotonic())
+        if keys.channel_of(key) == "order":  # a fleet order submitted: which customer orders it holds
+            try:
+                msg = decode(payload)
+            except WireError:
+                return
+            if isinstance(msg, Order):
+                watch.order(msg)
 
     def on_twin(key: str, payload: bytes) -> None:
         try:

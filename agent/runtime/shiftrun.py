@@ -100,8 +100,8 @@ def shift_jobs(orders: list[CustomerOrder], config: FleetConfig, layout: str, st
     limits = fleet_limits([dict(r.capabilities) for r in config.robots])
     jobs = orders_jobs(orders, catalogue, storage, limits)
     by_order: dict[str, list[JobSpec]] = {}
-    for j in jobs:
-        by_order.setdefault(j.order, []).append(job_spec(j.task))
+    for j in jobs:  # each job names its customer order: top follows customer orders, not batches
+        by_order.setdefault(j.order, []).append(msgspec.structs.replace(job_spec(j.task), customer=j.order))
     job_order = {j.task.id: j.order for j in jobs}
     if len(job_order) != len(jobs):  # an order named like another's split part ("o1" split into "o1.1")
         dup = sorted({j.task.id for j in jobs if sum(k.task.id == j.task.id for k in jobs) > 1})

@@ -11,6 +11,15 @@ state), **allocated** (no job left in the pool), **picking** (a job is executing
 done), **delivered** (every job done), or **unassignable** jobs counted beside.  Its
 lead time runs from when this watcher first saw it to when it was delivered, on the
 twin's clock when there is one (simulated seconds), else on the wall clock.
+
+**Customer orders.**  A feeder (``tendernet order ORDERS.jsonl``, ``run``) tenders the
+customer orders due together as one fleet order (``batch00001``) and names each job's
+customer order in it (``JobSpec.customer``).  The watcher learns which jobs serve which
+customer order from every job it sees: the fleet orders it hears submitted (:meth:`FleetWatch.order`)
+and the robots' contracts (which hold the jobs, so a watcher started late learns them as
+they are awarded).  A customer order goes through the same stages, over its own jobs:
+accepted, allocated (every job held), picking, delivered; its lead time runs from when its
+jobs were first seen to its last job done.
 """
 
 from __future__ import annotations
@@ -20,10 +29,11 @@ from collections import Counter, deque
 from dataclasses import dataclass, field
 
 from tendernet.protocol import keys
-from tendernet.protocol.messages import Capabilities, Contracts, DriveState, OrderState
+from tendernet.protocol.messages import Capabilities, Contracts, DriveState, Order, OrderState
 
 RATE_WINDOW_S = 5.0  # message rates are averaged over this many seconds
 MAX_ORDERS = 10_000  # orders remembered (the oldest delivered are forgotten first)
+MAX_JOBS_KNOWN = 200_000  # job -> customer order entries remembered (the oldest forgotten first)
 CHANNELS = ("alive", "caps", "contracts", "to", "order", "news", "drive", "body", "clock", "up", "?")
 
 
@@ -60,6 +70,11 @@ class Snapshot:
     rates: dict[str, float]  # channel -> messages per second
     clock: float | None  # the twin's simulated time, if a twin is live
     clock_name: str  # "sim s" or "wall s"
+    # customer orders (JobSpec.customer), if the fleet orders carry them: rows, stages, lead times
+    customers: list[OrderRow] = field(default_factory=list)
+    customer_stages: dict[str, int] = field(default_factory=dict)
+    customer_lead_p50_s: float | None = None
+    customer_lead_max_s: float | None = None
 
 
 @dataclass
@@ -78,6 +93,9 @@ class FleetWatch:
     _clock: float | None = None
     _orders: dict[str, _Seen] = field(default_factory=dict)
     _since: float | None = None  # when the first message was counted: a young watch averages over less
+    _customer_of: dict[str, str] = field(default_factory=dict)  # job -> its customer order
+    _customers: dict[str, _Seen] = field(default_factory=dict)
+    _learned_at: dict[str, float] = field(default_factory=dict)  # customer order -> when its jobs were seen
 
     # --- fed from Zenoh callbacks (any thread) ---------------------------------------------
 
@@ -105,6 +123,22 @@ class FleetWatch:
         with self._lock:
             self._clock = max(self._clock or 0.0, t)
 
+    def order(self, msg: Order) -> None:
+        """A fleet order submitted: learn which customer order each of its jobs serves."""
+        with self._lock:
+            t = self._clock
+            for j in msg.jobs:
+                if j.customer is not None:
+                    self._learn(j.job_id, j.customer, t)
+
+    def _learn(self, job_id: str, customer: str, t: float | None) -> None:
+        if job_id not in self._customer_of:
+            self._customer_of[job_id] = customer
+            if t is not None:
+                self._learned_at.setdefault(customer, t)
+            while len(self._customer_of) > MAX_JOBS_KNOWN:  # bounded: the oldest first
+                self._customer_of.pop(next(iter(self._customer_of)))
+
     # --- the view ----------------------------------------------------------------------------
 
     def rates(self, now: float) -> dict[str, float]:
@@ -128,9 +162,75 @@ class FleetWatch:
         orders = self._order_rows(t, contracts, states)
         stages = Counter(o.stage for o in orders)
         leads = sorted(o.lead_s for o in orders if o.lead_s is not None)
+        with self._lock:
+            customers = self._customer_rows(t, contracts, states)
+        c_leads = sorted(o.lead_s for o in customers if o.lead_s is not None)
         return Snapshot(robots, orders, dict(stages), leads[len(leads) // 2] if leads else None,
                         leads[-1] if leads else None, self.rates(now), clock,
-                        "sim s" if clock is not None else "wall s")
+                        "sim s" if clock is not None else "wall s", customers,
+                        dict(Counter(o.stage for o in customers)), c_leads[len(c_leads) // 2] if c_leads else None,
+                        c_leads[-1] if c_leads else None)
+
+    def _customer_rows(self, t: float, contracts: dict[str, Contracts],
+                       states: dict[str, OrderState]) -> list[OrderRow]:
+        """Customer orders over their own jobs (the module docstring); the lock is held."""
+        done: set[str] = set()
+        held: set[str] = set()
+        executing: set[str] = set()
+        for c in contracts.values():
+            first_open = True
+            for h in c.contracts:
+                if h.job.customer is not None:
+                    self._learn(h.job.job_id, h.job.customer, t)
+                held.add(h.job.job_id)
+                if h.done:
+                    done.add(h.job.job_id)
+                elif first_open:
+                    first_open = False
+                    if c.executing:
+                        executing.add(h.job.job_id)
+        tenderer: dict[str, str] = {}
+        unassignable: set[str] = set()
+        for st in states.values():
+            for j in (*st.assigned, *st.pool, *st.pending):
+                tenderer[j] = st.tenderer
+            held |= set(st.assigned)
+            unassignable |= set(st.unassignable)
+            for j in st.unassignable:
+                tenderer[j] = st.tenderer
+        jobs_of: dict[str, list[str]] = {}
+        for j, c in self._customer_of.items():
+            jobs_of.setdefault(c, []).append(j)
+        rows = []
+        for cid, js in jobs_of.items():
+            todo = [j for j in js if j not in unassignable]
+            n_done = sum(j in done for j in todo)
+            seen = self._customers.get(cid)
+            if seen is not None and seen.delivered is not None:  # robots forget done jobs; it stays delivered
+                n_done = len(todo)
+            if todo and n_done == len(todo):
+                stage = "delivered"
+            elif n_done or any(j in executing for j in todo):
+                stage = "picking"
+            elif todo and all(j in held for j in todo):
+                stage = "allocated"
+            else:
+                stage = "accepted"
+            if seen is None:
+                seen = self._customers[cid] = _Seen(first=self._learned_at.get(cid, t))
+            if stage == "delivered" and seen.delivered is None:
+                seen.delivered = t
+            lead = seen.delivered - seen.first if seen.delivered is not None else None
+            seen.row = OrderRow(cid, next((tenderer[j] for j in js if j in tenderer), "-"), stage, len(js), n_done,
+                                len(js) - len(todo), lead)
+            rows.append(seen.row)
+        if len(self._customers) > MAX_ORDERS:  # bounded: the oldest delivered first, else the oldest
+            victims = sorted(self._customers,
+                             key=lambda o: (self._customers[o].delivered is None, self._customers[o].first))
+            for cid in victims[: len(self._customers) - MAX_ORDERS]:
+                del self._customers[cid]
+        return sorted(rows, key=lambda r: (self._customers[r.order_id].first if r.order_id in self._customers
+                                           else t, r.order_id))
 
     @staticmethod
     def _robot_row(robot: str, live: bool, cap: Capabilities | None, held: Contracts | None,
