@@ -238,7 +238,9 @@ class FleetWatch:
         if not live or held is None:
             return RobotRow(robot, False, "down", "-", 0, 0, None, "-")
         open_ = [h for h in held.contracts if not h.done]
-        current = f"{open_[0].order_id}/{open_[0].job.job_id}" if open_ and held.executing else "-"
+        # the customer order the job serves, when the feeder named one, else the fleet order
+        current = f"{open_[0].job.customer or open_[0].order_id}/{open_[0].job.job_id}" \
+            if open_ and held.executing else "-"
         if body is not None:
             state = {"moving": "driving", "dwell": "arm"}.get(body.mode, "idle")
         else:
