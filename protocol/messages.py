@@ -85,6 +85,9 @@ class JobSpec(msgspec.Struct, frozen=True, kw_only=True):
     service_s: ServiceTime = 0.0
     pieces: Annotated[int, msgspec.Meta(ge=0, le=10_000)] = 1  # items the arm picks or places here
     stops: Stops = []  # further points after `at`; the job ends at the last one (types.Stop)
+    # the customer order this job serves (docs/order-format.md), when a feeder batched several
+    # into one fleet order: observers (``top``) follow customer orders by it; None: not one
+    customer: Id | None = None
 
 
 # --- membership -----------------------------------------------------------------------
@@ -101,6 +104,8 @@ class Capabilities(Msg, frozen=True, tag="caps"):
     sees: Annotated[list[Id], msgspec.Meta(max_length=1024)] = []
     # state of charge, 0..1 (protocol/energy.py), when the fleet has a [battery]; None: not measured
     soc: Annotated[float, msgspec.Meta(ge=0, le=1)] | None = None
+    # carrying goods (inside a job with stops); None: 2/3 of speed (Table 7), as the twin drives
+    speed_loaded: Annotated[float, msgspec.Meta(gt=0, le=100)] | None = None
 
 
 # --- orders and tenders ---------------------------------------------------------------
@@ -132,6 +137,8 @@ class Bid(Msg, frozen=True, tag="bid"):
     new_cost: NonNegative  # C(i, S + t_j)
     completion_s: NonNegative  # time to finish S_i + t_j, for (16)
     current_s: NonNegative  # time to finish S_i as it stands, for D(r, S) of (16)
+    # jobs of the pool this robot can never do: more than a full charge, the reserve kept (issue 11)
+    beyond_battery: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []
 
 
 class NoBid(Msg, frozen=True, tag="nobid"):
@@ -142,6 +149,7 @@ class NoBid(Msg, frozen=True, tag="nobid"):
     robot: Id
     current_s: NonNegative = 0.0
     reason: str = ""
+    beyond_battery: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []  # as in Bid
 
 
 class Award(Msg, frozen=True, tag="award"):
@@ -242,6 +250,8 @@ class DriveCommand(Msg, frozen=True, tag="drive"):
     y: Finite = 0.0
     pieces: Count = 0
     job_id: Annotated[str, msgspec.Meta(max_length=128)] = ""  # the contract served (for the twin's log)
+    # pick / place: the arm's time the job gives (the catalogue's per piece); None: the body's own
+    dwell_s: ServiceTime | None = None
 
 
 class DriveState(Msg, frozen=True, tag="drive_state"):

@@ -21,7 +21,7 @@ from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.distance import Metric, distance_matrix
 from tendernet.agent.planning.ga import GAParams, order_tasks
-from tendernet.agent.planning.jobs import job_dwell, job_end, job_route, node_matrix
+from tendernet.agent.planning.jobs import job_dwell, job_end, job_route, job_seconds, loaded_factor, node_matrix
 from tendernet.agent.planning.polish import polish_routes
 from tendernet.agent.planning.problem import TaskList
 from tendernet.agent.planning.route import completion_time, route_cost
@@ -50,6 +50,7 @@ class RobotSpec:
     start: tuple[float, float]
     speed: float
     capabilities: dict[str, float]
+    speed_loaded: float | None = None  # inside a job (first pick to place); None: 2/3 of speed (Table 7)
 
 
 @dataclass
@@ -58,6 +59,7 @@ class _Pool:
     jobs: dict[str, JobSpec]
     priced: BidPool  # task nodes are local: 1 + len(held) + index into ``order``
     order: list[str]  # job ids in node order
+    beyond: list[str] = field(default_factory=list)  # jobs more than a full charge needs (not priced)
 
 
 # Completed contracts kept (and sent in every Contracts answer), newest last: a long-lived
@@ -66,6 +68,8 @@ COMPLETED_KEPT = 1000
 # Priced bid pools kept (one per order being tendered to this robot): the least recently
 # priced is dropped beyond this; an award for it is then priced again (as after a change).
 MAX_POOLS = 64
+# Internal route lengths remembered (job id -> metres), the most recent this many.
+MAX_INTERNAL = 4096
 
 
 @dataclass
@@ -95,6 +99,7 @@ class Bidder:
     version: int = 0
     _pools: dict[str, _Pool] = field(default_factory=dict)
     _next_pool: tuple[str, list[JobSpec]] | None = None  # what prefetch() prices: (order, pool)
+    _internal: dict[str, float] = field(default_factory=dict)  # job id -> its internal route length
 
     # --- pricing ---------------------------------------------------------------------
 
@@ -110,7 +115,28 @@ class Bidder:
         """
         jobs = [*[h.job for h in self.held], *extra]
         routes = [np.array([self.robot.start], dtype=np.float64), *[job_route(j.at, j.stops) for j in jobs]]
-        return node_matrix(self._dist, routes)[0]
+        dist, internal = node_matrix(self._dist, routes)
+        for j, length in zip(jobs, internal[1:].tolist(), strict=True):
+            self._remember(j.job_id, length)
+        return dist
+
+    def _remember(self, job_id: str, length: float) -> None:
+        self._internal.pop(job_id, None)
+        self._internal[job_id] = length  # most recent last
+        while len(self._internal) > MAX_INTERNAL:  # bounded: a long-lived robot sees many jobs
+            self._internal.pop(next(iter(self._internal)))
+
+    def job_s(self, job: JobSpec) -> float:
+        """A job's service time as planning counts it: its dwell plus its internal route's
+        extra time at the loaded speed (``planning.jobs.job_seconds``)."""
+        dwell = job_dwell(job.service_s, job.stops)
+        if not job.stops:
+            return dwell
+        length = self._internal.get(job.job_id)
+        if length is None:  # not priced yet (e.g. a resumed journal): its route alone
+            length = float(node_matrix(self._dist, [job_route(job.at, job.stops)])[1][0])
+            self._remember(job.job_id, length)
+        return float(job_seconds(dwell, length, loaded_factor(self.robot.speed, self.robot.speed_loaded)))
 
     def _list_state(self) -> TaskList:
         """The held list as planning's S_i: the robot is node 0, the held jobs nodes 1..H."""
@@ -138,18 +164,38 @@ class Bidder:
 
     def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
         """Completion time of a list of route cost ``cost`` with ``jobs``' dwell, as (16) uses it."""
-        return completion_time(cost, self.robot.speed, sum(job_dwell(j.service_s, j.stops) for j in jobs))
+        return completion_time(cost, self.robot.speed, sum(self.job_s(j) for j in jobs))
 
     def current_s(self) -> float:
         return self.time_for(self.current_cost(), [h.job for h in self.held])
 
+    def _learn_internal(self, jobs: list[JobSpec]) -> None:
+        """Remember the internal route length of every job with stops not yet known (one cost call)."""
+        new = [j for j in jobs if j.stops and j.job_id not in self._internal]
+        if new:
+            internal = node_matrix(self._dist, [job_route(j.at, j.stops) for j in new])[1]
+            for j, length in zip(new, internal.tolist(), strict=True):
+                self._remember(j.job_id, length)
+
+    def _beyond_battery(self, jobs: list[JobSpec]) -> list[str]:
+        """The jobs this robot could not do even on a full charge (``BatteryGuard.beyond_full``)."""
+        if self.battery is None or not jobs:
+            return []
+        self._learn_internal(jobs)
+        return [j.job_id for j in jobs if self.battery.beyond_full(j, self._internal.get(j.job_id, 0.0))]
+
     def _price(self, order_id: str, pool: list[JobSpec], since: float | None = None) -> _Pool:
         mine = [j for j in pool if capable_one(self.robot.capabilities, j.requires)]
+        # a job beyond a full battery is, for this robot, like one it lacks the capability for
+        beyond = self._beyond_battery(mine)
+        if beyond:
+            mine = [j for j in mine if j.job_id not in set(beyond)]
         cached = self._pools.get(order_id)
         if cached is not None and cached.version == self.version and all(j.job_id in cached.jobs for j in mine):
             keep = {j.job_id for j in mine}
             for jid in [jid for jid in cached.jobs if jid not in keep]:
                 self._drop(cached, jid)
+            cached.beyond = beyond
             return cached
         dist = self._node_costs(mine)
         base = 1 + len(self.held)
@@ -158,11 +204,11 @@ class Bidder:
         credit = np.array([self.credit.get(j.kind, cp.initial) for j in mine]) / cp.beta
         timing = {} if self.objective == "distance" else dict(
             objective=self.objective, speed=self.robot.speed, ref_speed=1.0,
-            dwell=float(sum(job_dwell(h.job.service_s, h.job.stops) for h in self.held)),
-            task_dwell=np.array([job_dwell(j.service_s, j.stops) for j in mine]))
+            dwell=float(sum(self.job_s(h.job) for h in self.held)),
+            task_dwell=np.array([self.job_s(j) for j in mine]))
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
                             stop=self._pricing_stop(since), **timing)
-        entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine])
+        entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine], beyond)
         self._pools.pop(order_id, None)
         self._pools[order_id] = entry  # most recent last
         while len(self._pools) > MAX_POOLS:  # bounded: a stream of calls for bids cannot grow memory
@@ -181,19 +227,23 @@ class Bidder:
         priced = self._price(cfp.order_id, cfp.pool, received_at)
         k = priced.priced.best()
         now_s = self.current_s()
+        beyond = priced.beyond
         if k is None:
             return NoBid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
-                         robot=self.robot.id, current_s=now_s, reason="no capable task in the pool")
+                         robot=self.robot.id, current_s=now_s, beyond_battery=beyond,
+                         reason="battery: every capable job needs more than a full charge" if beyond
+                         else "no capable task in the pool")
         node = int(priced.priced.tasks[k])
         job_id = priced.order[node - 1 - len(self.held)]
         jobs = [h.job for h in self.held] + [priced.jobs[job_id]]
         new_cost = float(priced.priced.new_costs[k])
         if self.battery is not None and not self.battery.affords(new_cost, jobs):
             return NoBid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
-                         robot=self.robot.id, current_s=now_s, reason="battery: would end below the reserve")
+                         robot=self.robot.id, current_s=now_s, beyond_battery=beyond,
+                         reason="battery: would end below the reserve")
         return Bid(sender=self.robot.id, msg_id=self.next_id(), order_id=cfp.order_id, round=cfp.round,
                    robot=self.robot.id, job_id=job_id, bid=float(priced.priced.bids[k]), new_cost=new_cost,
-                   completion_s=self.time_for(new_cost, jobs), current_s=now_s)
+                   completion_s=self.time_for(new_cost, jobs), current_s=now_s, beyond_battery=beyond)
 
     def holds_any(self, order_id: str) -> bool:
         return any(h.order_id == order_id for h in self.held)
@@ -210,6 +260,8 @@ class Bidder:
             return self._decline(award, "not the tenderer of this order")
         if not capable_one(self.robot.capabilities, job.requires):
             return self._decline(award, "not capable")
+        if self._beyond_battery([job]):  # a transfer the improvement step proposed, or a stale award
+            return self._decline(award, "battery: needs more than a full charge")
         fresh = self._in_fresh_pool(award)
         pool = self._price(award.order_id, [job]) if not fresh else self._pools[award.order_id]
         node = 1 + len(self.held) + pool.order.index(job.job_id)

@@ -19,11 +19,12 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import msgspec
 
+from tendernet.agent.planning.jobs import default_loaded
 from tendernet.agent.runtime.feeder import ORDER_RESEND_S, FleetClient, job_spec
 from tendernet.agent.runtime.procs import Fleet, NegotiationError, free_ports
 from tendernet.agent.runtime.run import robot_path_lengths
@@ -44,7 +45,7 @@ POLL_S = 0.5  # how often the robots' contracts are read while the shift runs
 @dataclass
 class ShiftRun:
     report: ShiftReport
-    lower_bound_s: float  # (arm dwell + internal routes at full speed) / robots: no fleet can finish sooner
+    lower_bound_s: float  # (arm dwell + internal routes at the loaded speed) / robots: none finishes sooner
     driven_m: dict[str, float]
     jobs: int
     split: int  # orders cut into more than one job (payload, tote)
@@ -55,13 +56,14 @@ class ShiftRun:
     energy_used: dict[str, float] | None = None
     soc_min: dict[str, float] | None = None
     charges: dict[str, int] | None = None
+    unassignable: list[str] = field(default_factory=list)  # jobs no robot could do (reported, not waited for)
 
     def as_dict(self) -> dict:
         out = self.report.as_dict()
         ratio = self.report.completion_s / self.lower_bound_s if self.lower_bound_s > 0 else None
         out.update(lower_bound_s=self.lower_bound_s, ratio_to_bound=ratio, driven_m=self.driven_m,
                    driven_total_m=sum(self.driven_m.values()), jobs=self.jobs, orders_split=self.split,
-                   wall_s=self.wall_s)
+                   wall_s=self.wall_s, unassignable=self.unassignable)
         if self.energy_used is not None:
             out.update(energy_used=self.energy_used, energy_total=round(sum(self.energy_used.values()), 6),
                        soc_min=self.soc_min, charges=self.charges)
@@ -98,14 +100,14 @@ def shift_jobs(orders: list[CustomerOrder], config: FleetConfig, layout: str, st
     limits = fleet_limits([dict(r.capabilities) for r in config.robots])
     jobs = orders_jobs(orders, catalogue, storage, limits)
     by_order: dict[str, list[JobSpec]] = {}
-    for j in jobs:
-        by_order.setdefault(j.order, []).append(job_spec(j.task))
+    for j in jobs:  # each job names its customer order: top follows customer orders, not batches
+        by_order.setdefault(j.order, []).append(msgspec.structs.replace(job_spec(j.task), customer=j.order))
     job_order = {j.task.id: j.order for j in jobs}
     if len(job_order) != len(jobs):  # an order named like another's split part ("o1" split into "o1.1")
         dup = sorted({j.task.id for j in jobs if sum(k.task.id == j.task.id for k in jobs) > 1})
         raise WarehouseError(f"job ids collide: {', '.join(dup[:5])} (rename the orders)")
-    speed = max(r.speed for r in config.robots)
-    return ShiftJobs(jobs, by_order, job_order, lower_bound(jobs, len(config.robots), speed))
+    speed_loaded = max(default_loaded(r.speed, r.speed_loaded) for r in config.robots)
+    return ShiftJobs(jobs, by_order, job_order, lower_bound(jobs, len(config.robots), speed_loaded))
 
 
 class TwinClock:
@@ -155,6 +157,7 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
         say(f"fleet {cfg.name}: {len(cfg.robots)} robots and the twin live ({speedup:g}x)")
         feed = OrderFeed(orders, by_order, lambda oid, js: client.submit(client.order(oid, js)))
         expected = {j.task.id for j in jobs}
+        unassignable: set[str] = set()
         done: set[str] = set()
         deadline = time.monotonic() + timeout_s
         next_poll = 0.0
@@ -171,6 +174,13 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
             client.pump(0.05)
             if time.monotonic() >= next_poll:
                 next_poll = time.monotonic() + POLL_S
+                # a job no robot can do (capability (4), or more than a full charge) is reported
+                # by its tenderer, not waited for
+                dropped = {j for st in client.states.values() for j in st.unassignable} & expected
+                if dropped - unassignable:
+                    say(f"unassignable (no robot can do them): {', '.join(sorted(dropped - unassignable))}")
+                    unassignable |= dropped
+                    expected -= dropped
                 before = len(done)
                 for c in client.contracts().values():
                     done |= {h.job.job_id for h in c.contracts if h.done} & expected  # job ids are unique
@@ -185,4 +195,4 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
             energy_used=dict(record.energy_used), soc_min=dict(record.soc_min),
             charges={r.id: sum(1 for e in events if e.robot == r.id and e.kind == "charged") for r in cfg.robots})
         return ShiftRun(report, bound, driven, len(jobs), sum(1 for js in by_order.values() if len(js) > 1),
-                        time.monotonic() - t_wall, keep, **battery)
+                        time.monotonic() - t_wall, keep, **battery, unassignable=sorted(unassignable))
