@@ -25,6 +25,8 @@ from collections.abc import Callable, Collection, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
+import msgspec
+
 from tendernet.agent.planner import problem_from_instance, to_plan
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.runtime.procs import POLL_S, NegotiationError, Supervisor, wait_until
@@ -59,6 +61,22 @@ def holders(contracts: Mapping[str, Contracts], order_id: str | None = None) -> 
         for h in c.contracts:
             if order_id is None or h.order_id == order_id:
                 out.setdefault(h.job.job_id, []).append(robot)
+    return out
+
+
+def merged_contracts(by_order: Mapping[str, Mapping[str, Contracts]]) -> dict[str, Contracts]:
+    """Per robot, each order's contracts from the answers taken when that order was through.
+
+    The other fields (credit, list state) come from the latest answer: ``by_order`` is in
+    the order the orders went through.
+    """
+    out: dict[str, Contracts] = {}
+    for oid, answers in by_order.items():
+        for robot, c in answers.items():
+            mine = [h for h in c.contracts if h.order_id == oid]
+            prev = out.get(robot)
+            kept = [h for h in prev.contracts if h.order_id != oid] if prev is not None else []
+            out[robot] = msgspec.structs.replace(c, contracts=[*kept, *mine])
     return out
 
 
@@ -294,28 +312,34 @@ class FleetClient:
         raise NegotiationError(f"order {order.order_id}: not allocated after {timeout_s:.0f}s ({detail})")
 
     def wait_done(self, orders: Mapping[str, Collection[str]], timeout_s: float) -> dict[str, Contracts]:
-        """Wait until every expected job of every order (order -> jobs) is done, each held by one robot."""
-        result: dict[str, Contracts] = {}
+        """Wait until every expected job of every order (order -> jobs) is done, each held by one robot.
+
+        An order is checked off once it is through, and its contracts are kept as they were
+        then: every peer forgets an order a minute after it is done (``FINISHED_RETENTION_S``
+        in the agent), so orders that finish far apart are never all in one answer.
+        """
+        through_at: dict[str, dict[str, Contracts]] = {}  # order -> the robots' answers when it was through
 
         def through() -> bool:
             contracts = self.contracts()
             for oid, expected in orders.items():
+                if oid in through_at:
+                    continue
                 held = holders(contracts, oid)
                 done = {h.job.job_id for c in contracts.values() for h in c.contracts if h.order_id == oid and h.done}
-                if not set(expected) <= done or any(len(held.get(j, [])) != 1 for j in expected):
-                    return False
-            result.update(contracts)
-            return True
+                if set(expected) <= done and all(len(held.get(j, [])) == 1 for j in expected):
+                    through_at[oid] = contracts
+            return len(through_at) == len(orders)
 
         def what() -> str:
             contracts = self.contracts()
-            left = sorted(f"{oid}/{j}" for oid, expected in orders.items() for j in expected
+            left = sorted(f"{oid}/{j}" for oid, expected in orders.items() if oid not in through_at for j in expected
                           if j not in {h.job.job_id for c in contracts.values() for h in c.contracts
                                        if h.order_id == oid and h.done})
             return f"not every job done ({len(left)} left: {', '.join(left[:8])})"
 
         self._wait(through, timeout_s, what, poll_s=CONTRACTS_POLL_S)
-        return result
+        return merged_contracts(through_at)
 
     # --- the wave loop ------------------------------------------------------------------
 

@@ -69,6 +69,9 @@ def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: f
         submitted: list[str] = []
         pending: dict = {}  # order id -> (order, last sent): not yet taken by a tenderer
         samples: list[tuple[float, int, list[float]]] = []
+        # a job counts once seen done: every peer forgets an order a minute after it is done
+        # (FINISHED_RETENTION_S), so the robots are asked at every sample, not only at the end
+        done: set[str] = set()
         try:
             with FleetClient(config, supervisor=fleet) as client:
                 client.wait_ready(twin=True, timeout_s=60.0)
@@ -86,6 +89,8 @@ def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: f
                     if now >= next_sample:
                         next_sample += SAMPLE_EVERY_S
                         samples.append((now - t0, n, [rss_mib(p) for p in pids.values()]))
+                        for c in client.contracts().values():
+                            done |= {h.job.job_id for h in c.contracts if h.done}
                         out(f"t={now - t0:6.1f} s  orders={n:5d}  RSS MiB per agent: "
                             + " ".join(f"{v:6.1f}" for v in samples[-1][2]))
                     while (left := t0 + n * every - time.monotonic()) > 0:  # pace: one order per `every`
@@ -93,9 +98,7 @@ def main(robots: int = 4, seconds: float = 180.0, every: float = 0.5, speedup: f
                         time.sleep(max(0.0, min(left, 0.1) - 0.001))
                     resend(client, pending)
                 samples.append((time.monotonic() - t0, n, [rss_mib(p) for p in pids.values()]))
-                # let every order finish: the robots work off what they hold (a job counts once
-                # seen done: finished orders are forgotten after the retention period)
-                done: set[str] = set()
+                # let every order finish: the robots work off what they hold
                 until = time.monotonic() + DRAIN_S
                 while len(done) < len(submitted) and time.monotonic() < until:
                     resend(client, pending)
