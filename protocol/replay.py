@@ -51,8 +51,29 @@ class Sequencer:
 
 @dataclass
 class _Seen:
+    """One sender's window: the highest number seen and a bitmap of the ``window`` below it.
+
+    Bit ``i`` of ``mask`` says number ``highest - i`` was seen: the anti-replay window of
+    IPsec (RFC 4303, 3.4.3).  A window of 4096 numbers costs 512 bytes per sender, where a
+    set of the numbers themselves grew to half a megabyte in a long shift.
+    """
+
     highest: int
-    recent: set[int] = field(default_factory=set)
+    mask: int = 1
+
+    def has(self, seq: int, window: int) -> bool:
+        i = self.highest - seq
+        return 0 <= i < window and (self.mask >> i) & 1 == 1
+
+    def add(self, seq: int, window: int) -> None:
+        ahead = seq - self.highest
+        if ahead >= window:  # (a new life numbers from its wall clock: never shift that far)
+            self.mask, self.highest = 1, seq
+        elif ahead > 0:
+            self.mask = ((self.mask << ahead) | 1) & ((1 << window) - 1)
+            self.highest = seq
+        else:
+            self.mask |= 1 << -ahead
 
 
 @dataclass
@@ -70,26 +91,21 @@ class ReplayWindow:
         if seq == 0:
             return True
         seen = self._seen.get(sender)
-        if seen is not None and sender in self._readmit and seq not in seen.recent:
+        if seen is not None and sender in self._readmit and not seen.has(seq, self.window):
             self._readmit.discard(sender)  # the new life's first message
             if seq <= seen.highest - self.window:
                 seen = None  # numbered below the old life (its clock went back): a new window
         if seen is None:
-            self._seen[sender] = _Seen(seq, {seq})
+            self._seen[sender] = _Seen(seq)
             self._seen.move_to_end(sender)
             while len(self._seen) > self.max_senders:
                 self._seen.popitem(last=False)
             return True
         self._seen.move_to_end(sender)
-        if seq in seen.recent or seq <= seen.highest - self.window:
+        if seq <= seen.highest - self.window or seen.has(seq, self.window):
             self.dropped += 1
             return False
-        seen.recent.add(seq)
-        if seq > seen.highest:
-            seen.highest = seq
-            if len(seen.recent) > 2 * self.window:  # keep only what is inside the window
-                floor = seen.highest - self.window
-                seen.recent = {s for s in seen.recent if s > floor}
+        seen.add(seq, self.window)
         return True
 
     def restarted(self, sender: str) -> None:

@@ -106,7 +106,20 @@ def test_the_window_stays_bounded():
         w.accept("a", s)
     for k in range(50):
         w.accept(f"s{k}", 1)
-    assert len(w._seen) == 10 and len(w._seen.get("a", w._seen["s49"]).recent) <= 33
+    assert len(w._seen) == 10 and w._seen.get("a", w._seen["s49"]).mask.bit_length() <= 16
+
+
+def test_a_window_is_a_bitmap_of_its_numbers_whatever_they_are():
+    """A set of every number in the window grew to about half a megabyte per sender in a
+    long shift (4096 numbers of 28 bytes plus the table); a bitmap of 4096 bits is 512 bytes."""
+    import sys
+
+    w = ReplayWindow()
+    for s in range(10**15, 10**15 + 3 * WINDOW):
+        assert w.accept("a", s)
+    assert sys.getsizeof(w._seen["a"].mask) <= WINDOW // 8 + 64
+    assert not w.accept("a", 10**15 + 3 * WINDOW - 5) and w.accept("a", 10**18)  # a new life far above
+    assert sys.getsizeof(w._seen["a"].mask) <= 64 and not w.accept("a", 10**18)
 
 
 def test_sequencers_number_upwards_and_a_new_life_continues_above_the_old():
