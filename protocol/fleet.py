@@ -101,10 +101,22 @@ class ZenohSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fi
 
 
 class TimingSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """The fleet file's ``[timing]``: a tenderer's deadlines and retries, the announcements.
+
+    ``bid_deadline_s``: a round closes when every eligible bidder answered or after this
+    (bidders stop pricing at half of it); ``confirm_deadline_s``: an award not confirmed
+    within this is sent again, ``award_retries`` times in all, then given up (struck and
+    cancelled, the job stays pooled); ``announce_s``: how often a robot repeats its
+    capabilities and position; ``awards_per_round``: bids one round of the auction may
+    award, distinct jobs to distinct robots in score order (17) with the fleet makespan
+    (16) updated after each; 1 is the paper's protocol, one award per round.
+    """
+
     bid_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 1.0
     confirm_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 0.5
     award_retries: Annotated[int, msgspec.Meta(ge=1, le=20)] = 3
     announce_s: Annotated[float, msgspec.Meta(gt=0, le=600)] = 2.0
+    awards_per_round: Annotated[int, msgspec.Meta(ge=1, le=MAX_ROBOTS)] = 1
 
 
 class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool, score_bids
+from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool, select_awards
 from tendernet.agent.planning.capability import eligible_bidders
 from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid
 from tendernet.agent.planning.ga import GAParams
@@ -28,7 +28,7 @@ class Allocation:
     unassigned: list[int]  # task indices (0-based)
     credit: CreditTable
     waves: list[list[list[int]]] = field(default_factory=list)  # routes after each wave
-    rounds: int = 0  # auction rounds (one award each)
+    rounds: int = 0  # auction rounds (up to AuctionParams.awards_per_round awards each)
 
 
 def _waves(problem: Problem) -> list[np.ndarray]:
@@ -88,6 +88,9 @@ def improved_auction_wave(
 ) -> int:
     """Allocate one wave's task pool by repeated rounds of (14)-(17); returns the rounds.
 
+    A round awards up to ``params.awards_per_round`` bids (:func:`select_awards`; 1 = the
+    paper's protocol), as the runtime's tenderer does with its fleet's setting.
+
     Under ``"makespan"`` the bids (14) price completion times, not lengths (see
     :func:`~tendernet.agent.planning.auction.price_pool`); (16)-(17) are the same.
     """
@@ -123,15 +126,15 @@ def improved_auction_wave(
             picks.append(k)
         if not bidders:  # nobody can take what is left (cannot happen after the capability drop)
             break
-        scores = score_bids(np.array(bids), np.array(times), fleet_makespan, params)
-        w = int(np.argmin(scores))
-        winner, bp = bidders[w], bid_pools[bidders[w]]
-        task = int(bp.tasks[picks[w]])
-        lists[winner].pending = bp.orders[picks[w]].copy()  # the winner adopts its list
-        pool.remove(task)
-        for other in bid_pools.values():  # all bidders drop the awarded task
-            other.drop(task)
-        del bid_pools[winner]
+        jobs = [int(bid_pools[r].tasks[k]) for r, k in zip(bidders, picks, strict=True)]
+        adopt = [bid_pools[r].orders[k].copy() for r, k in zip(bidders, picks, strict=True)]
+        for w in select_awards(jobs, np.array(bids), np.array(times), fleet_makespan, params):
+            winner, task = bidders[w], jobs[w]
+            lists[winner].pending = adopt[w]  # the winner adopts its list
+            pool.remove(task)
+            for other in bid_pools.values():  # all bidders drop the awarded task
+                other.drop(task)
+            del bid_pools[winner]
         rounds += 1
     return rounds
 

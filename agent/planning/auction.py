@@ -29,6 +29,8 @@ class AuctionParams:
     score_weight: float = 0.5  # v of (17): bid vs. the fleet makespan increment (16)
     credit_applies_to: Literal["bracket", "extra"] = "bracket"  # default reading of (14)
     price_top_k: int | None = None  # GA-price only the k best insertion prices; None = all
+    # awards one round may make (see select_awards); 1 = the paper's protocol, one task per round
+    awards_per_round: int = 1
 
     def __post_init__(self) -> None:
         for name in ("pressure_weight", "extra_weight", "credit_weight", "score_weight"):
@@ -38,6 +40,8 @@ class AuctionParams:
             raise ValueError(f"credit_applies_to not 'bracket' or 'extra' not understood ({self.credit_applies_to!r}).")
         if self.price_top_k is not None and self.price_top_k < 1:
             raise ValueError(f"price_top_k < 1 not understood ({self.price_top_k}).")
+        if self.awards_per_round < 1:
+            raise ValueError(f"awards_per_round < 1 not understood ({self.awards_per_round}).")
 
 
 def bid_value(new_cost: ArrayLike, old_cost: ArrayLike, n_after: ArrayLike, credit_norm: ArrayLike,
@@ -160,3 +164,36 @@ def score_bids(
 ) -> np.ndarray:
     """The tenderer's evaluation: formula (17) with the increment (16) per bidder."""
     return score(bids, makespan_increment(new_times, fleet_makespan), params)
+
+
+def select_awards(jobs: list[str] | np.ndarray, prices: np.ndarray, new_times: np.ndarray, fleet_makespan: float,
+                  params: AuctionParams, limit: int | None = None) -> list[int]:
+    """The bids one round awards, in award order: formula (17) applied greedily.
+
+    Each bidder answers with one bid (15), so the bids come from distinct robots; they may
+    name the same job.  The best-scored bid (17) wins, as in the paper; then, up to
+    ``limit`` (default ``params.awards_per_round``) awards, the best of the remaining bids
+    on other jobs, its increment (16) counted against the fleet makespan *after* the awards
+    already made (the winner's completion time may have raised it).  This is what the next
+    rounds of the one-award protocol would decide, as long as no bidder affected by an
+    award made so far would have out-bid them: a winner's own next bid (its list changed)
+    and a bidder whose job was taken (its next-best job) are not known until they price
+    again, so they wait for the next round.
+
+    ``jobs[i]``, ``prices[i]`` (bids (14) in distance units) and ``new_times[i]`` (the
+    bidder's completion time with the job, same units) describe bid i.
+    """
+    k = params.awards_per_round if limit is None else limit
+    prices = np.asarray(prices, dtype=np.float64)
+    new_times = np.asarray(new_times, dtype=np.float64)
+    left = np.ones(prices.size, dtype=bool)
+    span = float(fleet_makespan)
+    out: list[int] = []
+    job_of = list(jobs)
+    while len(out) < k and left.any():
+        scores = np.where(left, score_bids(prices, new_times, span, params), np.inf)
+        w = int(np.argmin(scores))
+        out.append(w)
+        span = max(span, float(new_times[w]))
+        left &= np.array([j != job_of[w] for j in job_of], dtype=bool)
+    return out

@@ -9,6 +9,11 @@ repeated award is idempotent at the bidder); only then does the job leave the po
 every bidder hear of it.  A decline or a silent winner puts the job back; a robot that
 declined or ignored a job twice is not awarded it again in this order.
 
+With ``Timing.awards_per_round`` > 1 a round awards several bids at once (distinct jobs,
+distinct robots, in score order with the fleet makespan of (16) updated after each:
+:func:`~tendernet.agent.planning.auction.select_awards`); each award has its own confirm
+deadline, retries and strikes, and the next round opens when all of them are settled.
+
 When a contractor's liveliness token vanishes its unfinished jobs of this order go back
 to the pool.  Results update the credit (7) of the contractor for the job's kind.
 """
@@ -21,7 +26,7 @@ from typing import Literal
 
 import numpy as np
 
-from tendernet.agent.planning.auction import AuctionParams, score_bids
+from tendernet.agent.planning.auction import AuctionParams, select_awards
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import CreditParams, update_credit
 from tendernet.agent.roles.send import Send
@@ -62,6 +67,9 @@ class Timing:
     # transfers of the improvement step in flight at once, each between two robots no other
     # one in flight involves (one at a time cost ~30 ms each on the 2-core machine: 2 s for 70)
     parallel_transfers: int = 4
+    # bids one round may award (planning.auction.select_awards); 1 = the paper's one award
+    # per round.  The default is the fleet file's (protocol/fleet.py TimingSettings).
+    awards_per_round: int = 1
 
     def __post_init__(self) -> None:
         for name in ("bid_deadline_s", "confirm_deadline_s", "retry_idle_s"):
@@ -73,6 +81,17 @@ class Timing:
             raise ValueError(f"strikes < 1 not understood ({self.strikes}).")
         if self.parallel_transfers < 1:
             raise ValueError(f"parallel_transfers < 1 not understood ({self.parallel_transfers}).")
+        if self.awards_per_round < 1:
+            raise ValueError(f"awards_per_round < 1 not understood ({self.awards_per_round}).")
+
+
+@dataclass
+class Pending:
+    """An award of the auction out to ``robot``, not confirmed yet: re-sent at ``deadline``."""
+
+    robot: str
+    tries: int
+    deadline: float
 
 
 @dataclass
@@ -110,8 +129,7 @@ class OrderTender:
     expected: set[str] = field(default_factory=set)
     answers: dict[str, Bid | NoBid] = field(default_factory=dict)
     deadline: float = 0.0
-    pending: tuple[str, str] | None = None  # (job, robot) awaiting confirmation
-    tries: int = 0
+    pending: dict[str, Pending] = field(default_factory=dict)  # job -> its award awaiting confirmation
     strikes: dict[tuple[str, str], int] = field(default_factory=dict)
     credit: dict[tuple[str, str], float] = field(default_factory=dict)  # (robot, kind) -> CrV
     awards: int = 0
@@ -119,7 +137,6 @@ class OrderTender:
     cfp: CallForBids | None = None
     resend_at: float = 0.0
     transfers: list[tuple[str, str, str]] = field(default_factory=list)  # (job, from, to) still to do
-    transfer_from: str | None = None  # the holder a pending award would take the job from
     moving: dict[str, Move] = field(default_factory=dict)  # job -> its transfer in flight
     improved: bool = False  # the improvement step ran (once per order)
     opened_at: float = 0.0
@@ -138,7 +155,7 @@ class OrderTender:
             self.pool = dict(self.jobs)
 
     def allocated(self) -> bool:
-        return not self.pool and self.pending is None and not self.moving
+        return not self.pool and not self.pending and not self.moving
 
     def settled(self) -> bool:
         """Allocated and done improving: the plan will not change unless a robot is lost."""
@@ -188,7 +205,7 @@ class OrderTender:
                     done_by.setdefault(h.job.job_id, robot)
                 else:
                     held.setdefault(h.job.job_id, []).append(robot)
-        busy = ({self.pending[0]} if self.pending is not None else set()) | set(self.moving)
+        busy = set(self.pending) | set(self.moving)
         findings: set[tuple[str, str, str, str]] = set()
         for job_id in self.jobs:
             if job_id in busy or job_id in self.unassignable:
@@ -254,11 +271,11 @@ class OrderTender:
                 silent = sorted(self.expected - set(self.answers))
                 out += [Send("inbox", r, self.cfp) for r in silent]
                 self.resend_at = now + self.timing.bid_deadline_s / 3
-        elif self.phase == "awarding" and now >= self.deadline:
-            out += self._award_timeout(now, live)
+        elif self.phase == "awarding":
+            out += self._award_timeouts(now, live)
         if self.moving:
             out += self._tick_moves(now, live)
-        if self.phase in ("idle", "done") and not self.pool and self.pending is None and self.transfers:
+        if self.phase in ("idle", "done") and not self.pool and not self.pending and self.transfers:
             out += self._next_transfers(now, live)
         if self.phase == "idle" and now >= self.deadline:
             out += self._open_round(now, live, live if known is None else known)
@@ -304,10 +321,14 @@ class OrderTender:
         ref = float(speeds.mean())  # completion times in distance-equivalent units, as in-process
         fleet_makespan = max([a.current_s for a in self.answers.values()] + [0.0]) * ref
         prices = np.array([b.bid for b in bids]) * (ref if self.objective == "makespan" else 1.0)
-        scores = score_bids(prices, np.array([b.completion_s * ref for b in bids]), fleet_makespan, self.auction)
-        win = bids[int(np.argmin(scores))]
-        self.pending, self.tries = (win.job_id, win.robot), 0
-        return self._send_award(now)
+        picks = select_awards([b.job_id for b in bids], prices, np.array([b.completion_s * ref for b in bids]),
+                              fleet_makespan, self.auction, limit=self.timing.awards_per_round)
+        self.phase = "awarding"
+        out: list[Send] = []
+        for w in picks:
+            self.pending[bids[w].job_id] = Pending(bids[w].robot, 0, now)
+            out += self._send_award(bids[w].job_id, now)
+        return out
 
     def _next_transfers(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
         """Start transfers, in their order, up to ``parallel_transfers`` in flight, no robot in two."""
@@ -350,25 +371,35 @@ class OrderTender:
                                                       order_id=self.order.order_id, job_id=job_id, robot=move.new)))
         return out
 
-    def _send_award(self, now: float) -> list[Send]:
-        assert self.pending is not None
-        job_id, robot = self.pending
-        self.phase, self.tries = "awarding", self.tries + 1
-        self.deadline = now + self.timing.confirm_deadline_s
-        award = Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
-                      robot=robot, job=self.jobs[job_id])
-        return [Send("inbox", robot, award)]
+    def _send_award(self, job_id: str, now: float) -> list[Send]:
+        award = self.pending[job_id]
+        award.tries += 1
+        award.deadline = now + self.timing.confirm_deadline_s
+        return [Send("inbox", award.robot, Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
+                                                 round=self.round, robot=award.robot, job=self.jobs[job_id]))]
 
-    def _award_timeout(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
-        assert self.pending is not None
-        job_id, robot = self.pending
-        if robot in live and self.tries < self.timing.award_retries:
-            return self._send_award(now)
-        self._strike(job_id, robot)
-        self.pending, self.transfer_from, self.phase, self.deadline = None, None, "idle", now
-        # it may have confirmed into a lost message: make sure it lets the job go
-        return [Send("inbox", robot, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
-                                        job_id=job_id, robot=robot))]
+    def _award_timeouts(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
+        """Awards not confirmed in time: sent again, or given up (struck, cancelled, the job stays pooled)."""
+        out: list[Send] = []
+        for job_id, award in list(self.pending.items()):
+            if now < award.deadline:
+                continue
+            if award.robot in live and award.tries < self.timing.award_retries:
+                out += self._send_award(job_id, now)
+                continue
+            self._strike(job_id, award.robot)
+            del self.pending[job_id]
+            # it may have confirmed into a lost message: make sure it lets the job go
+            out.append(Send("inbox", award.robot, Cancel(sender=self.me, msg_id=self.next_id(),
+                                                         order_id=self.order.order_id, job_id=job_id,
+                                                         robot=award.robot)))
+        self._awarding_over(now)
+        return out
+
+    def _awarding_over(self, now: float) -> None:
+        """The round's last award settled (confirmed, declined, given up): the next round may open."""
+        if self.phase == "awarding" and not self.pending:
+            self.phase, self.deadline = "idle", now
 
     def _strike(self, job_id: str, robot: str) -> None:
         self.strikes[(job_id, robot)] = self.strikes.get((job_id, robot), 0) + 1
@@ -383,7 +414,7 @@ class OrderTender:
         return OrderState(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, tenderer=self.me,
                           assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable),
                           settled=self.settled(),
-                          pending={**(dict([self.pending]) if self.pending else {}),
+                          pending={**{j: a.robot for j, a in self.pending.items()},
                                    **{j: m.new for j, m in self.moving.items()}},
                           epoch=self.epoch)
 
@@ -409,25 +440,19 @@ class OrderTender:
                                                              job_id=msg.job_id, robot=msg.robot))]
             self.messages_out += len(out)
             return out
-        if self.pending == (msg.job_id, msg.robot):
+        award = self.pending.get(msg.job_id)
+        if award is not None and award.robot == msg.robot:
             self.assigned[msg.job_id] = msg.robot
             self.confirmed_at[msg.job_id] = now
-            out: list[Send] = []
-            if self.transfer_from is not None:  # the new holder confirmed: the old one lets go
-                self.former.setdefault(msg.job_id, set()).add(self.transfer_from)
-                out.append(Send("inbox", self.transfer_from, Cancel(
-                    sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, job_id=msg.job_id,
-                    robot=self.transfer_from)))
-                self.transfer_from = None
-            else:
-                del self.pool[msg.job_id]
-                self.awards += 1
-                self.latencies.append(now - self.opened_at)
-            self.pending, self.phase, self.deadline = None, "idle", now
+            self.pool.pop(msg.job_id, None)
+            self.awards += 1
+            self.latencies.append(now - self.opened_at)
+            del self.pending[msg.job_id]
+            self._awarding_over(now)
             self.changed_at = now
-            out.append(Send("news", self.order.order_id, Awarded(
+            out = [Send("news", self.order.order_id, Awarded(
                 sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
-                job_id=msg.job_id, robot=msg.robot)))
+                job_id=msg.job_id, robot=msg.robot))]
             self.messages_out += len(out)
             return out
         # A late confirmation of an award that timed out: the job is someone else's now,
@@ -441,9 +466,11 @@ class OrderTender:
         if move is not None and move.new == msg.robot:
             self._strike(msg.job_id, msg.robot)
             del self.moving[msg.job_id]
-        if self.pending == (msg.job_id, msg.robot):
+        award = self.pending.get(msg.job_id)
+        if award is not None and award.robot == msg.robot:
             self._strike(msg.job_id, msg.robot)
-            self.pending, self.transfer_from, self.phase, self.deadline = None, None, "idle", now
+            del self.pending[msg.job_id]
+            self._awarding_over(now)
 
     def on_robot_lost(self, robot: str, now: float) -> None:
         """Liveliness token gone: its unfinished jobs of this order are tendered again."""
@@ -452,8 +479,8 @@ class OrderTender:
                 self.former.setdefault(job_id, set()).add(robot)
                 del self.assigned[job_id]
                 self.pool[job_id] = self.jobs[job_id]
-        if self.pending is not None and (self.pending[1] == robot or self.transfer_from == robot):
-            self.pending, self.transfer_from, self.phase = None, None, "idle"
+        self.pending = {j: a for j, a in self.pending.items() if a.robot != robot}
+        self._awarding_over(now)
         self.transfers = [t for t in self.transfers if robot not in (t[1], t[2])]
         self.moving = {j: m for j, m in self.moving.items() if robot not in (m.new, m.old)}
         if self.pool and self.phase == "done":
@@ -466,7 +493,7 @@ class OrderTender:
         award or transfer to it in flight (its confirmation may still be on the way)."""
         move = self.moving.get(job_id)
         return (self.assigned.get(job_id) == robot or robot in self.former.get(job_id, ())
-                or self.pending == (job_id, robot) or job_id not in self.jobs
+                or (job_id in self.pending and self.pending[job_id].robot == robot) or job_id not in self.jobs
                 or (move is not None and move.new == robot))
 
     def on_progress(self, msg: Progress) -> None:
@@ -487,8 +514,8 @@ class OrderTender:
             if holder is not None:
                 out.append(Send("inbox", holder, Cancel(sender=self.me, msg_id=self.next_id(),
                                                     order_id=self.order.order_id, job_id=msg.job_id, robot=holder)))
-            if self.pending is not None and self.pending[0] == msg.job_id:
-                self.pending, self.transfer_from, self.phase = None, None, "idle"
+            if self.pending.pop(msg.job_id, None) is not None:
+                self._awarding_over(now)
             self.moving.pop(msg.job_id, None)
             self.pool.pop(msg.job_id, None)
             self.assigned[msg.job_id] = msg.robot

@@ -206,7 +206,7 @@ class Agent:
         self.bidder.pricing_budget_s = self.fleet.timing.bid_deadline_s / 2  # a bid must beat the round's deadline
         t = self.fleet.timing
         self.timing = Timing(bid_deadline_s=t.bid_deadline_s, confirm_deadline_s=t.confirm_deadline_s,
-                             award_retries=t.award_retries)
+                             award_retries=t.award_retries, awards_per_round=t.awards_per_round)
         self.live: set[str] = set()
         self.caps: dict[str, Capabilities] = {}
         self.orders: dict[str, Order] = {}

@@ -55,13 +55,14 @@ def jobs_of(inst) -> list[JobSpec]:
     return [JobSpec(job_id=t.id, kind=t.kind, at=tuple(t.at), requires=dict(t.requires)) for t in inst.tasks]
 
 
-def negotiate(inst, drop=0.0, seed=0, kill=None):
+def negotiate(inst, drop=0.0, seed=0, kill=None, timing=None):
     """Drive one order through the roles; every message is encoded/decoded like on the wire."""
     rng = np.random.default_rng(seed)
     bidders = bidders_for(inst, seed)
     live = {r: caps_of(b) for r, b in bidders.items()}
     order = Order(sender="feeder", msg_id=nid(), order_id="o1", jobs=jobs_of(inst))
-    tender = OrderTender(order=order, me="t", next_id=nid, timing=Timing(bid_deadline_s=1, confirm_deadline_s=1))
+    tender = OrderTender(order=order, me="t", next_id=nid,
+                         timing=timing or Timing(bid_deadline_s=1, confirm_deadline_s=1))
     now = 0.0
     for _ in range(5000):
         if tender.phase == "done":

@@ -44,10 +44,12 @@ FLEET = "f"
 ROBOTS = {"r1": (0.0, 0.0), "r2": (10.0, 0.0), "r3": (5.0, 8.0)}
 
 
-def fleet_config(robots: dict[str, tuple[float, float]] = ROBOTS) -> FleetConfig:
+def fleet_config(robots: dict[str, tuple[float, float]] = ROBOTS, timing: TimingSettings | None = None
+                 ) -> FleetConfig:
     entries = [RobotEntry(id=r, start=p, speed=1.0, capabilities={"move": 1}, listen=f"tcp/127.0.0.1:{7500 + k}")
                for k, (r, p) in enumerate(robots.items())]
-    return FleetConfig(name=FLEET, robots=entries, timing=TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5))
+    return FleetConfig(name=FLEET, robots=entries,
+                       timing=timing or TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5))
 
 
 def six_jobs(order_id: str = "o1") -> Order:
@@ -59,10 +61,11 @@ def six_jobs(order_id: str = "o1") -> Order:
 class Rig:
     """Agents of one fleet on one FakeNetwork, a feeder bus, and the clock they share."""
 
-    def __init__(self, robots=ROBOTS, drop: float = 0.0, seed: int = 0, drivers: bool = False) -> None:
+    def __init__(self, robots=ROBOTS, drop: float = 0.0, seed: int = 0, drivers: bool = False,
+                 timing: TimingSettings | None = None) -> None:
         self.clock = FakeClock(100.0)
         self.net = FakeNetwork(drop=drop, seed=seed)
-        self.cfg = fleet_config(robots)
+        self.cfg = fleet_config(robots, timing)
         self.agents: dict[str, Agent] = {}
         self.drivers: dict[str, FakeDriver] = {}
         for k, r in enumerate(robots):

@@ -9,7 +9,7 @@ import itertools
 import pytest
 
 from tendernet.agent.roles.election import ranking, tenderer_of
-from tendernet.agent.roles.tenderer import OrderTender
+from tendernet.agent.roles.tenderer import OrderTender, Pending
 from tendernet.agent.runtime.agent import AUDIT_EVERY_S, Agent
 from tendernet.protocol.messages import Cancel, Contracts, HeldContract, JobSpec, Order
 from tests.unit.runtime.test_agent_loop import Rig
@@ -96,7 +96,7 @@ def test_a_job_reported_done_is_completed_not_tendered_again():
 
 def test_jobs_in_flight_or_of_a_silent_holder_are_left_alone():
     t = tender(ALL)
-    t.pending = ("j1", "a")  # an award out: its confirmation may be on its way
+    t.pending = {"j1": Pending("a", 1, 5.0)}  # an award out: its confirmation may be on its way
     silent = lists({"a": ["j0"]})  # b did not answer
     for now in (1.0, 2.0, 3.0):
         assert t.reconcile(silent, now) == []

@@ -1,0 +1,74 @@
+"""Agents on the fake network with several awards per round ([timing] awards_per_round).
+
+Every job must end held by exactly one robot through losses, a tenderer's death with
+awards in flight, and a winner's death before it confirmed.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from tendernet.agent.roles.election import ranking
+from tendernet.protocol.fleet import TimingSettings
+from tests.unit.runtime.test_agent_loop import Rig, six_jobs
+
+SEVERAL = TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5, awards_per_round=3)
+
+
+def awards_out(rig: Rig, at_least: int, max_sweeps: int = 400) -> None:
+    """Sweep until the order's tenderer has ``at_least`` awards out at once."""
+    for _ in range(max_sweeps):
+        tender = rig.tender("o1")
+        if tender is not None and len(tender.pending) >= at_least:
+            return
+        rig.sweep(0.01)
+    pytest.fail(f"never {at_least} awards out at once: {rig.describe()}")
+
+
+def test_a_round_awards_several_jobs_and_each_ends_held_once():
+    rig = Rig(timing=SEVERAL)
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    awards_out(rig, 2)
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
+    assert rig.tender("o1").round < 6 + 1  # fewer rounds than jobs (one more finds the pool empty)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_with_20_percent_lost_and_several_awards_per_round_every_job_is_held_exactly_once(seed):
+    rig = Rig(drop=0.2, seed=seed, timing=SEVERAL)
+    rig.allocate_six(max_s=300)
+    assert rig.net.lost > 0
+    for _ in range(200):
+        rig.sweep()
+    assert rig.allocated_once("o1"), rig.describe()
+
+
+def test_the_tenderer_dies_with_several_awards_out_and_its_successor_finishes_the_order():
+    rig = Rig(timing=SEVERAL)
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    awards_out(rig, 2)
+    first, second = ranking("o1", rig.agents)[:2]
+    rig.kill(first)
+    rig.run_until(lambda: "o1" in rig.agents[second].tenders and rig.allocated_once("o1"), max_s=120)
+    for _ in range(100):
+        rig.sweep()
+    assert rig.allocated_once("o1"), rig.describe()
+    assert sorted(rig.holders("o1")) == [f"j{k}" for k in range(6)]
+
+
+def test_a_winner_that_dies_before_confirming_loses_only_its_own_award():
+    rig = Rig(timing=SEVERAL)
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(six_jobs())
+    awards_out(rig, 2)
+    tender = rig.tender("o1")
+    tenderer = ranking("o1", rig.agents)[0]
+    victim = next(a.robot for a in tender.pending.values() if a.robot != tenderer)
+    rig.kill(victim)
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=120)
+    assert victim not in {h[0] for h in rig.holders("o1").values()}
