@@ -109,14 +109,20 @@ class TimingSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     cancelled, the job stays pooled); ``announce_s``: how often a robot repeats its
     capabilities and position; ``awards_per_round``: bids one round of the auction may
     award, distinct jobs to distinct robots in score order (17) with the fleet makespan
-    (16) updated after each; 1 is the paper's protocol, one award per round.
+    (16) updated after each; 1 is the paper's protocol, one award per round (10: measured
+    at 10 agents x 200 tasks, 27 rounds instead of 200, the settled plan as good);
+    ``pricing_budget_s``: the wall time a bidder's GA may spend re-ordering its list for
+    one call for bids (tasks it did not reach keep their cheapest-insertion price, an
+    upper bound); None = half the bid deadline; 0 = insertion prices only (the
+    improvement step after the auction re-orders the lists anyway).
     """
 
     bid_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 1.0
     confirm_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 0.5
     award_retries: Annotated[int, msgspec.Meta(ge=1, le=20)] = 3
     announce_s: Annotated[float, msgspec.Meta(gt=0, le=600)] = 2.0
-    awards_per_round: Annotated[int, msgspec.Meta(ge=1, le=MAX_ROBOTS)] = 1
+    awards_per_round: Annotated[int, msgspec.Meta(ge=1, le=MAX_ROBOTS)] = 10
+    pricing_budget_s: Annotated[float, msgspec.Meta(ge=0, le=60)] | None = None
 
 
 class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

@@ -7,8 +7,11 @@ opened -> award confirmed) and each job's time to settle (first round -> its las
 confirmation), from the tenderer's own figures; messages sent per task (every agent's
 transport counter); the resident memory of each agent process (sampled from /proc while
 it works); and the runtime plan's objective next to the in-process planner's on the same
-instance.  :func:`sweep` runs it over agents x tasks, skipping (with the reason) what
-does not fit the machine in bounded time.
+instance: ``aga-cnp`` as ``tendernet plan`` runs it (one award per round, then the
+improvement step, unbounded in time), and the same with the fleet's ``awards_per_round``
+(what the runtime's protocol models, :func:`~tendernet.agent.planning.auction.select_awards`).
+:func:`sweep` runs it over agents x tasks, skipping (with the reason) what does not fit
+the machine in bounded time.
 """
 
 from __future__ import annotations
@@ -21,10 +24,12 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import msgspec
 import numpy as np
 
 from tendernet.agent.catalog import random_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
+from tendernet.agent.planning.auction import AuctionParams
 from tendernet.agent.runtime.feeder import FleetClient, jobs_of, plan_from_contracts
 from tendernet.agent.runtime.procs import Fleet, fleet_for, free_ports
 from tendernet.protocol.fleet import TimingSettings
@@ -85,6 +90,10 @@ class FleetBench:
     in_process_makespan_s: float
     rounds: int
     in_process_paper_total: float | None = None
+    awards_per_round: int = 1
+    # the in-process plan with the runtime's awards per round (None when that is 1: the same plan)
+    in_process_k_value: float | None = None
+    pricing_budget_s: float | None = None  # the fleet's [timing] setting (None: half the bid deadline)
     latencies_ms: list[float] = field(default_factory=list, repr=False)
     settle_times_s: list[float] = field(default_factory=list, repr=False)
 
@@ -102,12 +111,21 @@ def objective_value(plan: Plan, objective: str) -> float:
 
 
 def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float = 0.0,
-                keep_logs: Path | None = None, paper: bool = True) -> FleetBench:
+                keep_logs: Path | None = None, paper: bool = True,
+                awards_per_round: int | None = None, in_process: bool = True,
+                pricing_budget_s: float | None = None) -> FleetBench:
+    """One run; ``awards_per_round``, ``pricing_budget_s``: the fleet's [timing] settings
+    (None: their defaults); ``in_process``: also plan in-process for the comparison (NaN when not)."""
     inst = random_instance(robots, tasks, seed)
     objective = inst.objective
+    timing = BENCH_TIMING
+    if awards_per_round is not None:
+        timing = msgspec.structs.replace(timing, awards_per_round=awards_per_round)
+    if pricing_budget_s is not None:
+        timing = msgspec.structs.replace(timing, pricing_budget_s=pricing_budget_s)
     with tempfile.TemporaryDirectory(prefix="tendernet-bench-") as tmp:
         workdir = Path(tmp)
-        config = fleet_for(inst, f"bench{seed}", free_ports(robots), BENCH_TIMING)
+        config = fleet_for(inst, f"bench{seed}", free_ports(robots), timing)
         fleet = Fleet(config, workdir, drop=drop, seed=seed)
         peak: dict[int, float] = {}
         done = threading.Event()
@@ -146,7 +164,16 @@ def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float =
     rounds = int(order_stats[0][1]) if order_stats else 0
     lat = _STATS_LAT.findall(logs)
     settle = _STATS_SETTLE.findall(logs)
-    in_proc = plan_instance(inst, "aga-cnp", seed, PlanOptions(objective=objective))[0]
+    k = timing.awards_per_round
+    in_k = None
+    if in_process:
+        in_proc = plan_instance(inst, "aga-cnp", seed, PlanOptions(objective=objective))[0]
+        if k > 1:
+            in_k = objective_value(plan_instance(inst, "aga-cnp", seed, PlanOptions(
+                objective=objective, auction=AuctionParams(awards_per_round=k),
+                generations=0 if timing.pricing_budget_s == 0 else None))[0], objective)
+    else:
+        in_proc = msgspec.structs.replace(plan, makespan_s=float("nan"), total_distance=float("nan"))
     in_paper = plan_instance(inst, "aga-cnp", seed, PlanOptions(paper_only=True, price_top_k=8, objective=objective)
                              )[0].total_distance if paper else None
     rss = np.array(list(peak.values()) or [0.0])
@@ -155,7 +182,8 @@ def bench_fleet(robots: int = 10, tasks: int = 200, seed: int = 1, drop: float =
     return FleetBench(robots, tasks, objective, allocate_s, settle_s, p50, p99, sent / max(tasks, 1),
                       float(rss.mean()), float(rss.max()), mine, theirs, gap,
                       plan.total_distance, in_proc.total_distance, plan.makespan_s, in_proc.makespan_s, rounds,
-                      in_paper, _floats(lat[0]) if lat else [], _floats(settle[0]) if settle else [])
+                      in_paper, k, in_k, timing.pricing_budget_s, _floats(lat[0]) if lat else [],
+                      _floats(settle[0]) if settle else [])
 
 
 def text_histogram(values: Iterable[float], bins: int = 12, width: int = 40, unit: str = "") -> list[str]:

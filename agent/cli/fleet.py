@@ -95,6 +95,13 @@ def bench_fleet_cmd(
     plot: Annotated[Path | None, typer.Option(
         "--plot", help="Write a PNG here: the histograms (one run) or time and memory against tasks and agents "
                        "(sweep).")] = None,
+    awards_per_round: Annotated[int | None, typer.Option(
+        "--awards-per-round", help="The fleet's [timing] awards_per_round (default: the fleet file's default; "
+                                   "1 = the paper's one award per round).", callback=positive)] = None,
+    pricing_budget: Annotated[float | None, typer.Option(
+        "--pricing-budget", help="The fleet's [timing] pricing_budget_s: seconds a bidder's GA may re-order per "
+                                 "call for bids (default: half the bid deadline; 0 = insertion prices).",
+        min=0.0)] = None,
 ) -> None:
     """Measure the runtime: N agent processes allocating T tasks over Zenoh on loopback."""
     import json
@@ -105,7 +112,8 @@ def bench_fleet_cmd(
         _bench_sweep(seed, max_work, max_tasks, json_out, plot)
         return
     with err.status(f"{robots} agents negotiating {tasks} tasks ..."):
-        res = bf.bench_fleet(robots, tasks, seed, drop)
+        res = bf.bench_fleet(robots, tasks, seed, drop, awards_per_round=awards_per_round,
+                             pricing_budget_s=pricing_budget)
     out.print(_figures_table(f"tendernet bench-fleet: {robots} agents x {tasks} tasks (seed {seed}, drop {drop:g})",
                              res.figures()))
     out.print("award latency (round opened -> award confirmed):", highlight=False)

@@ -68,7 +68,7 @@ class Timing:
     # one in flight involves (one at a time cost ~30 ms each on the 2-core machine: 2 s for 70)
     parallel_transfers: int = 4
     # bids one round may award (planning.auction.select_awards); 1 = the paper's one award
-    # per round.  The default is the fleet file's (protocol/fleet.py TimingSettings).
+    # per round.  Agents take the fleet file's (protocol/fleet.py TimingSettings, default 10).
     awards_per_round: int = 1
 
     def __post_init__(self) -> None:

@@ -203,8 +203,9 @@ class Agent:
             # price what the twin will drive: paths around shelves (one cached roadmap per layout, radius)
             self.cost_fn = travel_costs(self.fleet.metric, self.fleet.twin.layout, me.radius)
             self.bidder.cost_fn = self.cost_fn
-        self.bidder.pricing_budget_s = self.fleet.timing.bid_deadline_s / 2  # a bid must beat the round's deadline
         t = self.fleet.timing
+        # a bid must beat the round's deadline; the fleet file may bound the GA's re-ordering further
+        self.bidder.pricing_budget_s = t.bid_deadline_s / 2 if t.pricing_budget_s is None else t.pricing_budget_s
         self.timing = Timing(bid_deadline_s=t.bid_deadline_s, confirm_deadline_s=t.confirm_deadline_s,
                              award_retries=t.award_retries, awards_per_round=t.awards_per_round)
         self.live: set[str] = set()

@@ -72,3 +72,18 @@ def test_a_winner_that_dies_before_confirming_loses_only_its_own_award():
     rig.kill(victim)
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=120)
     assert victim not in {h[0] for h in rig.holders("o1").values()}
+
+
+def test_the_fleet_file_s_timing_reaches_the_tenderer_and_the_bidder(tmp_path):
+    from tendernet.agent.runtime.agent import Agent
+    from tendernet.protocol.fleet import load_fleet
+    from tests.unit.protocol.test_fleet import BASE, write
+
+    default = load_fleet(write(tmp_path, BASE))
+    assert default.timing.awards_per_round == 10 and default.timing.pricing_budget_s is None
+    agent = Agent(default, default.robots[0].id)
+    assert agent.timing.awards_per_round == 10
+    assert agent.bidder.pricing_budget_s == default.timing.bid_deadline_s / 2
+    mine = load_fleet(write(tmp_path, BASE + "\n[timing]\nawards_per_round = 1\npricing_budget_s = 0.0\n", "b.toml"))
+    agent = Agent(mine, mine.robots[0].id)
+    assert agent.timing.awards_per_round == 1 and agent.bidder.pricing_budget_s == 0.0
