@@ -12,10 +12,12 @@ from tests.benchmarks.test_bench_fleet_output import _result
 
 
 def test_one_run_prints_both_histograms_and_writes_the_json_and_png(tmp_path, monkeypatch):
-    monkeypatch.setattr(bf, "bench_fleet", lambda n, m, seed, drop: _result(n, m))
+    asked = []
+    monkeypatch.setattr(bf, "bench_fleet", lambda n, m, seed, drop, **kw: asked.append(kw) or _result(n, m))
     args = ["bench-fleet", "--json", str(tmp_path / "r.json"), "--plot", str(tmp_path / "h.png")]
     out = CliRunner().invoke(app, args)
     assert out.exit_code == 0, out.output
+    assert asked == [{"awards_per_round": None, "pricing_budget_s": None}]  # the fleet file's defaults
     assert "award latency" in out.output and "time to settle per job" in out.output and "value_gap" in out.output
     assert json.loads((tmp_path / "r.json").read_text())["latencies_ms"] == [20.0, 30.0, 45.0]
     assert (tmp_path / "h.png").stat().st_size > 1000
@@ -31,3 +33,12 @@ def test_the_sweep_runs_what_fits_and_names_what_it_skips(tmp_path, monkeypatch)
     assert "skipping 40 agents x 1000 tasks" in " ".join(out.output.split())
     rows = json.loads((tmp_path / "s.json").read_text())
     assert len(rows) == 16 and sum(1 for r in rows if not r["skipped"]) == 3
+
+
+def test_the_timing_flags_reach_the_fleet(monkeypatch):
+    asked = []
+    monkeypatch.setattr(bf, "bench_fleet", lambda n, m, seed, drop, **kw: asked.append(kw) or _result(n, m))
+    out = CliRunner().invoke(app, ["bench-fleet", "--awards-per-round", "1", "--pricing-budget", "0"])
+    assert out.exit_code == 0, out.output
+    assert asked == [{"awards_per_round": 1, "pricing_budget_s": 0.0}]
+    assert CliRunner().invoke(app, ["bench-fleet", "--awards-per-round", "0"]).exit_code == 2
