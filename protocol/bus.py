@@ -31,6 +31,7 @@ import queue
 import random
 import re
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -48,6 +49,7 @@ log = logging.getLogger("tendernet.bus")
 
 BusEventKind = Literal["msg", "alive", "gone", "wake", "reply", "reply_done"]
 MAX_QUEUED_MESSAGES = 20_000  # beyond this, incoming messages are dropped (and counted)
+PAUSE_TICK_S = 0.1  # how often the pause watch looks at the clock
 
 
 @dataclass(frozen=True)
@@ -131,9 +133,11 @@ class Bus:
     """A Zenoh peer session feeding one event queue; use as a context manager."""
 
     def __init__(self, config: zenoh.Config, drop: float = 0.0, seed: int = 0,
-                 max_queued: int = MAX_QUEUED_MESSAGES, faults: MessageFaults | str | None = None) -> None:
+                 max_queued: int = MAX_QUEUED_MESSAGES, faults: MessageFaults | str | None = None,
+                 pause_s: float | None = None) -> None:
         """``faults``: message faults beyond ``drop`` (a spec or its text); None: the
-        environment's ``TENDERNET_FAULTS``, if set."""
+        environment's ``TENDERNET_FAULTS``, if set.  ``pause_s``: watch for pauses of this
+        process longer than this (its lease): each one counts in :attr:`pauses`."""
         self._config = config
         if faults is None:
             faults = os.environ.get(FAULTS_ENV, "")
@@ -157,6 +161,18 @@ class Bus:
         self.overflow = 0  # incoming, dropped because the queue was full
         self.delayed = 0  # outgoing copies sent late by the fault spec (delay, reorder, duplicate)
         self.duplicated = 0  # extra copies the fault spec sent
+        # Each declaration as a function of the session, so that reopen() can make them all
+        # again on a new one; callbacks of an older session (generation) enqueue nothing.
+        self._declared: list[Callable[[zenoh.Session, int], object]] = []
+        self._gen = 0
+        self.reopened = 0
+        # pauses of the whole process (SIGSTOP, a stalled computer) longer than pause_s, seen
+        # by a thread that only sleeps: the agent's loop may be slow, this thread is not
+        self.pause_s = pause_s
+        self.pauses = 0
+        self.last_pause_s = 0.0
+        self._stop_watch = threading.Event()
+        self._watch: threading.Thread | None = None
 
     # --- lifetime ---------------------------------------------------------------------
 
@@ -168,12 +184,68 @@ class Bus:
             self.session = zenoh.open(self._config)
         except Exception as exc:  # ZError: port in use, unreachable endpoint with exit_on_failure, ...
             raise BusError(f"cannot open the Zenoh session ({_one_line(exc)})") from None
+        if self.pause_s is not None and self._watch is None:
+            self._watch = threading.Thread(target=self._watch_pauses, name="tendernet-pause-watch", daemon=True)
+            self._watch.start()
         return self
+
+    def _watch_pauses(self) -> None:
+        """Count pauses of this process longer than :attr:`pause_s` (then wake the owner).
+
+        Every thread of a stopped process stops; this one only sleeps, so when it wakes
+        much later than it asked, the process did not run meanwhile, Zenoh's threads
+        neither: its peers have closed its links for want of keep-alives."""
+        assert self.pause_s is not None
+        last = time.monotonic()
+        while not self._stop_watch.wait(PAUSE_TICK_S):
+            now = time.monotonic()
+            if now - last > self.pause_s:
+                self.last_pause_s = now - last
+                self.pauses += 1
+                self.wake()
+            last = now
+
+    def reopen(self) -> None:
+        """Close the session and open a new one with every declaration made again.
+
+        What a process resumed after a pause past its lease needs: Zenoh 1.10.2 sometimes
+        gives such a session the DELETEs of its lapsed links after (or instead of) the PUTs
+        of the new ones, and a liveliness get misses the tokens as well, so it believes
+        live peers gone for good (/work/shared/findings/2026-12-h8.md).  A new session is a
+        new peer to the others, with fresh links and declarations.  Membership events the
+        old session queued are dropped (they describe links that are gone); its messages
+        are kept.  Raises BusError if the new session cannot be opened.
+        """
+        with self._lock:
+            self._gen += 1
+            old, self.session = self.session, None
+        if old is not None:
+            for entity in reversed(self._keep):
+                with contextlib.suppress(Exception):
+                    entity.undeclare()  # type: ignore[attr-defined]
+            self._keep.clear()
+            with contextlib.suppress(Exception):
+                old.close()
+        kept: list[BusEvent] = []
+        while True:
+            try:
+                event = self.events.get_nowait()
+            except queue.Empty:
+                break
+            if event.kind not in ("alive", "gone"):
+                kept.append(event)
+        for event in kept:
+            self.events.put_nowait(event)
+        self.open()
+        self.reopened += 1
+        for declare in self._declared:
+            self._keep.append(declare(self._s, self._gen))
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
     def close(self) -> None:
+        self._stop_watch.set()
         if self._delay_line is not None:  # first: it sends on the session
             left = self._delay_line.close()
             self._delay_line = None
@@ -212,28 +284,42 @@ class Bus:
 
         A callback runs on a Zenoh thread: it must only store or enqueue, never block.
         """
-        def on_sample(sample: zenoh.Sample) -> None:
-            k, payload = str(sample.key_expr), sample.payload.to_bytes()
-            if callback is None:
-                self._enqueue(BusEvent("msg", k, payload))
-                return
-            try:
-                callback(k, payload)
-            except Exception:  # zenoh would swallow it silently: say it
-                log.exception("subscriber callback on %s failed", key)
+        def declare(session: zenoh.Session, gen: int) -> object:
+            def on_sample(sample: zenoh.Sample) -> None:
+                if gen != self._gen:
+                    return  # a session closed by reopen()
+                k, payload = str(sample.key_expr), sample.payload.to_bytes()
+                if callback is None:
+                    self._enqueue(BusEvent("msg", k, payload))
+                    return
+                try:
+                    callback(k, payload)
+                except Exception:  # zenoh would swallow it silently: say it
+                    log.exception("subscriber callback on %s failed", key)
 
-        self._keep.append(self._s.declare_subscriber(key, on_sample))
+            return session.declare_subscriber(key, on_sample)
+
+        self._declare(declare)
+
+    def _declare(self, declare: Callable[[zenoh.Session, int], object]) -> None:
+        self._keep.append(declare(self._s, self._gen))
+        self._declared.append(declare)
 
     def declare_token(self, key: str) -> None:
-        self._keep.append(self._s.liveliness().declare_token(key))
+        self._declare(lambda session, gen: session.liveliness().declare_token(key))
 
     def watch_liveliness(self, pattern: str) -> None:
         """``alive`` / ``gone`` events for the tokens under ``pattern`` (the present ones first)."""
-        def on_token(sample: zenoh.Sample) -> None:
-            kind: BusEventKind = "alive" if sample.kind == zenoh.SampleKind.PUT else "gone"
-            self._enqueue(BusEvent(kind, str(sample.key_expr)))
+        def declare(session: zenoh.Session, gen: int) -> object:
+            def on_token(sample: zenoh.Sample) -> None:
+                if gen != self._gen:
+                    return  # a session closed by reopen(): its links are gone, not its peers
+                kind: BusEventKind = "alive" if sample.kind == zenoh.SampleKind.PUT else "gone"
+                self._enqueue(BusEvent(kind, str(sample.key_expr)))
 
-        self._keep.append(self._s.liveliness().declare_subscriber(pattern, on_token, history=True))
+            return session.liveliness().declare_subscriber(pattern, on_token, history=True)
+
+        self._declare(declare)
 
     def serve(self, key: str, answer: Callable[[], bytes]) -> None:
         """A queryable answering with ``answer()``, which must not block (it runs on Zenoh's thread)."""
@@ -243,7 +329,7 @@ class Bus:
             except Exception:  # a failing answer must not kill the callback thread
                 log.exception("queryable %s failed", key)
 
-        self._keep.append(self._s.declare_queryable(key, on_query))
+        self._declare(lambda session, gen: session.declare_queryable(key, on_query))
 
     # --- traffic ----------------------------------------------------------------------
 
@@ -264,8 +350,7 @@ class Bus:
             self.duplicated += len(delays) - 1
             late = [d for d in delays if d > 0]
             if late and self._delay_line is None:
-                session = self._s
-                self._delay_line = DelayLine(lambda k, p: session.put(k, p))
+                self._delay_line = DelayLine(lambda k, p: self._s.put(k, p))  # the session of the moment
         for d in delays:
             if d <= 0:
                 self._s.put(key, payload)

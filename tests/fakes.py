@@ -190,6 +190,10 @@ class FakeBus:
     tokens: list[str] = field(default_factory=list)
     watching: list[str] = field(default_factory=list)
     puts: list[tuple[str, bytes]] = field(default_factory=list)  # what this bus sent (not dropped)
+    blind: bool = False  # its liveliness view lost the others' tokens (FakeNetwork.heal); reopen() cures it
+    reopened: int = 0
+    pauses: int = 0  # pauses of its process past the lease, as Bus's pause watch counts them (the test says)
+    last_pause_s: float = 0.0
 
     def __post_init__(self) -> None:
         self._rng = np.random.default_rng(self.seed)
@@ -246,6 +250,27 @@ class FakeBus:
 
     def wake(self) -> None:
         self.events.put_nowait(BusEvent("wake", ""))
+
+    def reopen(self) -> None:
+        """A new session in place of this one, its declarations made again: to the others its
+        tokens go and come back; its own liveliness view starts afresh (the present tokens,
+        as history), so a blind view (see :meth:`FakeNetwork.heal`) is cured."""
+        self._open()
+        self.reopened += 1
+        self.blind = False
+        kept = []
+        while not self.events.empty():  # the old session's membership events describe lapsed links
+            event = self.events.get_nowait()
+            if event.kind not in ("alive", "gone"):
+                kept.append(event)
+        for event in kept:
+            self.events.put_nowait(event)
+        for kind in ("gone", "alive"):
+            for key in self.tokens:
+                self.network._liveliness(key, kind, self, skip=self)
+        for pattern in self.watching:
+            for key in self.network.live_tokens(pattern, self):
+                self.events.put_nowait(BusEvent("alive", key))
 
     # lifetime
     def close(self) -> None:
@@ -309,16 +334,26 @@ class FakeNetwork:
         self._group = {name: k + 1 for k, group in enumerate(groups) for name in group}
         self._tokens_across(before, "gone")
 
-    def heal(self) -> None:
+    def heal(self, blind: set[str] | frozenset[str] = frozenset()) -> None:
+        """Join the sides again; the tokens come back, except to the buses named in ``blind``.
+
+        ``blind``: sessions whose liveliness view stays as the cut left it (every other
+        token gone) although their links are back and messages flow both ways: what
+        Zenoh 1.10.2 does, now and then, to a peer resumed after a freeze past its lease
+        (it gets the DELETEs of its lapsed links after, or instead of, the new links'
+        PUTs; a liveliness get misses the tokens too; /work/shared/findings/2026-12-h8.md).
+        """
         before = {b.name: self._group.get(b.name, 0) for b in self.buses}
         self._group = {}
-        self._tokens_across(before, "alive")
+        for b in self._open_buses():
+            b.blind = b.blind or b.name in blind
+        self._tokens_across(before, "alive", blind)
 
-    def _tokens_across(self, before: dict[str, int], kind: str) -> None:
+    def _tokens_across(self, before: dict[str, int], kind: str, blind: set[str] | frozenset[str] = frozenset()) -> None:
         """Tell each watcher about the tokens of buses whose side changed relative to its own."""
         for owner in self._open_buses():
             for watcher in self._open_buses():
-                if owner is watcher:
+                if owner is watcher or watcher.name in blind:
                     continue
                 was = before.get(owner.name, 0) == before.get(watcher.name, 0)
                 now = self._reach(owner, watcher)
@@ -348,11 +383,13 @@ class FakeNetwork:
         return [(key, answer()) for b in self._open_buses() if self._reach(asker, b)
                 for key, answer in list(b.served.items()) if intersects(selector, key)]
 
-    def _liveliness(self, key: str, kind: str, owner: FakeBus | None = None) -> None:
+    def _liveliness(self, key: str, kind: str, owner: FakeBus | None = None, skip: FakeBus | None = None) -> None:
         for b in self._open_buses():
+            if b is skip or (b.blind and b is not owner):
+                continue
             if self._reach(owner, b) and any(intersects(p, key) for p in b.watching):
                 b.events.put_nowait(BusEvent(kind, key))  # type: ignore[arg-type]
 
     def live_tokens(self, pattern: str, asker: FakeBus | None = None) -> list[str]:
-        return [key for b in self._open_buses() if self._reach(asker, b) for key in b.tokens
-                if intersects(pattern, key)]
+        return [key for b in self._open_buses() if self._reach(asker, b)
+                and (asker is None or b is asker or not asker.blind) for key in b.tokens if intersects(pattern, key)]

@@ -134,6 +134,11 @@ ROBOT_ONLY = frozenset({"to", "news"})
 # for this long after joining: the tenderers see (in its contracts answer) that it lost
 # its list, re-tender what they believed it held, and their states reach it.
 RECOVER_S = 6.0
+# A robot resumed after a pause of its process longer than its lease (SIGSTOP, a stalled
+# computer) opens its Zenoh session again (Bus.reopen) and, for this long, takes no order
+# over and elects no tenderer: its view of who is live is rebuilt from the new session's
+# tokens, and a robot not seen again in this time is taken as gone (it died meanwhile).
+RESYNC_S = 2.0
 
 Purpose = Literal["improve", "take_over", "audit"]
 # How often a tenderer with open jobs checks its orders against what the robots hold
@@ -248,6 +253,8 @@ class Agent:
         # the job away (states and awards arrive on different subscriptions, so out of order)
         self._award_seq: dict[tuple[str, str], tuple[str, int]] = {}
         self._contracts_bytes = encode(self.bidder.contracts())
+        self._pauses = 0  # pauses of this process past its lease that the bus reported (see _resumed)
+        self._resync: tuple[float, set[str]] | None = None  # after a pause: (until, robots seen alive since)
         self._next_announce = 0.0
         self._next_state = 0.0
         self._snapshot: tuple = ()
@@ -269,7 +276,7 @@ class Agent:
             cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
                               self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file,
                               security.zenoh_security(self.fleet, self.me.id))  # None: not a secured fleet
-            bus = Bus(cfg, drop=self.drop, seed=self.seed).open()
+            bus = Bus(cfg, drop=self.drop, seed=self.seed, pause_s=self.fleet.zenoh.lease_ms / 1000).open()
             self._own_bus = True
         if self.improver is None:
             self.improver = ProcessImprover() if self._own_bus else InlineImprover()
@@ -399,13 +406,22 @@ class Agent:
         handled = 0
         self._batch_at = self.clock()  # what is queued now arrived by now: pricing counts its budget from here
         while event is not None and handled < MAX_EVENTS_PER_STEP:
-            self._guard("event", self._on_event, event, self.clock())  # the last line of defence
+            if getattr(self.bus, "pauses", 0) != self._pauses:  # checked before each event: the
+                self._guard("resume", self._resumed, self.clock())  # old session's leavings go unread
+                if event.kind in ("alive", "gone"):
+                    event = None  # (it came from the session just closed)
+            if event is not None:
+                self._guard("event", self._on_event, event, self.clock())  # the last line of defence
             handled += 1
             try:
                 event = self.bus.events.get_nowait()
             except queue.Empty:
                 event = None
         now = self.clock()
+        if getattr(self.bus, "pauses", 0) != self._pauses:
+            self._guard("resume", self._resumed, now)
+        if self._resync is not None and now >= self._resync[0]:
+            self._guard("resync", self._resynced, now)
         self.bad_in.tick(now)
         self.refusals.tick(now)
         if not self.met_peer and not self.isolated:
@@ -564,7 +580,45 @@ class Agent:
                       "ACL; not tendering orders alone until a peer is seen", len(others),
                       ", ".join(others[:8]) + (" ..." if len(others) > 8 else ""), now - self._opened_at)
 
+    def _resumed(self, now: float) -> None:
+        """This process did not run for longer than its lease (the bus's pause watch says so).
+
+        Its peers have closed its links meanwhile and may have given its jobs to others (or
+        taken its orders over); its own session may keep a view in which every peer is gone
+        for good (Bus.reopen).  So: a new session, no new work for RECOVER_S (the tenderers'
+        states and audits take back what was re-awarded; its stale holdings are never the
+        reason a job is held twice for long), and no take-over until the live set is rebuilt.
+        """
+        assert self.bus is not None
+        self._pauses = getattr(self.bus, "pauses", 0)
+        lease_s = self.fleet.zenoh.lease_ms / 1000
+        log.warning("RESUMED: this process did not run for %.1f s (lease %.1f s): its links lapsed; opening its "
+                    "session again, re-checking who is live, taking no new work for %.0f s (%d contracts held)",
+                    getattr(self.bus, "last_pause_s", 0.0), lease_s, RECOVER_S, len(self.bidder.held))
+        reopen = getattr(self.bus, "reopen", None)
+        if reopen is not None:
+            reopen()
+        self._resync = (now + max(RESYNC_S, lease_s), {self.me.id})
+        self.recovering_until = max(self.recovering_until or now, now + RECOVER_S)
+        self._next_announce = 0.0
+
+    def _resynced(self, now: float) -> None:
+        """The new session had its time: whoever was not seen again is gone; orders whose
+        tenderer is not live are elected again over the rebuilt live set."""
+        assert self._resync is not None
+        seen = self._resync[1]
+        self._resync = None
+        for robot in sorted(self.live - seen):
+            self._membership(robot, False, now)
+        log.info("live again after the pause: %s", ", ".join(sorted(self.live)))
+        for order_id in sorted(self.orders):
+            claimed = self.claimed_by.get(order_id)
+            if order_id not in self.tenders and (claimed not in self.live or claimed == self.me.id):
+                self._maybe_take_over(order_id, now)
+
     def _membership(self, robot: str, alive: bool, now: float) -> None:
+        if alive and self._resync is not None:
+            self._resync[1].add(robot)
         if alive:
             if robot not in self.live:
                 self.replays.restarted(robot)  # a new life may be numbered below the old one
@@ -632,8 +686,8 @@ class Agent:
 
     def _maybe_take_over(self, order_id: str, now: float) -> None:
         order = self.orders.get(order_id)
-        if order is None:
-            return
+        if order is None or self._resync is not None:
+            return  # (after a pause, the live set is rebuilt first: see _resynced)
         new = tenderer_of(order_id, self.live)
         self.claimed_by[order_id] = new or ""
         if new != self.me.id or order_id in self.tenders or self._querying("take_over", order_id):
@@ -643,8 +697,9 @@ class Agent:
 
     def _take_over(self, order_id: str, lists: dict[str, Contracts], now: float) -> None:
         order = self.orders.get(order_id)
-        if order is None or self.claimed_by.get(order_id) != self.me.id or order_id in self.tenders:
-            return  # membership changed again while the lists were on their way
+        if order is None or self.claimed_by.get(order_id) != self.me.id or order_id in self.tenders \
+                or self._resync is not None:
+            return  # membership changed again while the lists were on their way (or is being rebuilt)
         elected = tenderer_of(order_id, self.live)
         if elected is not None and elected != self.me.id:
             # the robot whose loss started this came back meanwhile (a peer that resumed from a
@@ -1011,6 +1066,8 @@ class Agent:
         self._elect(order)
 
     def _elect(self, order: Order) -> None:
+        if self._resync is not None:
+            return  # elected over the rebuilt live set (see _resynced)
         tenderer = tenderer_of(order.order_id, self.live)
         self.claimed_by[order.order_id] = tenderer or ""
         if tenderer == self.me.id and not self._querying("take_over", order.order_id):

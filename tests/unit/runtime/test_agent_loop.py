@@ -118,10 +118,13 @@ class Rig:
         self.frozen |= set(robots)
         self.net.partition({self.agents[r].bus.name for r in self.frozen})
 
-    def thaw(self) -> None:
-        """SIGCONT: it runs again with the state it had, and the links come back."""
+    def thaw(self, blind: set[str] | frozenset[str] = frozenset()) -> None:
+        """SIGCONT: it runs again with the state it had, and the links come back; ``blind``:
+        robots whose liveliness view does not (see FakeNetwork.heal)."""
+        for r in self.frozen:
+            self.agents[r].bus.pauses += 1  # what the bus's pause watch sees after a SIGCONT
         self.frozen.clear()
-        self.net.heal()
+        self.net.heal({self.agents[r].bus.name for r in blind})
 
     def kill(self, robot: str) -> None:
         self.agents[robot].bus.kill()

@@ -234,3 +234,26 @@ def test_a_healed_partition_merges_two_tenderers_of_one_order_into_one():
     rig.orders = orders
     (winner,) = one_tenderer(rig, "o1")
     assert winner in others and all(rig.agents[r].claimed_by.get("o1") == winner for r in rig.agents)
+
+
+def test_a_contractor_resumed_with_a_blind_view_of_the_fleet_lets_its_re_awarded_jobs_go():
+    """stop-contractor (1 CI run of 3; 2 of 10 campaign runs): resumed from a freeze past its
+    lease, the robot's session kept the DELETEs of its lapsed links but not the PUTs of the new
+    ones, so it believed every peer gone for good: it refused the tenderer's cancels and states
+    ("from a robot that is not live") and kept its re-awarded jobs.  A robot that finds it was
+    frozen past its lease opens its session again, and takes no new work until reconciled."""
+    rig = Rig()
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = max((r for r in rig.agents if r != tenderer), key=lambda r: len(rig.agents[r].bidder.held))
+    assert rig.agents[victim].bidder.held
+    rig.freeze(victim)
+    rig.run_until(lambda: rig.agents[tenderer].tenders["o1"].allocated()
+                  and all(len([r for r in h if r != victim]) == 1 for h in rig.holders("o1").values()), max_s=60)
+    assert any(len(h) == 2 for h in rig.holders("o1").values())  # re-awarded, and still on the frozen list
+    rig.thaw(blind={victim})
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values()), max_s=10 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert rig.agents[victim].live == set(rig.agents) and rig.agents[victim].bus.reopened == 1
+    assert one_tenderer(rig, "o1") == [tenderer]  # blind, it had taken the order over, and outranked the tenderer
