@@ -341,7 +341,7 @@ class FakeNetwork:
         token gone) although their links are back and messages flow both ways: what
         Zenoh 1.10.2 does, now and then, to a peer resumed after a freeze past its lease
         (it gets the DELETEs of its lapsed links after, or instead of, the new links'
-        PUTs; a liveliness get misses the tokens too; /work/shared/findings/2026-12-h8.md).
+        PUTs; a liveliness get misses the tokens too; README, "Failure model").
         """
         before = {b.name: self._group.get(b.name, 0) for b in self.buses}
         self._group = {}

@@ -139,6 +139,12 @@ RECOVER_S = 6.0
 # over and elects no tenderer: its view of who is live is rebuilt from the new session's
 # tokens, and a robot not seen again in this time is taken as gone (it died meanwhile).
 RESYNC_S = 2.0
+# A robot of the fleet file this robot believes gone, but whose announcements keep coming
+# for this long, proves this robot's liveliness view stale (a healed link can leave it so,
+# like a pause: see Bus.reopen): it opens its session again as after a pause, at most once
+# per BLIND_REOPEN_EVERY_S.  Announcements come every announce_s (2 s) and at once on a change.
+BLIND_S = 3.0
+BLIND_REOPEN_EVERY_S = 10.0
 
 Purpose = Literal["improve", "take_over", "audit"]
 # How often a tenderer with open jobs checks its orders against what the robots hold
@@ -213,6 +219,7 @@ class Agent:
         self.timing = Timing(bid_deadline_s=t.bid_deadline_s, confirm_deadline_s=t.confirm_deadline_s,
                              award_retries=t.award_retries)
         self.live: set[str] = set()
+        self._fleet_ids = {r.id for r in self.fleet.robots}
         self.caps: dict[str, Capabilities] = {}
         self.orders: dict[str, Order] = {}
         self.claimed_by: dict[str, str] = {}  # order -> the tenderer this peer believes in
@@ -255,6 +262,8 @@ class Agent:
         self._contracts_bytes = encode(self.bidder.contracts())
         self._pauses = 0  # pauses of this process past its lease that the bus reported (see _resumed)
         self._resync: tuple[float, set[str]] | None = None  # after a pause: (until, robots seen alive since)
+        self._heard_unlive: dict[str, float] = {}  # robot believed gone -> first announcement heard since
+        self._blind_reopen_at = -BLIND_REOPEN_EVERY_S
         self._next_announce = 0.0
         self._next_state = 0.0
         self._snapshot: tuple = ()
@@ -580,7 +589,21 @@ class Agent:
                       "ACL; not tendering orders alone until a peer is seen", len(others),
                       ", ".join(others[:8]) + (" ..." if len(others) > 8 else ""), now - self._opened_at)
 
-    def _resumed(self, now: float) -> None:
+    def _heard_from(self, robot: str, now: float) -> None:
+        """An announcement from ``robot``: if it is believed gone and keeps announcing, this
+        robot's view of who is live is stale; it rebuilds it as after a pause."""
+        if robot in self.live or robot == self.me.id or robot not in self._fleet_ids:
+            return
+        first = self._heard_unlive.setdefault(robot, now)
+        if now - first < BLIND_S or now - self._blind_reopen_at < BLIND_REOPEN_EVERY_S or self._resync is not None:
+            return
+        self._heard_unlive.clear()
+        self._blind_reopen_at = now
+        log.warning("BLIND: %s has announced itself for %.1f s but its liveliness token is not seen here: this "
+                    "robot's view of the fleet is stale", robot, now - first)
+        self._resumed(now, paused=False)
+
+    def _resumed(self, now: float, paused: bool = True) -> None:
         """This process did not run for longer than its lease (the bus's pause watch says so).
 
         Its peers have closed its links meanwhile and may have given its jobs to others (or
@@ -592,9 +615,10 @@ class Agent:
         assert self.bus is not None
         self._pauses = getattr(self.bus, "pauses", 0)
         lease_s = self.fleet.zenoh.lease_ms / 1000
-        log.warning("RESUMED: this process did not run for %.1f s (lease %.1f s): its links lapsed; opening its "
-                    "session again, re-checking who is live, taking no new work for %.0f s (%d contracts held)",
-                    getattr(self.bus, "last_pause_s", 0.0), lease_s, RECOVER_S, len(self.bidder.held))
+        why = f"this process did not run for {getattr(self.bus, 'last_pause_s', 0.0):.1f} s (lease {lease_s:.1f} s): " \
+              "its links lapsed" if paused else "its liveliness view is stale"
+        log.warning("RESUMED: %s; opening its session again, re-checking who is live, taking no new work for %.0f s "
+                    "(%d contracts held)", why, RECOVER_S, len(self.bidder.held))
         reopen = getattr(self.bus, "reopen", None)
         if reopen is not None:
             reopen()
@@ -619,6 +643,8 @@ class Agent:
     def _membership(self, robot: str, alive: bool, now: float) -> None:
         if alive and self._resync is not None:
             self._resync[1].add(robot)
+        if alive:
+            self._heard_unlive.pop(robot, None)
         if alive:
             if robot not in self.live:
                 self.replays.restarted(robot)  # a new life may be numbered below the old one
@@ -957,6 +983,7 @@ class Agent:
                 self._namesake(msg)
             case Capabilities():
                 self.caps[msg.robot] = msg
+                self._heard_from(msg.robot, now)
             case Order():
                 self._on_order(msg, now)
             case CallForBids() if self.recovering:

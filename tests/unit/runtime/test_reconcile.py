@@ -257,3 +257,26 @@ def test_a_contractor_resumed_with_a_blind_view_of_the_fleet_lets_its_re_awarded
     rig.orders = orders
     assert rig.agents[victim].live == set(rig.agents) and rig.agents[victim].bus.reopened == 1
     assert one_tenderer(rig, "o1") == [tenderer]  # blind, it had taken the order over, and outranked the tenderer
+
+
+def test_a_tenderer_healed_from_a_partition_with_a_blind_view_merges_all_the_same():
+    """partition-tenderer: a healed link can leave a session's liveliness view as a pause does
+    (every peer gone, messages flowing).  The tenderer cut off gave itself every job; blind
+    after the heal, it refused the new tenderer's states and cancels (from robots "not live")
+    and kept them all.  Announcements from robots it believes gone prove its view stale: it
+    opens its session again, steps down, and its doubles are cancelled."""
+    rig = Rig(robots={"r1": (0.0, 0.0), "r2": (10.0, 0.0), "r3": (5.0, 8.0), "r4": (2.0, 9.0)})
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    rig.net.partition({rig.agents[tenderer].bus.name})
+    for _ in range(int(10 / 0.05)):  # both sides go on on their own
+        rig.sweep()
+    assert len(one_tenderer(rig, "o1")) == 2
+    rig.net.heal({rig.agents[tenderer].bus.name})
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: len(one_tenderer(rig, "o1")) == 1
+                  and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
+                  max_s=20 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert rig.agents[tenderer].live == set(rig.agents) and rig.agents[tenderer].bus.reopened == 1
+    assert one_tenderer(rig, "o1") != [tenderer]
