@@ -77,6 +77,9 @@ class Executor:
 
         driver.on_complete(on_complete)
         self.running: _Running | None = None
+        # set by the agent while it reconciles (resumed from a pause, a lost journal): no job
+        # of the list starts, as it may have been given to another robot meanwhile
+        self.hold = False
         self.finished = 0
         self.failed = 0
         self._n = 0
@@ -152,7 +155,7 @@ class Executor:
         elif run is None and not held and self.recharger is not None:
             self.recharger.maybe_start(now, self.driver.state())
             charging = self.recharger.away
-        if run is None and held and not charging:
+        if run is None and held and not charging and not self.hold:
             head = self.bidder.start_executing()
             steps = job_steps(head.job)
             self.running = run = _Running(head, steps, 0, "", now)

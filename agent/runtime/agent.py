@@ -482,6 +482,7 @@ class Agent:
     def _tick_executor(self, now: float) -> None:
         assert self.executor is not None
         before = self.bidder.version
+        self.executor.hold = self.recovering  # reconciling: what it holds may be another's by now
         self._send(self.executor.tick(now))
         if self.bidder.version != before:
             self.caps[self.me.id] = self._my_caps()

@@ -280,3 +280,27 @@ def test_a_tenderer_healed_from_a_partition_with_a_blind_view_merges_all_the_sam
     rig.orders = orders
     assert rig.agents[tenderer].live == set(rig.agents) and rig.agents[tenderer].bus.reopened == 1
     assert one_tenderer(rig, "o1") != [tenderer]
+
+
+def test_a_robot_resumed_from_a_pause_starts_none_of_its_jobs_until_it_has_reconciled():
+    """Its list may have been re-awarded while it was frozen: the next job of it, started at
+    once, would be done twice (by it and by the new holder)."""
+    rig = Rig(drivers=True)
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = max((r for r in rig.agents if r != tenderer), key=lambda r: len(rig.agents[r].bidder.held))
+    assert len(rig.agents[victim].bidder.held) >= 2 and rig.drivers[victim].commands
+    rig.freeze(victim)
+    rig.run_until(lambda: victim not in rig.agents[tenderer].tenders["o1"].assigned.values()
+                  and rig.agents[tenderer].tenders["o1"].allocated(), max_s=60)
+    rig.thaw()
+    driver = rig.drivers[victim]
+    driver.complete()  # the job it was doing ended while it was away
+    before = len(driver.commands)
+    for _ in range(int(10 / 0.05)):
+        rig.sweep()
+        assigned = rig.agents[tenderer].tenders["o1"].assigned
+        for cmd in driver.commands[before:]:
+            holder = assigned.get(cmd.job_id)
+            assert holder == victim, f"{victim} started {cmd.job_id}, held by {holder}"
+        before = len(driver.commands)
