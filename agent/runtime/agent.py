@@ -262,7 +262,7 @@ class Agent:
         self._contracts_bytes = encode(self.bidder.contracts())
         self._pauses = 0  # pauses of this process past its lease that the bus reported (see _resumed)
         self._resync: tuple[float, set[str]] | None = None  # after a pause: (until, robots seen alive since)
-        self._heard_unlive: dict[str, float] = {}  # robot believed gone -> first announcement heard since
+        self._heard_unlive: dict[str, float] = {}  # robot/boot believed gone -> its first announcement since
         self._blind_reopen_at = -BLIND_REOPEN_EVERY_S
         self._next_announce = 0.0
         self._next_state = 0.0
@@ -590,12 +590,15 @@ class Agent:
                       "ACL; not tendering orders alone until a peer is seen", len(others),
                       ", ".join(others[:8]) + (" ..." if len(others) > 8 else ""), now - self._opened_at)
 
-    def _heard_from(self, robot: str, now: float) -> None:
+    def _heard_from(self, robot: str, msg_id: str, now: float) -> None:
         """An announcement from ``robot``: if it is believed gone and keeps announcing, this
         robot's view of who is live is stale; it rebuilds it as after a pause."""
         if robot in self.live or robot == self.me.id or robot not in self._fleet_ids:
             return
-        first = self._heard_unlive.setdefault(robot, now)
+        # one life of it (its message ids begin with its boot): the last words of a life that
+        # ended, then a restarted one announcing before its token arrives, prove nothing
+        life = f"{robot}/{msg_id.rpartition('.')[0]}"
+        first = self._heard_unlive.setdefault(life, now)
         if now - first < BLIND_S or now - self._blind_reopen_at < BLIND_REOPEN_EVERY_S or self._resync is not None:
             return
         self._heard_unlive.clear()
@@ -645,7 +648,8 @@ class Agent:
         if alive and self._resync is not None:
             self._resync[1].add(robot)
         if alive:
-            self._heard_unlive.pop(robot, None)
+            for life in [k for k in self._heard_unlive if k.partition("/")[0] == robot]:
+                del self._heard_unlive[life]
         if alive:
             if robot not in self.live:
                 self.replays.restarted(robot)  # a new life may be numbered below the old one
@@ -984,7 +988,7 @@ class Agent:
                 self._namesake(msg)
             case Capabilities():
                 self.caps[msg.robot] = msg
-                self._heard_from(msg.robot, now)
+                self._heard_from(msg.robot, msg.msg_id, now)
             case Order():
                 self._on_order(msg, now)
             case CallForBids() if self.recovering:
