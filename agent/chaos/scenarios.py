@@ -53,9 +53,6 @@ def _s(name: str, about: str, *faults: str, messages: str = "", drop: float = 0.
 HEAL_RACE = "an intermittent double holding after a healed partition of the tenderer (not diagnosed yet)"
 # found by this campaign (1 run of 5): 3 jobs lost after the improvement step's transfers; not diagnosed
 REORDER = "transfers that survive reordered messages (not diagnosed yet)"
-RESUMED = ("an intermittent double holding after a contractor frozen past its lease resumes (1 CI run of 3 on "
-           "2026-12-13: the resumed robot kept 7 re-awarded jobs, its log shows every peer leave and none "
-           "return, no audit finding in 12 s; not diagnosed yet)")
 
 SCENARIOS: tuple[Scenario, ...] = (
     _s("drop-10", "every agent drops 10 % of what it sends", drop=0.1),
@@ -77,7 +74,7 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("restart-tenderer", "SIGKILL the tenderer mid-allocation, restart it with its journal 2 s later (10 % drops)",
        "restart:tenderer@allocating/2", drop=0.1),  # failed before main's fixes (RESUME)
     _s("stop-contractor", "SIGSTOP a contractor for 6 s (past the 2 s lease) once settled, then SIGCONT",
-       "stop:contractor@settled/6", known=RESUMED),
+       "stop:contractor@settled/6"),  # failed in 2 of 10 runs before the resumed robot reopened its session
     _s("stop-tenderer", "SIGSTOP the tenderer for 6 s mid-allocation, then SIGCONT",
        "stop:tenderer@allocating/6"),  # failed before main's fixes (FENCING)
     _s("stop-tenderer-settled", "SIGSTOP the tenderer for 6 s once settled, then SIGCONT",

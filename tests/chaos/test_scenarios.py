@@ -32,15 +32,16 @@ ROBOTS, TASKS = 5, 24
 # "slower than the median".
 CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
-# "reorder" (and "messages", which reorders too) lost jobs in 1 run of 5, "partition-tenderer"
-# left two jobs doubly held in 1 run of 14 on main, and "stop-contractor" seven jobs doubly held
-# in 1 CI run of 3 (2026-12-13, after holding in every run before): campaign only, not CI
-# (a flaky CI check would keep every fix from landing); their failures are named in --list.
+# "reorder" (and "messages", which reorders too) lost jobs in 1 run of 5 and "partition-tenderer"
+# left two jobs doubly held in 1 run of 14 on main: campaign only, not CI (a flaky CI check would
+# keep every fix from landing); their failures are named in --list.  "stop-contractor" left 7-8
+# re-awarded jobs doubly held in 1 CI run of 3 and 2 campaign runs of 10 (a resumed session blind
+# to its peers' tokens); it held in 12 of 12 with CI's windows once the robot reopens its session.
 # Every other scenario failed on the base the chaos branch started from (27e3814) where
 # the issue said so, and holds on main since its issue-8 fixes (3 seeds each, 5 x 24 and 6 x 30).
 HOLDS = ["drop-10", "drop-30", "duplicate", "kill-bidder", "kill-contractor", "kill-tenderer",
          "restart-contractor", "fleet-restart", "restart-tenderer", "stop-tenderer", "journal-truncate",
-         "duplicate-id", "journal-garbage"]
+         "duplicate-id", "journal-garbage", "stop-contractor"]
 FAILS_TODAY: list[str] = []  # strict xfails for scenarios reported broken and not yet fixed
 
 
