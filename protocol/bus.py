@@ -50,6 +50,7 @@ log = logging.getLogger("tendernet.bus")
 BusEventKind = Literal["msg", "alive", "gone", "wake", "reply", "reply_done"]
 MAX_QUEUED_MESSAGES = 20_000  # beyond this, incoming messages are dropped (and counted)
 PAUSE_TICK_S = 0.1  # how often the pause watch looks at the clock
+REOPEN_TRIES, REOPEN_WAIT_S = 5, 0.2  # a reopened session that cannot open at once is tried again (blocking)
 
 
 @dataclass(frozen=True)
@@ -236,7 +237,14 @@ class Bus:
                 kept.append(event)
         for event in kept:
             self.events.put_nowait(event)
-        self.open()
+        for attempt in range(REOPEN_TRIES):  # the old listener's port may take a moment to be free
+            try:
+                self.open()
+                break
+            except BusError:
+                if attempt + 1 == REOPEN_TRIES:
+                    raise
+                time.sleep(REOPEN_WAIT_S)
         self.reopened += 1
         for declare in self._declared:
             self._keep.append(declare(self._s, self._gen))

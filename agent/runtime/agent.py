@@ -235,6 +235,7 @@ class Agent:
         self._seq_start = time.time_ns()
         self.sequencer = Sequencer(self._seq_start)  # stamps what this robot sends (protocol/replay.py)
         self.duplicate_of: str | None = None  # set when an older agent speaks as this robot: run() ends
+        self.broken: str | None = None  # set when its session could not be opened again: run() ends
         self.replays = ReplayWindow()  # drops replays and duplicates of what others sent
         self.met_peer = False  # has this robot ever seen another robot's token?
         self.isolated = False  # ... and has it said it cannot reach any (see ISOLATION_WARN_S)
@@ -625,7 +626,12 @@ class Agent:
                     "(%d contracts held)", why, RECOVER_S, len(self.bidder.held))
         reopen = getattr(self.bus, "reopen", None)
         if reopen is not None:
-            reopen()
+            try:
+                reopen()
+            except TendernetError as exc:  # no session: nothing this robot says reaches anyone
+                self.broken = f"robot {self.me.id}: its Zenoh session could not be opened again ({exc})"
+                log.error("%s: stopping", self.broken)
+                return
         self._resync = (now + max(RESYNC_S, lease_s), {self.me.id})
         self.recovering_until = max(self.recovering_until or now, now + RECOVER_S)
         self._next_announce = 0.0
@@ -1117,6 +1123,8 @@ class Agent:
                 if max_s is not None and self.clock() - t0 > max_s:
                     break
                 self.step()
+                if self.broken is not None:
+                    raise TendernetError(self.broken)
                 if self.duplicate_of is not None:
                     raise DuplicateIdentity(f"robot {self.me.id} is already live in fleet {self.fleet.name} "
                                             f"(an agent started earlier announces as it, message "
