@@ -234,3 +234,73 @@ def test_a_healed_partition_merges_two_tenderers_of_one_order_into_one():
     rig.orders = orders
     (winner,) = one_tenderer(rig, "o1")
     assert winner in others and all(rig.agents[r].claimed_by.get("o1") == winner for r in rig.agents)
+
+
+def test_a_contractor_resumed_with_a_blind_view_of_the_fleet_lets_its_re_awarded_jobs_go():
+    """stop-contractor (1 CI run of 3; 2 of 10 campaign runs): resumed from a freeze past its
+    lease, the robot's session kept the DELETEs of its lapsed links but not the PUTs of the new
+    ones, so it believed every peer gone for good: it refused the tenderer's cancels and states
+    ("from a robot that is not live") and kept its re-awarded jobs.  A robot that finds it was
+    frozen past its lease opens its session again, and takes no new work until reconciled."""
+    rig = Rig()
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = max((r for r in rig.agents if r != tenderer), key=lambda r: len(rig.agents[r].bidder.held))
+    assert rig.agents[victim].bidder.held
+    rig.freeze(victim)
+    rig.run_until(lambda: rig.agents[tenderer].tenders["o1"].allocated()
+                  and all(len([r for r in h if r != victim]) == 1 for h in rig.holders("o1").values()), max_s=60)
+    assert any(len(h) == 2 for h in rig.holders("o1").values())  # re-awarded, and still on the frozen list
+    rig.thaw(blind={victim})
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values()), max_s=10 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert rig.agents[victim].live == set(rig.agents) and rig.agents[victim].bus.reopened == 1
+    assert one_tenderer(rig, "o1") == [tenderer]  # blind, it had taken the order over, and outranked the tenderer
+
+
+def test_a_tenderer_healed_from_a_partition_with_a_blind_view_merges_all_the_same():
+    """partition-tenderer: a healed link can leave a session's liveliness view as a pause does
+    (every peer gone, messages flowing).  The tenderer cut off gave itself every job; blind
+    after the heal, it refused the new tenderer's states and cancels (from robots "not live")
+    and kept them all.  Announcements from robots it believes gone prove its view stale: it
+    opens its session again, steps down, and its doubles are cancelled."""
+    rig = Rig(robots={"r1": (0.0, 0.0), "r2": (10.0, 0.0), "r3": (5.0, 8.0), "r4": (2.0, 9.0)})
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    rig.net.partition({rig.agents[tenderer].bus.name})
+    for _ in range(int(10 / 0.05)):  # both sides go on on their own
+        rig.sweep()
+    assert len(one_tenderer(rig, "o1")) == 2
+    rig.net.heal({rig.agents[tenderer].bus.name})
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: len(one_tenderer(rig, "o1")) == 1
+                  and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
+                  max_s=20 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert rig.agents[tenderer].live == set(rig.agents) and rig.agents[tenderer].bus.reopened == 1
+    assert one_tenderer(rig, "o1") != [tenderer]
+
+
+def test_a_robot_resumed_from_a_pause_starts_none_of_its_jobs_until_it_has_reconciled():
+    """Its list may have been re-awarded while it was frozen: the next job of it, started at
+    once, would be done twice (by it and by the new holder)."""
+    rig = Rig(drivers=True)
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = max((r for r in rig.agents if r != tenderer), key=lambda r: len(rig.agents[r].bidder.held))
+    assert len(rig.agents[victim].bidder.held) >= 2 and rig.drivers[victim].commands
+    rig.freeze(victim)
+    rig.run_until(lambda: victim not in rig.agents[tenderer].tenders["o1"].assigned.values()
+                  and rig.agents[tenderer].tenders["o1"].allocated(), max_s=60)
+    rig.thaw()
+    driver = rig.drivers[victim]
+    driver.complete()  # the job it was doing ended while it was away
+    before = len(driver.commands)
+    for _ in range(int(10 / 0.05)):
+        rig.sweep()
+        assigned = rig.agents[tenderer].tenders["o1"].assigned
+        for cmd in driver.commands[before:]:
+            holder = assigned.get(cmd.job_id)
+            assert holder == victim, f"{victim} started {cmd.job_id}, held by {holder}"
+        before = len(driver.commands)
