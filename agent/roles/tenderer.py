@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 
@@ -97,14 +97,14 @@ class Pending:
     deadline: float
 
 
-@dataclass
-class Move:
-    """A transfer in flight: its award to ``new`` is out; ``old`` holds the job until ``new`` confirms."""
+P = TypeVar("P", bound=Pending)  # an award out: of the auction, or of a transfer
 
-    new: str
-    old: str
-    tries: int
-    deadline: float
+
+@dataclass
+class Move(Pending):
+    """A transfer in flight: its award to ``robot`` is out; ``old`` holds the job until ``robot`` confirms."""
+
+    old: str = ""
 
 
 @dataclass
@@ -281,9 +281,10 @@ class OrderTender:
                 out += [Send("inbox", r, self.cfp) for r in silent]
                 self.resend_at = now + self.timing.bid_deadline_s / 3
         elif self.phase == "awarding":
-            out += self._award_timeouts(now, live)
+            out += self._expire(self.pending, now, live)
+            self._awarding_over(now)
         if self.moving:
-            out += self._tick_moves(now, live)
+            out += self._expire(self.moving, now, live)
         if self.phase in ("idle", "done") and not self.pool and not self.pending and self.transfers:
             out += self._next_transfers(now, live)
         if self.phase == "idle" and now >= self.deadline:
@@ -356,13 +357,13 @@ class OrderTender:
         out: list[Send] = []
         for w in picks:
             self.pending[bids[w].job_id] = Pending(bids[w].robot, 0, now)
-            out += self._send_award(bids[w].job_id, now)
+            out += self._send_award(bids[w].job_id, now, self.pending)
         return out
 
     def _next_transfers(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
         """Start transfers, in their order, up to ``parallel_transfers`` in flight, no robot in two."""
         out: list[Send] = []
-        busy = {r for m in self.moving.values() for r in (m.new, m.old)}
+        busy = {r for m in self.moving.values() for r in (m.robot, m.old)}
         keep: list[tuple[str, str, str]] = []
         for job_id, old, new in self.transfers:
             if not (self.assigned.get(job_id) == old and new in live and old in live and job_id not in self.started
@@ -371,58 +372,38 @@ class OrderTender:
             if len(self.moving) >= self.timing.parallel_transfers or old in busy or new in busy:
                 keep.append((job_id, old, new))  # waits for its robots
                 continue
-            self.moving[job_id] = Move(new, old, 0, now)
+            self.moving[job_id] = Move(new, 0, now, old=old)
             busy |= {old, new}
-            out += self._move_award(job_id, now)
+            out += self._send_award(job_id, now, self.moving)
         self.transfers = keep
         return out
 
-    def _move_award(self, job_id: str, now: float) -> list[Send]:
-        move = self.moving[job_id]
-        move.tries += 1
-        move.deadline = now + self.timing.confirm_deadline_s
-        return [Send("inbox", move.new, Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
-                                              round=self.round, robot=move.new, job=self.jobs[job_id]))]
-
-    def _tick_moves(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
-        """Awards of transfers not confirmed in time: sent again, or given up (the old holder keeps the job)."""
-        out: list[Send] = []
-        for job_id, move in list(self.moving.items()):
-            if now < move.deadline:
-                continue
-            if move.new in live and move.tries < self.timing.award_retries:
-                out += self._move_award(job_id, now)
-                continue
-            self._strike(job_id, move.new)
-            del self.moving[job_id]
-            # it may have confirmed into a lost message: make sure it lets the job go
-            out.append(Send("inbox", move.new, Cancel(sender=self.me, msg_id=self.next_id(),
-                                                      order_id=self.order.order_id, job_id=job_id, robot=move.new)))
-        return out
-
-    def _send_award(self, job_id: str, now: float) -> list[Send]:
-        award = self.pending[job_id]
+    def _send_award(self, job_id: str, now: float, table: dict[str, P]) -> list[Send]:
+        """(Re-)send the award of ``job_id`` out in ``table`` (the auction's, or ``moving`` for a transfer)."""
+        award = table[job_id]
         award.tries += 1
         award.deadline = now + self.timing.confirm_deadline_s
         return [Send("inbox", award.robot, Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
                                                  round=self.round, robot=award.robot, job=self.jobs[job_id]))]
 
-    def _award_timeouts(self, now: float, live: dict[str, Capabilities]) -> list[Send]:
-        """Awards not confirmed in time: sent again, or given up (struck, cancelled, the job stays pooled)."""
+    def _expire(self, table: dict[str, P], now: float, live: dict[str, Capabilities]) -> list[Send]:
+        """Awards of ``table`` not confirmed in time: sent again, or given up (struck and cancelled).
+
+        A given-up auction award leaves its job pooled; a given-up transfer leaves it with its old holder.
+        """
         out: list[Send] = []
-        for job_id, award in list(self.pending.items()):
+        for job_id, award in list(table.items()):
             if now < award.deadline:
                 continue
             if award.robot in live and award.tries < self.timing.award_retries:
-                out += self._send_award(job_id, now)
+                out += self._send_award(job_id, now, table)
                 continue
             self._strike(job_id, award.robot)
-            del self.pending[job_id]
+            del table[job_id]
             # it may have confirmed into a lost message: make sure it lets the job go
             out.append(Send("inbox", award.robot, Cancel(sender=self.me, msg_id=self.next_id(),
                                                          order_id=self.order.order_id, job_id=job_id,
                                                          robot=award.robot)))
-        self._awarding_over(now)
         return out
 
     def _awarding_over(self, now: float) -> None:
@@ -444,7 +425,7 @@ class OrderTender:
                           assigned=dict(self.assigned), pool=sorted(self.pool), unassignable=list(self.unassignable),
                           settled=self.settled(),
                           pending={**{j: a.robot for j, a in self.pending.items()},
-                                   **{j: m.new for j, m in self.moving.items()}},
+                                   **{j: m.robot for j, m in self.moving.items()}},
                           epoch=self.epoch, done=self.finished())
 
     def on_answer(self, msg: Bid | NoBid) -> None:
@@ -456,7 +437,7 @@ class OrderTender:
         if owner == msg.robot:  # duplicate confirmation
             return []
         move = self.moving.get(msg.job_id)
-        if move is not None and move.new == msg.robot:  # a transfer's new holder: the old one lets go
+        if move is not None and move.robot == msg.robot:  # a transfer's new holder: the old one lets go
             del self.moving[msg.job_id]
             self.assigned[msg.job_id] = msg.robot
             self.confirmed_at[msg.job_id] = now
@@ -492,7 +473,7 @@ class OrderTender:
 
     def on_decline(self, msg: Decline, now: float) -> None:
         move = self.moving.get(msg.job_id)
-        if move is not None and move.new == msg.robot:
+        if move is not None and move.robot == msg.robot:
             self._strike(msg.job_id, msg.robot)
             del self.moving[msg.job_id]
         award = self.pending.get(msg.job_id)
@@ -511,7 +492,7 @@ class OrderTender:
         self.pending = {j: a for j, a in self.pending.items() if a.robot != robot}
         self._awarding_over(now)
         self.transfers = [t for t in self.transfers if robot not in (t[1], t[2])]
-        self.moving = {j: m for j, m in self.moving.items() if robot not in (m.new, m.old)}
+        self.moving = {j: m for j, m in self.moving.items() if robot not in (m.robot, m.old)}
         if self.pool and self.phase == "done":
             self.phase = "idle"
         self.deadline = min(self.deadline, now)
@@ -523,7 +504,7 @@ class OrderTender:
         move = self.moving.get(job_id)
         return (self.assigned.get(job_id) == robot or robot in self.former.get(job_id, ())
                 or (job_id in self.pending and self.pending[job_id].robot == robot) or job_id not in self.jobs
-                or (move is not None and move.new == robot))
+                or (move is not None and move.robot == robot))
 
     def on_progress(self, msg: Progress) -> None:
         if msg.job_id in self.jobs and self.assigned.get(msg.job_id) == msg.robot:
