@@ -7,8 +7,6 @@ are settled.  1 is the paper's protocol: one award per round.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
@@ -28,14 +26,7 @@ from tendernet.protocol.messages import (
     NoBid,
     Order,
 )
-from tests.unit.roles.test_roles import negotiate
-
-_ids = itertools.count()
-
-
-def nid() -> str:
-    return f"m{next(_ids)}"
-
+from tests.unit.roles.test_roles import negotiate, nid
 
 JOBS = [JobSpec(job_id=f"j{k}", at=(float(k), 0.0)) for k in range(6)]
 ORDER = Order(sender="f", msg_id="o", order_id="o", jobs=JOBS)

@@ -3,7 +3,6 @@ a transfer the receiver cannot afford is declined and the job stays with its hol
 
 from __future__ import annotations
 
-import itertools
 import logging
 
 import numpy as np
@@ -25,16 +24,12 @@ from tendernet.protocol.messages import (
     NoBid,
     Order,
 )
+from tests.unit.roles.test_roles import nid
 
 BAT = BatterySettings(life_empty_h=1.0, life_full_h=0.5, reserve=0.1, low=0.3)
 CHARGERS = [(0.0, 0.0)]
 # metres a full charge drives (loaded draw of an empty job: the empty draw), the reserve kept
 FULL_M = 0.9 / drain_per_s(BAT, "drive")
-_ids = itertools.count()
-
-
-def nid() -> str:
-    return f"m{next(_ids)}"
 
 
 def _bidder(robot: str, soc: float) -> Bidder:

@@ -116,6 +116,12 @@ class Rig:
         self.submit(six_jobs())
         return self.run_until(lambda: self.allocated_once("o1"), max_s=max_s)
 
+    def finish_commands(self) -> None:
+        """Each robot arrives where its last command sent it (the drivers' commands complete)."""
+        for driver in self.drivers.values():
+            if driver.commands and driver.last.cmd_id not in {c.cmd_id for c in driver.completed}:
+                driver.complete(driver.last.cmd_id)
+
     def freeze(self, *robots: str) -> None:
         """SIGSTOP past the lease: not stepped, and cut off (the others see its token go)."""
         self.frozen |= set(robots)
@@ -502,9 +508,7 @@ def test_agents_with_drivers_execute_what_they_hold_and_each_result_counts_once(
     everything = {f"j{k}" for k in range(6)}
 
     def finish_what_runs() -> bool:
-        for driver in rig.drivers.values():  # each robot arrives where its last command sent it
-            if driver.commands and driver.last.cmd_id not in {c.cmd_id for c in driver.completed}:
-                driver.complete(driver.last.cmd_id)
+        rig.finish_commands()
         tender = rig.tender("o1")
         return tender is not None and tender.completed == everything
 

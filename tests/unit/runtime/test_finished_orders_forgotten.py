@@ -11,12 +11,6 @@ from tendernet.agent.runtime.agent import FINISHED_RETENTION_S, ORDER_RETENTION_
 from tests.unit.runtime.test_agent_loop import Rig, six_jobs
 
 
-def _finish_what_runs(rig: Rig) -> None:
-    for driver in rig.drivers.values():  # each robot arrives where its last command sent it
-        if driver.commands and driver.last.cmd_id not in {c.cmd_id for c in driver.completed}:
-            driver.complete(driver.last.cmd_id)
-
-
 def test_a_finished_order_is_forgotten_by_every_peer_after_the_finished_retention():
     rig = Rig(drivers=True)
     for _ in range(5):
@@ -25,7 +19,7 @@ def test_a_finished_order_is_forgotten_by_every_peer_after_the_finished_retentio
     everything = {f"j{k}" for k in range(6)}
 
     def done() -> bool:
-        _finish_what_runs(rig)
+        rig.finish_commands()
         tender = rig.tender("o1")
         return tender is not None and tender.completed == everything
 
