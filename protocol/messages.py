@@ -157,6 +157,10 @@ class Award(Msg, frozen=True, tag="award"):
     round: Count
     robot: Id
     job: JobSpec
+    # a transfer of the improvement step: the new holder's open list of this order as the
+    # step planned it (job ids, in order); empty for an award of the auction (priced by the
+    # bidder itself).  Without it the holder re-inserted the job and lost 2-3 % of the plan.
+    planned: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []
 
 
 class Confirm(Msg, frozen=True, tag="confirm"):
@@ -212,6 +216,9 @@ class Cancel(Msg, frozen=True, tag="cancel"):
     order_id: Id
     job_id: Id
     robot: Id
+    # after a transfer: the giver's open list of this order as the improvement step planned
+    # it (job ids, in order); empty otherwise (the robot re-orders what it keeps itself)
+    planned: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []
 
 
 # --- execution and feedback -----------------------------------------------------------

@@ -100,6 +100,8 @@ class Bidder:
     _pools: dict[str, _Pool] = field(default_factory=dict)
     _next_pool: tuple[str, list[JobSpec]] | None = None  # what prefetch() prices: (order, pool)
     _internal: dict[str, float] = field(default_factory=dict)  # job id -> its internal route length
+    # when an award priced by insertion alone was adopted and the list not tidied since (None: tidy)
+    untidy_at: float | None = None
 
     # --- pricing ---------------------------------------------------------------------
 
@@ -251,8 +253,10 @@ class Bidder:
     def holds(self, order_id: str, job_id: str) -> bool:
         return any(h.order_id == order_id and h.job.job_id == job_id for h in self.held)
 
-    def on_award(self, award: Award, tenderer_ok: bool = True) -> Msg:
-        """Adopt the job into the list (re-ordered as priced) and confirm; or decline."""
+    def on_award(self, award: Award, tenderer_ok: bool = True, now: float | None = None) -> Msg:
+        """Adopt the job into the list (re-ordered as priced) and confirm; or decline.
+
+        ``now``: the caller's clock (default this bidder's), for :meth:`tidy_if_quiet`."""
         job = award.job
         if self.holds(award.order_id, job.job_id):
             return self._confirm(award)
@@ -275,10 +279,35 @@ class Bidder:
         self._next_pool = (award.order_id, [j for jid, j in pool.jobs.items() if jid != job.job_id])
         head = [self.held[0]] if self.executing and self.held else []
         self.held = head + [new if int(n) == node else by_node[int(n)] for n in order]
-        if not fresh:  # a transfer (or a changed list): nobody priced this order, so tidy it
+        if award.planned:  # a transfer: the list the improvement step searched, in its order
+            self._follow(award.order_id, award.planned)
+            self.untidy_at = None
+        elif not fresh:  # a changed list: nobody priced this order, so tidy it
             self._tidy()
+        elif self.pricing_budget_s == 0 and self.untidy_at is None:
+            # priced by cheapest insertion only: tidied once the auction leaves it time
+            # (tidy_if_quiet), or before its head is executed; not now, on the round's path
+            self.untidy_at = self.clock() if now is None else now
         self._changed()
         return self._confirm(award)
+
+    def tidy_if_quiet(self, now: float, quiet_s: float) -> bool:
+        """Tidy a list of insertions (2-opt, or-opt) once no award came for ``quiet_s``; returns
+        whether the list changed.  ``quiet_s`` 0: now (the executor is about to start its head).
+
+        Insertion prices keep the auction's rounds short (the tenderer's improvement step
+        re-plans every list afterwards, for an order alone in the fleet); a robot whose list
+        mixes orders gets no such step, and this keeps its list locally optimal instead.
+        """
+        if self.untidy_at is None or now - self.untidy_at < quiet_s:
+            return False
+        self.untidy_at = None
+        before = [id(h) for h in self.held]
+        self._tidy()
+        if [id(h) for h in self.held] == before:
+            return False
+        self._changed()
+        return True
 
     def prefetch(self, order_id: str) -> None:
         """Price now what the next call for bids of ``order_id`` most likely holds: the pool of
@@ -322,10 +351,30 @@ class Bidder:
         if keep_head:
             self.executing = 0
         if len(self.held) != before:
-            self._reorder()
+            if cancel.planned:  # a transfer's giver: what it keeps, in the order the step planned
+                self._follow(cancel.order_id, cancel.planned)
+            else:
+                self._reorder()
             self._changed()
             return True
         return False
+
+    def _follow(self, order_id: str, planned: list[str]) -> None:
+        """Put this order's jobs in the list in ``planned``'s order, in the places they hold.
+
+        Jobs ``planned`` does not name (of other orders, or still to be transferred away)
+        keep their places, and so does the executing head; once every transfer of the step
+        is done, the list is exactly the planned one.  Ids it names that this robot does not
+        hold, or names twice, change nothing.
+        """
+        rank: dict[str, int] = {}
+        for k, job_id in enumerate(planned):
+            rank.setdefault(job_id, k)
+        rest = self.held[self.executing:]
+        slots = [i for i, h in enumerate(rest) if h.order_id == order_id and h.job.job_id in rank]
+        for i, h in zip(slots, sorted((rest[i] for i in slots), key=lambda h: rank[h.job.job_id]), strict=True):
+            rest[i] = h
+        self.held = self.held[: self.executing] + rest
 
     def _reorder(self) -> None:
         """After a job left, let the GA re-order what remains (seeded with the current order)."""

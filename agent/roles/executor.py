@@ -162,6 +162,7 @@ class Executor:
             self.recharger.maybe_start(now, self.driver.state())
             charging = self.recharger.away
         if run is None and held and not charging and not self.hold:
+            self.bidder.tidy_if_quiet(now, 0.0)  # the head to start is the tidied list's
             head = self.bidder.start_executing()
             steps = job_steps(head.job)
             self.running = run = _Running(head, steps, 0, "", now)

@@ -144,6 +144,12 @@ def transfers_of(s: TransferSearch, better: list[list[int]]) -> list[Transfer]:
             if holder[node] != s.robots[i]]
 
 
+def planned_lists(s: TransferSearch, routes: list[list[int]]) -> dict[str, list[str]]:
+    """Each robot's open list in ``routes`` as job ids, in order (what a transfer tells its robots)."""
+    return {robot: [s.job_ids[node - s.n_robots] for node in route]
+            for robot, route in zip(s.robots, routes, strict=True)}
+
+
 def plan_transfers(order_id: str, caps: dict[str, Capabilities], contracts: dict[str, Contracts],
                    metric: Metric, rng: np.random.Generator, min_gain: float = 1e-3,
                    rounds: int | None = None,

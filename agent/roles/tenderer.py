@@ -143,6 +143,7 @@ class OrderTender:
     resend_at: float = 0.0
     transfers: list[tuple[str, str, str]] = field(default_factory=list)  # (job, from, to) still to do
     moving: dict[str, Move] = field(default_factory=dict)  # job -> its transfer in flight
+    planned: dict[str, list[str]] = field(default_factory=dict)  # robot -> its open list as the step planned it
     improved: bool = False  # the improvement step ran (once per order)
     opened_at: float = 0.0
     changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
@@ -173,10 +174,17 @@ class OrderTender:
     def wants_improvement(self) -> bool:
         return self.allocated() and not self.improved and bool(self.assigned)
 
-    def start_transfers(self, transfers: list[tuple[str, str, str]], now: float) -> None:
-        """The improvement step's moves (see :mod:`tendernet.agent.roles.improve`), done one at a time."""
+    def start_transfers(self, transfers: list[tuple[str, str, str]], now: float,
+                        planned: dict[str, list[str]] | None = None) -> None:
+        """The improvement step's moves (see :mod:`tendernet.agent.roles.improve`), a few at a time.
+
+        ``planned``: each robot's open list of this order as the step planned it (job ids in
+        order); a transfer's award tells it to the new holder and its cancel to the old one,
+        so the fleet ends with the lists that were searched, not re-insertions of them.
+        """
         self.improved = True
         self.transfers = [t for t in transfers if self.assigned.get(t[0]) == t[1] and t[0] not in self.started]
+        self.planned = dict(planned or {})
         self.deadline = min(self.deadline, now)
         self.changed_at = now
 
@@ -383,8 +391,10 @@ class OrderTender:
         award = table[job_id]
         award.tries += 1
         award.deadline = now + self.timing.confirm_deadline_s
+        planned = self.planned.get(award.robot, []) if isinstance(award, Move) else []
         return [Send("inbox", award.robot, Award(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
-                                                 round=self.round, robot=award.robot, job=self.jobs[job_id]))]
+                                                 round=self.round, robot=award.robot, job=self.jobs[job_id],
+                                                 planned=planned))]
 
     def _expire(self, table: dict[str, P], now: float, live: dict[str, Capabilities]) -> list[Send]:
         """Awards of ``table`` not confirmed in time: sent again, or given up (struck and cancelled).
@@ -444,7 +454,8 @@ class OrderTender:
             self.former.setdefault(msg.job_id, set()).add(move.old)
             self.changed_at = now
             out = [Send("inbox", move.old, Cancel(sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id,
-                                                  job_id=msg.job_id, robot=move.old)),
+                                                  job_id=msg.job_id, robot=move.old,
+                                                  planned=self.planned.get(move.old, []))),
                    Send("news", self.order.order_id, Awarded(sender=self.me, msg_id=self.next_id(),
                                                              order_id=self.order.order_id, round=msg.round,
                                                              job_id=msg.job_id, robot=msg.robot))]

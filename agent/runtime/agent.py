@@ -49,7 +49,7 @@ from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.roles.executor import Executor
-from tendernet.agent.roles.improve import TransferSearch, search_key, transfer_search, transfers_of
+from tendernet.agent.roles.improve import TransferSearch, planned_lists, search_key, transfer_search, transfers_of
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.steplog import StepLog
 from tendernet.agent.roles.tenderer import OrderTender, Timing
@@ -100,6 +100,9 @@ class DuplicateIdentity(TendernetError):
 # so the loop goes on answering calls for bids meanwhile.
 QUERY_TIMEOUT_S = 1.0
 QUERY_GRACE_S = 0.5  # a query with no "reply_done" this long after its timeout ends with what it has
+# An award priced by insertion alone leaves the list untidied until no award came this long
+# (the auction's rounds follow each other within ~0.1 s; a tidy in between would delay them)
+TIDY_QUIET_S = 0.5
 STEP_TIMEOUT_S = 0.02  # a step waits this long for the first event: timers run at >= 50 Hz when idle
 # Events handled per step before the timers run: a flood of messages cannot starve the
 # tenderers' deadlines (bid 0.5 s, confirm 0.3 s on loopback), and 500 decode in ~10 ms.
@@ -433,6 +436,10 @@ class Agent:
             except queue.Empty:
                 event = None
         now = self.clock()
+        # idle: a list of insertions is tidied once the auction leaves it time
+        if event is None and self.bidder.untidy_at is not None \
+                and self._guard("tidy", self.bidder.tidy_if_quiet, now, TIDY_QUIET_S):
+            self.caps[self.me.id] = self._my_caps()
         if getattr(self.bus, "pauses", 0) != self._pauses:
             self._guard("resume", self._resumed, now)
         if self._resync is not None and now >= self._resync[0]:
@@ -854,7 +861,7 @@ class Agent:
             log.info("order %s: improvement step proposes %d transfers (%.2f s, off the loop): %s %.3f -> %.3f",
                      order_id, len(transfers), now - t0, search.objective, search_key(search, search.current)[0],
                      search_key(search, routes)[0])
-        tender.start_transfers(transfers, now)
+        tender.start_transfers(transfers, now, planned_lists(search, routes) if transfers and routes else None)
 
     # --- retention ------------------------------------------------------------------------
 
@@ -1019,7 +1026,7 @@ class Agent:
                 # waited behind other work of the loop)
                 self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg, self._batch_at))])
             case Award():
-                reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id))
+                reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id), now=now)
                 self._send([Send("reply", msg.order_id, reply)])
                 if isinstance(reply, Confirm):
                     self._award_seq[(msg.order_id, msg.job.job_id)] = (msg.sender, msg.seq)

@@ -87,3 +87,36 @@ def test_the_fleet_file_s_timing_reaches_the_tenderer_and_the_bidder(tmp_path):
     mine = load_fleet(write(tmp_path, BASE + "\n[timing]\nawards_per_round = 1\npricing_budget_s = 0.0\n", "b.toml"))
     agent = Agent(mine, mine.robots[0].id)
     assert agent.timing.awards_per_round == 1 and agent.bidder.pricing_budget_s == 0.0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_after_its_transfers_the_fleet_holds_exactly_the_lists_the_improvement_step_planned(monkeypatch, seed):
+    """Each robot ends with its planned list, in the planned order (before: the new holder
+    re-inserted each transferred job and lost 2-3 % of the searched makespan, 10 x 200)."""
+    import numpy as np
+
+    from tendernet.agent.runtime import agent as agent_module
+    from tendernet.protocol.messages import JobSpec, Order
+
+    searched: list[dict[str, list[str]]] = []
+    real = agent_module.transfers_of
+
+    def spy(search, routes):
+        moves = real(search, routes)
+        if moves:  # the robots' open lists as searched: node n + k is job_ids[k]
+            searched.append({r: [search.job_ids[node - search.n_robots] for node in route]
+                             for r, route in zip(search.robots, routes, strict=True)})
+        return moves
+
+    monkeypatch.setattr(agent_module, "transfers_of", spy)
+    rng = np.random.default_rng(seed)
+    jobs = [JobSpec(job_id=f"j{k}", at=(float(x), float(y))) for k, (x, y) in enumerate(rng.uniform(0, 12, (60, 2)))]
+    rig = Rig(timing=SEVERAL)
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(Order(sender="feeder", msg_id="o1.m", order_id="o1", jobs=jobs))
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=120)
+    assert searched, "the improvement step proposed no transfer: the test shows nothing"
+    for robot, planned in searched[-1].items():
+        held = [h.job.job_id for h in rig.agents[robot].bidder.held if h.order_id == "o1"]
+        assert held == planned, (robot, held, planned)
