@@ -113,8 +113,12 @@ class TimingSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     at 10 agents x 200 tasks, 27 rounds instead of 200, the settled plan as good);
     ``pricing_budget_s``: the wall time a bidder's GA may spend re-ordering its list for
     one call for bids (tasks it did not reach keep their cheapest-insertion price, an
-    upper bound); None = half the bid deadline; 0 = insertion prices only (the
-    improvement step after the auction re-orders the lists anyway).
+    upper bound); None = half the bid deadline; 0 (the default) = cheapest-insertion
+    prices (14) only, the list tidied (2-opt, or-opt) once the auction is quiet.  Why 0:
+    a round lasts as long as its slowest winner's re-pricing, ten GAs share the 2-core
+    machine, and the improvement step after the auction re-plans every list anyway
+    (measured at 10 agents x 200 tasks, one run: settle 5.0 s and makespan 30.90 with
+    insertion prices, 11.1 s and 31.58 with the GA's; README "The runtime").
     """
 
     bid_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 1.0
@@ -122,7 +126,7 @@ class TimingSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     award_retries: Annotated[int, msgspec.Meta(ge=1, le=20)] = 3
     announce_s: Annotated[float, msgspec.Meta(gt=0, le=600)] = 2.0
     awards_per_round: Annotated[int, msgspec.Meta(ge=1, le=MAX_ROBOTS)] = 10
-    pricing_budget_s: Annotated[float, msgspec.Meta(ge=0, le=60)] | None = None
+    pricing_budget_s: Annotated[float, msgspec.Meta(ge=0, le=60)] | None = 0.0
 
 
 class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

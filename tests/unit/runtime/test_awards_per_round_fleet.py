@@ -80,13 +80,13 @@ def test_the_fleet_file_s_timing_reaches_the_tenderer_and_the_bidder(tmp_path):
     from tests.unit.protocol.test_fleet import BASE, write
 
     default = load_fleet(write(tmp_path, BASE))
-    assert default.timing.awards_per_round == 10 and default.timing.pricing_budget_s is None
+    assert default.timing.awards_per_round == 10 and default.timing.pricing_budget_s == 0.0
     agent = Agent(default, default.robots[0].id)
     assert agent.timing.awards_per_round == 10
-    assert agent.bidder.pricing_budget_s == default.timing.bid_deadline_s / 2
-    mine = load_fleet(write(tmp_path, BASE + "\n[timing]\nawards_per_round = 1\npricing_budget_s = 0.0\n", "b.toml"))
+    assert agent.bidder.pricing_budget_s == 0.0
+    mine = load_fleet(write(tmp_path, BASE + "\n[timing]\nawards_per_round = 1\npricing_budget_s = 0.5\n", "b.toml"))
     agent = Agent(mine, mine.robots[0].id)
-    assert agent.timing.awards_per_round == 1 and agent.bidder.pricing_budget_s == 0.0
+    assert agent.timing.awards_per_round == 1 and agent.bidder.pricing_budget_s == 0.5
 
 
 @pytest.mark.parametrize("seed", range(4))
