@@ -155,10 +155,10 @@ Purpose = Literal["improve", "take_over", "audit"]
 # a robot that lost its list has its jobs re-tendered within about two periods).
 AUDIT_EVERY_S = 2.0
 # The improvement step's search runs in a worker process (runtime/improver.py) for at most
-# this long of wall time, plus this much per job of the order; the best plan found by then
-# is the one transferred.  Measured at 10 robots x 200 jobs (bench-fleet): most of what
-# the re-tenders gain comes in the first two seconds, the rest of the rounds' budget adds
-# under a percent.
+# this long of processor time (and twice it of wall time), plus this much per job of the
+# order; the best plan found by then is the one transferred.  Measured at 10 robots x 200
+# jobs in-process from the auction's plan: +4.1 % of the makespan after 1 s, -1.6 % after
+# 2 s, -1.8 % after 3 s and no further (vs the planner's 31.17).
 IMPROVE_BUDGET_S, IMPROVE_BUDGET_PER_JOB_S, IMPROVE_BUDGET_MAX_S = 1.0, 0.01, 6.0
 # A restarted robot submits the orders it tendered again this often, at most this many times,
 # until some tenderer states each (the fleet may take a few seconds to link up after a restart)

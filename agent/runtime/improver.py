@@ -34,15 +34,23 @@ GRACE_S = 15.0
 RETIRE_S = 5.0  # a worker told to leave that is still there this long after is stopped
 
 
+# The budget is processor time of the worker, and the wall clock bounds it at this many
+# times the budget: on a loaded machine the wall budget alone left the search a fraction of
+# a core (10 x 200 beside a chaos campaign: 30.73-32.30 where a quiet core finds 30.61-30.90).
+WALL_FACTOR = 2.0
+
+
 def run_search(search: TransferSearch, seed: int, budget_s: float | None,
-               clock: Callable[[], float] = time.monotonic) -> Routes:
-    """One search, bounded by ``budget_s`` of ``clock`` from its start (None: its round budget only)."""
+               clock: Callable[[], float] = time.monotonic,
+               cpu: Callable[[], float] = time.process_time) -> Routes:
+    """One search, bounded by ``budget_s`` of the process's ``cpu`` time from its start and
+    by :data:`WALL_FACTOR` times that of ``clock`` (None: its round budget only)."""
     stop = None
     if budget_s is not None:
-        end = clock() + budget_s
+        cpu_end, wall_end = cpu() + budget_s, clock() + WALL_FACTOR * budget_s
 
         def stop() -> bool:
-            return clock() >= end
+            return cpu() >= cpu_end or clock() >= wall_end
 
     return search_routes(search, np.random.default_rng(seed), stop)
 
@@ -124,7 +132,7 @@ class ProcessImprover:
         self.warm()
         assert self._conn is not None
         self._conn.send((tag, search, seed, budget_s))
-        self._waiting[tag] = self.clock() + (budget_s or 0.0) + GRACE_S
+        self._waiting[tag] = self.clock() + WALL_FACTOR * (budget_s or 0.0) + GRACE_S
 
     def done(self, now: float) -> list[tuple[str, Routes | None]]:
         out: list[tuple[str, Routes | None]] = []
