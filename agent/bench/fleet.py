@@ -231,13 +231,14 @@ def sweep_plan(agents: Iterable[int] = SWEEP_AGENTS, tasks: Iterable[int] = SWEE
     return points
 
 
-def sweep(points: list[SweepPoint], seed: int = 1, step: Callable[[SweepPoint], None] = lambda p: None
-          ) -> list[SweepPoint]:
-    """Run every point not skipped (a failed run is recorded as skipped with its error)."""
+def sweep(points: list[SweepPoint], seed: int = 1, step: Callable[[SweepPoint], None] = lambda p: None,
+          in_process: bool = True) -> list[SweepPoint]:
+    """Run every point not skipped (a failed run is recorded as skipped with its error);
+    ``in_process``: also plan each instance in-process for the comparison."""
     for p in points:
         if not p.skipped:
             try:
-                p.result = bench_fleet(p.robots, p.tasks, seed, paper=False)
+                p.result = bench_fleet(p.robots, p.tasks, seed, paper=False, in_process=in_process)
             except Exception as exc:  # one size failing (a timeout) does not lose the others
                 p.skipped = f"failed: {type(exc).__name__}: {exc}"[:300]
         step(p)

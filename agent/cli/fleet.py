@@ -100,8 +100,11 @@ def bench_fleet_cmd(
                                    "1 = the paper's one award per round).", callback=positive)] = None,
     pricing_budget: Annotated[float | None, typer.Option(
         "--pricing-budget", help="The fleet's [timing] pricing_budget_s: seconds a bidder's GA may re-order per "
-                                 "call for bids (default: half the bid deadline; 0 = insertion prices).",
+                                 "call for bids (default: the fleet file's, 0 = insertion prices).",
         min=0.0)] = None,
+    reference: Annotated[bool, typer.Option(
+        "--reference/--no-reference", help="Also plan in-process on the same instance for the comparison "
+                                           "(minutes beyond 400 tasks; without it the gap is not shown).")] = True,
 ) -> None:
     """Measure the runtime: N agent processes allocating T tasks over Zenoh on loopback."""
     import json
@@ -109,11 +112,11 @@ def bench_fleet_cmd(
     from tendernet.agent.bench import fleet as bf
 
     if sweep:
-        _bench_sweep(seed, max_work, max_tasks, json_out, plot)
+        _bench_sweep(seed, max_work, max_tasks, json_out, plot, reference)
         return
     with err.status(f"{robots} agents negotiating {tasks} tasks ..."):
         res = bf.bench_fleet(robots, tasks, seed, drop, awards_per_round=awards_per_round,
-                             pricing_budget_s=pricing_budget)
+                             pricing_budget_s=pricing_budget, in_process=reference)
     out.print(_figures_table(f"tendernet bench-fleet: {robots} agents x {tasks} tasks (seed {seed}, drop {drop:g})",
                              res.figures()))
     out.print("award latency (round opened -> award confirmed):", highlight=False)
@@ -140,7 +143,8 @@ def _figures_table(title: str, figures: dict) -> Table:
     return table
 
 
-def _bench_sweep(seed: int, max_work: int, max_tasks: int, json_out: Path | None, plot: Path | None) -> None:
+def _bench_sweep(seed: int, max_work: int, max_tasks: int, json_out: Path | None, plot: Path | None,
+                 reference: bool = True) -> None:
     import json
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -159,7 +163,7 @@ def _bench_sweep(seed: int, max_work: int, max_tasks: int, json_out: Path | None
             what = "skipped" if p.skipped else f"settled in {p.result.settle_s:.1f} s" if p.result else "?"
             progress.update(bar, advance=1, description=f"{p.robots} x {p.tasks}: {what}")
 
-        bf.sweep(points, seed, step)
+        bf.sweep(points, seed, step, in_process=reference)
     objectives = sorted({p.result.objective for p in points if p.result is not None}) or ["-"]
     table = Table(title=f"tendernet bench-fleet --sweep (seed {seed}; objective {', '.join(objectives)}: the "
                         f"runtime plan's against the in-process plan's on the same instance)")
@@ -175,8 +179,9 @@ def _bench_sweep(seed: int, max_work: int, max_tasks: int, json_out: Path | None
             continue
         table.add_row(str(p.robots), str(p.tasks), f"{r.allocate_s:.1f}", f"{r.settle_s:.1f}",
                       f"{1000 * r.latency_p50_s:.0f}", f"{1000 * r.latency_p99_s:.0f}", f"{r.messages_per_task:.1f}",
-                      f"{r.rss_mib_mean:.0f}", f"{r.runtime_value:.2f}", f"{r.in_process_value:.2f}",
-                      f"{r.value_gap:+.1%}")
+                      f"{r.rss_mib_mean:.0f}", f"{r.runtime_value:.2f}",
+                      "-" if r.in_process_value != r.in_process_value else f"{r.in_process_value:.2f}",  # NaN:
+                      "-" if r.value_gap != r.value_gap else f"{r.value_gap:+.1%}")  # no reference
     out.print(table)
     for p in points:
         if p.skipped.startswith("failed"):
