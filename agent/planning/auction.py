@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from tendernet.agent.planning.ga import GAParams, order_tasks
 from tendernet.agent.planning.problem import TaskList
-from tendernet.agent.planning.route import cheapest_insertion, insert_at
+from tendernet.agent.planning.route import cheapest_insertion, insert_each
 from tendernet.agent.planning.stop import StopCriterion
 
 
@@ -132,7 +132,7 @@ def price_pool(
         return BidPool(tasks, np.zeros(0), np.zeros(0), np.zeros((0, length), dtype=np.intp))
     pos, extra = cheapest_insertion(dist, anchor, pending, tasks)
     new_costs = old_cost + extra
-    orders = np.stack([insert_at(pending, int(p), int(t)) for p, t in zip(pos, tasks, strict=True)])
+    orders = insert_each(pending, pos, tasks)
     if objective == "makespan":
         extra_dwell = np.zeros(tasks.size) if task_dwell is None else np.asarray(task_dwell, dtype=np.float64)
 

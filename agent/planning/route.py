@@ -57,3 +57,17 @@ def completion_time(cost: ArrayOrFloat, speed: ArrayOrFloat, dwell: ArrayOrFloat
 def insert_at(order: np.ndarray, pos: int, task: int) -> np.ndarray:
     order = np.asarray(order, dtype=np.intp)
     return np.concatenate((order[:pos], np.array([task], dtype=np.intp), order[pos:]))
+
+
+def insert_each(order: np.ndarray, pos: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+    """(T, len(order) + 1): row r is ``insert_at(order, pos[r], tasks[r])``, in one array
+    operation (a bidder prices every pooled task this way each round: the loop of
+    ``insert_at`` was a tenth of its pricing at 200 tasks)."""
+    order = np.asarray(order, dtype=np.intp)
+    tasks = np.asarray(tasks, dtype=np.intp)
+    if order.size == 0:
+        return tasks[:, None].copy()
+    j = np.arange(order.size + 1)[None, :]
+    p = np.asarray(pos, dtype=np.intp)[:, None]
+    out = order[np.clip(np.where(j < p, j, j - 1), 0, order.size - 1)]
+    return np.where(j == p, tasks[:, None], out)

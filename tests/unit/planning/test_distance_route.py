@@ -70,3 +70,19 @@ def test_completion_time_is_distance_over_speed_plus_dwell():
     assert completion_time(7.5, 1.0, 0.0) == pytest.approx(7.5)
     times = completion_time(np.array([4.0, 9.0]), np.array([2.0, 3.0]), np.array([1.0, 0.5]))
     assert times == pytest.approx([3.0, 3.5])
+
+
+def test_insert_each_is_insert_at_row_by_row():
+    import numpy as np
+
+    from tendernet.agent.planning.route import insert_at, insert_each
+
+    rng = np.random.default_rng(3)
+    for size in (0, 1, 2, 7):
+        order = rng.permutation(np.arange(10, 10 + size))
+        pos = rng.integers(0, size + 1, 25)
+        tasks = rng.integers(100, 200, 25)
+        rows = insert_each(order, pos, tasks)
+        assert rows.shape == (25, size + 1)
+        for r in range(25):
+            assert rows[r].tolist() == insert_at(order, int(pos[r]), int(tasks[r])).tolist()
