@@ -48,19 +48,19 @@ def _s(name: str, about: str, *faults: str, messages: str = "", drop: float = 0.
 
 
 # Built since (issue 8): fencing by epoch, the tenderers' audit, journal generations, duplicate
-# identity refusal, re-submission by a restarted tenderer.  What is still seen failing:
-# found on main (1 run of 14): two jobs left doubly held after the heal; not diagnosed
-HEAL_RACE = "an intermittent double holding after a healed partition of the tenderer (not diagnosed yet)"
-# found by this campaign (1 run of 5): 3 jobs lost after the improvement step's transfers; not diagnosed
-REORDER = "transfers that survive reordered messages (not diagnosed yet)"
+# identity refusal, re-submission by a restarted tenderer, a resumed robot's new session.  No
+# scenario is known to fail today.  Two failures were seen once each and never again:
+# partition-tenderer left two jobs doubly held after the heal (1 run of 14, before the take-over
+# fix), reorder lost 3 jobs after the improvement step's transfers (1 run of 5); since, 23 of 23
+# and 20 of 20 runs held (the last 5 each in the 120-run campaign of 2026-12-13, seed 1000).
+# Neither was diagnosed, so both stay out of CI (tests/chaos/test_scenarios.py) and in campaigns.
 
 SCENARIOS: tuple[Scenario, ...] = (
     _s("drop-10", "every agent drops 10 % of what it sends", drop=0.1),
     _s("drop-30", "every agent drops 30 % of what it sends", drop=0.3),
     _s("delay", "every message 10-60 ms late", messages="delay=0.01~0.05"),
     _s("duplicate", "30 % of messages sent twice, the copy up to 50 ms later", messages="dup=0.3/0.05"),
-    _s("reorder", "30 % of messages held back 100 ms, later ones overtake them", messages="reorder=0.3/0.1",
-       known=REORDER),
+    _s("reorder", "30 % of messages held back 100 ms, later ones overtake them", messages="reorder=0.3/0.1"),
     _s("messages", "delay, duplication and reordering together, 5 % drops",
        messages="delay=0.005~0.02; dup=0.2/0.05; reorder=0.2/0.1; drop=0.05"),
     _s("kill-bidder", "SIGKILL a bidder as the order starts", "kill:bidder@start"),
@@ -80,7 +80,7 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("stop-tenderer-settled", "SIGSTOP the tenderer for 6 s once settled, then SIGCONT",
        "stop:tenderer@settled/6"),
     _s("partition-tenderer", "the tenderer's host link down for 6 s mid-allocation, then up",
-       "cut:tenderer@allocating/6", known=HEAL_RACE),
+       "cut:tenderer@allocating/6"),
     _s("partition-contractor", "a contractor's host link down for 6 s once settled, then up",
        "cut:contractor@settled/6"),
     _s("partition-half", "half the fleet on another bridge for 6 s mid-allocation, then joined",
