@@ -64,4 +64,5 @@ def test_bad_arguments_are_one_line(capsys, args, words):
 def test_the_list(capsys):
     assert main(["chaos", "all", "--list"]) == 0
     text = capsys.readouterr().out
-    assert "stop-contractor" in text and "expected to fail today" in text and "kill-contractor" in text
+    assert "stop-contractor" in text and "kill-contractor" in text and len(text.splitlines()) == 24
+    assert "expected to fail today" not in text  # none is, since issue 8's mechanisms
