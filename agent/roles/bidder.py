@@ -102,6 +102,7 @@ class Bidder:
     _internal: dict[str, float] = field(default_factory=dict)  # job id -> its internal route length
     # when an award priced by insertion alone was adopted and the list not tidied since (None: tidy)
     untidy_at: float | None = None
+    _cost_memo: tuple[tuple, float] | None = None  # (version, start, held) -> the list's route cost
 
     # --- pricing ---------------------------------------------------------------------
 
@@ -161,8 +162,14 @@ class Bidder:
     def current_cost(self) -> float:
         if not self.held:
             return 0.0
+        # every call for bids asks (bid (16)'s current time); the list rarely changed since
+        key = (self.version, self.robot.start, tuple(id(h) for h in self.held))
+        if self._cost_memo is not None and self._cost_memo[0] == key:
+            return self._cost_memo[1]
         dist = self._node_costs([])
-        return route_cost(dist, 0, np.arange(1, len(self.held) + 1))
+        cost = route_cost(dist, 0, np.arange(1, len(self.held) + 1))
+        self._cost_memo = (key, cost)
+        return cost
 
     def time_for(self, cost: float, jobs: list[JobSpec]) -> float:
         """Completion time of a list of route cost ``cost`` with ``jobs``' dwell, as (16) uses it."""
