@@ -117,6 +117,9 @@ class Bidder:
         its internal route folded in (``planning.jobs.node_matrix``, as the planner does).
         """
         jobs = [*[h.job for h in self.held], *extra]
+        if not any(j.stops for j in jobs):  # point tasks: the metric's matrix (node_matrix's own
+            # case), without one small route array per job (a third of a bid's pricing at 200 jobs)
+            return self._dist(np.array([self.robot.start, *(j.at for j in jobs)], dtype=np.float64).reshape(-1, 2))
         routes = [np.array([self.robot.start], dtype=np.float64), *[job_route(j.at, j.stops) for j in jobs]]
         dist, internal = node_matrix(self._dist, routes)
         for j, length in zip(jobs, internal[1:].tolist(), strict=True):
