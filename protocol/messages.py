@@ -201,6 +201,10 @@ class OrderState(Msg, frozen=True, tag="state"):
     unassignable: list[Id] = []
     settled: bool = False  # allocated and improved: this plan stands unless a robot is lost
     pending: dict[Id, Id] = {}  # job -> robot an award is out to (it may hold it already)
+    # robot -> its open list of this order as the improvement step planned it (job ids, in
+    # order): a robot reorders what it holds of the order so, also when no job moved
+    planned: Annotated[dict[Id, Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)]],
+                       msgspec.Meta(max_length=MAX_JOBS)] = {}
     # the tenderer's epoch: 0 for the first, one more than the last one known at each
     # take-over; when two robots both tender an order (a frozen tenderer that came back, a
     # partition that healed) the higher epoch wins, a tie goes to the election's ranking

@@ -350,6 +350,11 @@ class Bidder:
         for job_id in stale:
             changed |= self.on_cancel(Cancel(sender=state.sender, msg_id=state.msg_id, order_id=state.order_id,
                                              job_id=job_id, robot=self.robot.id))
+        planned = state.planned.get(me)
+        if planned and self._follow(state.order_id, planned):  # the step's order, when no job moved too
+            self.untidy_at = None
+            self._changed()
+            changed = True
         return changed
 
     def on_cancel(self, cancel: Cancel) -> bool:
@@ -369,8 +374,9 @@ class Bidder:
             return True
         return False
 
-    def _follow(self, order_id: str, planned: list[str]) -> None:
-        """Put this order's jobs in the list in ``planned``'s order, in the places they hold.
+    def _follow(self, order_id: str, planned: list[str]) -> bool:
+        """Put this order's jobs in the list in ``planned``'s order, in the places they hold
+        (returns whether any moved).
 
         Jobs ``planned`` does not name (of other orders, or still to be transferred away)
         keep their places, and so does the executing head; once every transfer of the step
@@ -382,9 +388,12 @@ class Bidder:
             rank.setdefault(job_id, k)
         rest = self.held[self.executing:]
         slots = [i for i, h in enumerate(rest) if h.order_id == order_id and h.job.job_id in rank]
+        moved = False
         for i, h in zip(slots, sorted((rest[i] for i in slots), key=lambda h: rank[h.job.job_id]), strict=True):
+            moved |= rest[i] is not h
             rest[i] = h
         self.held = self.held[: self.executing] + rest
+        return moved
 
     def _reorder(self) -> None:
         """After a job left, let the GA re-order what remains (seeded with the current order)."""

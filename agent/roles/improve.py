@@ -110,10 +110,11 @@ def search_routes(s: TransferSearch, rng: np.random.Generator,
     """
     pending = [np.array(c, dtype=np.intp) for c in s.current]
     if s.objective == "makespan":
-        # the planner's extended makespan budget (up to 1000 re-tenders on short lists) is not
-        # spent here: the distance's budget, bounded in time by ``stop`` (the agent's budget)
-        budget = s.rounds if s.rounds is not None else int(min(400, 40 + 2 * len(s.job_ids)))
-        return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=budget,
+        # the planner's own budget of re-tenders (up to 1000 on short lists, where min-max
+        # plateaus need them), bounded in time by ``stop`` (the agent's budget).  With the
+        # distance's budget (88 re-tenders at 24 jobs) a fleet pricing by insertion ended
+        # paper-fig10 at a makespan of 36.89 s where the optimum is 32.48
+        return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=s.rounds,
                              objective=s.objective, speed=s.speed, service=s.service, offset=s.offset,
                              internal=s.internal, stop=stop)
     return polish_routes(s.dist, s.anchors, pending, s.mask, s.n_robots, rng, retender_rounds=s.rounds,
@@ -132,12 +133,16 @@ def search_key(s: TransferSearch, routes: list[list[int]]) -> tuple[float, float
     return plan_key(s.objective, route_times(lengths, s.speed, dwell, s.offset), lengths)
 
 
+def improves_on(s: TransferSearch, better: list[list[int]]) -> bool:
+    """Whether ``better`` improves on ``s.current`` by more than ``s.min_gain`` (by moves, by order, or both)."""
+    if s.objective == "makespan":
+        return improves(search_key(s, better), search_key(s, s.current), s.min_gain)
+    return search_key(s, better)[0] <= search_key(s, s.current)[0] * (1.0 - s.min_gain)
+
+
 def transfers_of(s: TransferSearch, better: list[list[int]]) -> list[Transfer]:
     """The moves from ``s.current`` to ``better``, if it improves by more than ``s.min_gain``."""
-    if s.objective == "makespan":
-        if not improves(search_key(s, better), search_key(s, s.current), s.min_gain):
-            return []
-    elif search_key(s, better)[0] > search_key(s, s.current)[0] * (1.0 - s.min_gain):
+    if not improves_on(s, better):
         return []
     holder = {node: s.robots[i] for i, c in enumerate(s.current) for node in c}  # movable jobs only
     return [(s.job_ids[node - s.n_robots], holder[node], s.robots[i]) for i, c in enumerate(better) for node in c

@@ -436,7 +436,7 @@ class OrderTender:
                           settled=self.settled(),
                           pending={**{j: a.robot for j, a in self.pending.items()},
                                    **{j: m.robot for j, m in self.moving.items()}},
-                          epoch=self.epoch, done=self.finished())
+                          epoch=self.epoch, done=self.finished(), planned=dict(self.planned))
 
     def on_answer(self, msg: Bid | NoBid) -> None:
         if self.phase == "collecting" and msg.round == self.round and msg.robot in self.expected:
@@ -495,6 +495,7 @@ class OrderTender:
 
     def on_robot_lost(self, robot: str, now: float) -> None:
         """Liveliness token gone: its unfinished jobs of this order are tendered again."""
+        self.planned.pop(robot, None)  # (the others' planned lists still order what they hold)
         for job_id, owner in list(self.assigned.items()):
             if owner == robot and job_id not in self.completed:
                 self.former.setdefault(job_id, set()).add(robot)

@@ -49,7 +49,14 @@ from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.agent.roles.executor import Executor
-from tendernet.agent.roles.improve import TransferSearch, planned_lists, search_key, transfer_search, transfers_of
+from tendernet.agent.roles.improve import (
+    TransferSearch,
+    improves_on,
+    planned_lists,
+    search_key,
+    transfer_search,
+    transfers_of,
+)
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.steplog import StepLog
 from tendernet.agent.roles.tenderer import OrderTender, Timing
@@ -861,7 +868,9 @@ class Agent:
             log.info("order %s: improvement step proposes %d transfers (%.2f s, off the loop): %s %.3f -> %.3f",
                      order_id, len(transfers), now - t0, search.objective, search_key(search, search.current)[0],
                      search_key(search, routes)[0])
-        tender.start_transfers(transfers, now, planned_lists(search, routes) if transfers and routes else None)
+        # the planned lists also when no job moves: an order within the lists may be the gain
+        better = routes is not None and improves_on(search, routes)
+        tender.start_transfers(transfers, now, planned_lists(search, routes) if better and routes else None)
 
     # --- retention ------------------------------------------------------------------------
 

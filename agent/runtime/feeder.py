@@ -210,6 +210,21 @@ class FleetClient:
         state = self.states.get(order_id)
         return state is not None and state.settled
 
+    def follow_plan(self, order_id: str, contracts: Mapping[str, Contracts]) -> bool:
+        """Whether each robot holds the order's jobs in the order its tenderer's state planned
+        (``OrderState.planned``; the executing head aside): robots reorder on that state, so
+        an answer read just as it said settled may be one state behind."""
+        state = self.states.get(order_id)
+        for robot, planned in (state.planned.items() if state is not None else ()):
+            answer = contracts.get(robot)
+            if answer is None:
+                continue
+            open_list = [h.job.job_id for h in answer.contracts if not h.done][answer.executing:]
+            mine, named = set(open_list), set(planned)
+            if [j for j in open_list if j in named] != [j for j in planned if j in mine]:
+                return False
+        return True
+
     def live(self) -> set[str]:
         """The robots whose liveliness token this peer sees."""
         robots = set()
@@ -300,7 +315,8 @@ class FleetClient:
                 next_send = now + resend_s
             contracts = self.contracts()
             held = holders(contracts, order.order_id)
-            if all(len(held.get(j, [])) == 1 for j in expected) and (not settled or self.settled(order.order_id)):
+            if all(len(held.get(j, [])) == 1 for j in expected) and (not settled or (
+                    self.settled(order.order_id) and self.follow_plan(order.order_id, contracts))):
                 return contracts
             self.pump(CONTRACTS_POLL_S)
         held = holders(self.contracts(), order.order_id)

@@ -120,3 +120,41 @@ def test_after_its_transfers_the_fleet_holds_exactly_the_lists_the_improvement_s
     for robot, planned in searched[-1].items():
         held = [h.job.job_id for h in rig.agents[robot].bidder.held if h.order_id == "o1"]
         assert held == planned, (robot, held, planned)
+
+
+def test_a_plan_better_only_by_order_reaches_the_robots_through_the_order_state(monkeypatch):
+    """paper-fig10 priced by insertion: the search finds the optimum (makespan 32.476 s) with
+    every job where the auction put it, so no transfer; the robots must still take its order
+    (before: 0 transfers, and the fleet ended at 36.891 s)."""
+    from tendernet.agent.catalog import load_instance
+    from tendernet.agent.runtime import agent as agent_module
+    from tendernet.agent.runtime.negotiate import plan_from_contracts
+    from tendernet.protocol.messages import JobSpec, Order
+
+    inst = load_instance("paper-fig10")
+    searched: list[tuple[list, dict[str, list[str]]]] = []
+    real = agent_module.transfers_of
+
+    def spy(search, routes):
+        moves = real(search, routes)
+        searched.append((moves, {r: [search.job_ids[node - search.n_robots] for node in route]
+                                 for r, route in zip(search.robots, routes, strict=True)}))
+        return moves
+
+    monkeypatch.setattr(agent_module, "transfers_of", spy)
+    rig = Rig(robots={r.id: tuple(r.start) for r in inst.robots},
+              timing=TimingSettings(bid_deadline_s=1.0, confirm_deadline_s=0.5))
+    for _ in range(5):
+        rig.sweep()
+    rig.submit(Order(sender="feeder", msg_id="o1.m", order_id="o1",
+                     jobs=[JobSpec(job_id=t.id, at=tuple(t.at)) for t in inst.tasks]))
+    rig.run_until(lambda: rig.allocated_once("o1"), max_s=120)
+    for _ in range(40):  # a state or two (1 s apart)
+        rig.sweep()
+    moves, planned = searched[-1]
+    assert moves == []  # the point of the test: the gain is all in the order
+    for robot, jobs in planned.items():
+        assert [h.job.job_id for h in rig.agents[robot].bidder.held if h.order_id == "o1"] == jobs
+    plan = plan_from_contracts(inst, {r: a.bidder.contracts() for r, a in rig.agents.items()}, "runtime", 0, 0.0,
+                               order_ids={"o1"})
+    assert plan.makespan_s == pytest.approx(32.476215, abs=1e-5)
