@@ -211,11 +211,19 @@ class FleetClient:
         return state is not None and state.settled
 
     def follow_plan(self, order_id: str, contracts: Mapping[str, Contracts]) -> bool:
-        """Whether each robot holds the order's jobs in the order its tenderer's state planned
-        (``OrderState.planned``; the executing head aside): robots reorder on that state, so
-        an answer read just as it said settled may be one state behind."""
+        """Whether the robots' answers agree with the tenderer's state: each job held by the
+        robot it assigns it to, and each robot's jobs of the order in the order the state
+        planned (``OrderState.planned``; the executing head aside).  Robots reorder on that
+        state, and a robot's answer lags its last confirmation by up to a step, so answers
+        read just as the state said settled may be one change behind (a transfer's new
+        holder not showing the job yet, its old one still holding it)."""
         state = self.states.get(order_id)
-        for robot, planned in (state.planned.items() if state is not None else ()):
+        if state is None:
+            return True
+        held = holders(contracts, order_id)
+        if any(held.get(job, []) != [robot] for job, robot in state.assigned.items()):
+            return False
+        for robot, planned in state.planned.items():
             answer = contracts.get(robot)
             if answer is None:
                 continue
