@@ -38,11 +38,15 @@ CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 # every fix from landing; agent/chaos/scenarios.py says more).  "stop-contractor" left 7-8
 # re-awarded jobs doubly held in 1 CI run of 3 and 2 campaign runs of 10 (a resumed session blind
 # to its peers' tokens); it held in 12 of 12 with CI's windows once the robot reopens its session.
+# "partition-contractor" (real network namespaces, the link cut 6 s, then healed; skipped
+# without root) held in 12 of 12 runs since the fixes (5 + 5 in the two campaigns of
+# 2026-12-13), converging 2.3-3.7 s after the heal; "partition-half" held in 12 of 12 too
+# but converges up to 11 s after its heal at 6 x 30, too near CI's 12 s window: campaign only.
 # Every other scenario failed on the base the chaos branch started from (27e3814) where
 # the issue said so, and holds on main since its issue-8 fixes (3 seeds each, 5 x 24 and 6 x 30).
 HOLDS = ["drop-10", "drop-30", "duplicate", "kill-bidder", "kill-contractor", "kill-tenderer",
          "restart-contractor", "fleet-restart", "restart-tenderer", "stop-tenderer", "journal-truncate",
-         "duplicate-id", "journal-garbage", "stop-contractor"]
+         "duplicate-id", "journal-garbage", "stop-contractor", "partition-contractor"]
 FAILS_TODAY: list[str] = []  # strict xfails for scenarios reported broken and not yet fixed
 
 
