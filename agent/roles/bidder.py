@@ -100,7 +100,7 @@ class Bidder:
     _pools: dict[str, _Pool] = field(default_factory=dict)
     _next_pool: tuple[str, list[JobSpec]] | None = None  # what prefetch() prices: (order, pool)
     _internal: dict[str, float] = field(default_factory=dict)  # job id -> its internal route length
-    # when an award priced by insertion alone was adopted and the list not tidied since (None: tidy)
+    # when the last award priced by insertion alone was adopted, the list untidied since (None: tidy)
     untidy_at: float | None = None
     _cost_memo: tuple[tuple, float] | None = None  # (version, start, held) -> the list's route cost
 
@@ -294,9 +294,10 @@ class Bidder:
             self.untidy_at = None
         elif not fresh:  # a changed list: nobody priced this order, so tidy it
             self._tidy()
-        elif self.pricing_budget_s == 0 and self.untidy_at is None:
-            # priced by cheapest insertion only: tidied once the auction leaves it time
-            # (tidy_if_quiet), or before its head is executed; not now, on the round's path
+        elif self.pricing_budget_s == 0:
+            # priced by cheapest insertion only: tidied once the auction leaves it time (quiet
+            # from this, the latest award: tidy_if_quiet), or before its head is executed;
+            # not now, on the round's path
             self.untidy_at = self.clock() if now is None else now
         self._changed()
         return self._confirm(award)

@@ -85,3 +85,16 @@ def test_the_tenderer_tells_each_transfer_the_planned_lists_of_both_robots():
     replies = t.on_confirm(Confirm(sender="b", msg_id=nid(), order_id="o", round=0, robot="b", job_id="j1"), 0.1)
     cancels = [s.msg for s in replies if isinstance(s.msg, Cancel)]
     assert [(c.job_id, c.robot, c.planned) for c in cancels] == [("j1", "a", ["j2", "j0"])]
+
+
+def test_the_quiet_that_tidies_counts_from_the_last_award_not_the_first():
+    """A tidy mid-auction would re-price the robot's pools on the round's path."""
+    spots = [JobSpec(job_id=f"y{k}", at=(float(3 * k), float(k % 2))) for k in range(4)]
+    b = Bidder(RobotSpec("r1", (0.0, 0.0), 1.0, {}), "euclidean", np.random.default_rng(0), next_id=nid,
+               pricing_budget_s=0.0)
+    from tendernet.protocol.messages import CallForBids
+    for k, at in ((0, 10.0), (1, 10.4)):
+        b.on_cfp(CallForBids(sender="t", msg_id=nid(), order_id="o", round=k, tenderer="t", pool=spots[k:]))
+        b.on_award(Award(sender="t", msg_id=nid(), order_id="o", round=k, robot="r1", job=spots[k]), now=at)
+    assert b.untidy_at == 10.4
+    assert not b.tidy_if_quiet(10.6, 0.5)  # 0.6 s after the first award, 0.2 s after the last
