@@ -863,14 +863,16 @@ class Agent:
             return  # stepped down, or the order changed meanwhile (it asks again once allocated)
         if tender.assigned != assigned:
             return  # allocated again after a change: the search was on an old plan; the next step asks again
-        transfers = [] if routes is None else transfers_of(search, routes)
+        transfers: list[tuple[str, str, str]] = []
+        planned: dict[str, list[str]] | None = None
+        if routes is not None and improves_on(search, routes):
+            # the planned lists also when no job moves: an order within the lists may be the gain
+            transfers, planned = transfers_of(search, routes), planned_lists(search, routes)
         if routes is not None:
             log.info("order %s: improvement step proposes %d transfers (%.2f s, off the loop): %s %.3f -> %.3f",
                      order_id, len(transfers), now - t0, search.objective, search_key(search, search.current)[0],
                      search_key(search, routes)[0])
-        # the planned lists also when no job moves: an order within the lists may be the gain
-        better = routes is not None and improves_on(search, routes)
-        tender.start_transfers(transfers, now, planned_lists(search, routes) if better and routes else None)
+        tender.start_transfers(transfers, now, planned)
 
     # --- retention ------------------------------------------------------------------------
 

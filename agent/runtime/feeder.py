@@ -210,7 +210,7 @@ class FleetClient:
         state = self.states.get(order_id)
         return state is not None and state.settled
 
-    def follow_plan(self, order_id: str, contracts: Mapping[str, Contracts]) -> bool:
+    def agrees_with_state(self, order_id: str, contracts: Mapping[str, Contracts]) -> bool:
         """Whether the robots' answers agree with the tenderer's state: each job held by the
         robot it assigns it to, and each robot's jobs of the order in the order the state
         planned (``OrderState.planned``; the executing head aside).  Robots reorder on that
@@ -324,7 +324,7 @@ class FleetClient:
             contracts = self.contracts()
             held = holders(contracts, order.order_id)
             if all(len(held.get(j, [])) == 1 for j in expected) and (not settled or (
-                    self.settled(order.order_id) and self.follow_plan(order.order_id, contracts))):
+                    self.settled(order.order_id) and self.agrees_with_state(order.order_id, contracts))):
                 return contracts
             self.pump(CONTRACTS_POLL_S)
         held = holders(self.contracts(), order.order_id)
