@@ -48,12 +48,15 @@ def _s(name: str, about: str, *faults: str, messages: str = "", drop: float = 0.
 
 
 # Built since (issue 8): fencing by epoch, the tenderers' audit, journal generations, duplicate
-# identity refusal, re-submission by a restarted tenderer, a resumed robot's new session.  No
-# scenario is known to fail today.  Two failures were seen once each and never again:
-# partition-tenderer left two jobs doubly held after the heal (1 run of 14, before the take-over
-# fix), reorder lost 3 jobs after the improvement step's transfers (1 run of 5); since, 23 of 23
-# and 20 of 20 runs held (the last 5 each in the 120-run campaign of 2026-12-13, seed 1000).
-# Neither was diagnosed, so both stay out of CI (tests/chaos/test_scenarios.py) and in campaigns.
+# identity refusal, re-submission by a restarted tenderer, a resumed robot's new session.
+# reorder failed once (1 run of 5) and held in 20 runs since; it is campaign only.
+# partition-tenderer fails now and then (1 of 14, then 0 of 28, then 1 of 2 with seed 3001 at
+# 6 x 30): after the heal the successor tenderer (higher epoch) cancels a doubly held job at
+# a robot that refuses it as "beyond its sender's authority": that robot takes the healed
+# original tenderer, first in the election again, for the rightful one.  Replay:
+# tendernet chaos partition-tenderer --runs 1 --seed 3001 --robots 6 --tasks 30
+HEAL_RACE = ("after a healed partition a robot refuses the higher-epoch tenderer's cancels: the authority "
+             "check follows the election, not the epoch")
 
 SCENARIOS: tuple[Scenario, ...] = (
     _s("drop-10", "every agent drops 10 % of what it sends", drop=0.1),
@@ -80,7 +83,7 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("stop-tenderer-settled", "SIGSTOP the tenderer for 6 s once settled, then SIGCONT",
        "stop:tenderer@settled/6"),
     _s("partition-tenderer", "the tenderer's host link down for 6 s mid-allocation, then up",
-       "cut:tenderer@allocating/6"),
+       "cut:tenderer@allocating/6", known=HEAL_RACE),
     _s("partition-contractor", "a contractor's host link down for 6 s once settled, then up",
        "cut:contractor@settled/6"),
     _s("partition-half", "half the fleet on another bridge for 6 s mid-allocation, then joined",

@@ -32,10 +32,9 @@ ROBOTS, TASKS = 5, 24
 # "slower than the median".
 CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
-# "reorder" lost jobs in 1 run of 5 and "partition-tenderer" left two jobs doubly held in 1 run
-# of 14 on main; neither failure recurred (20 of 20 and 23 of 23 runs since, the 120-run campaign
-# of 2026-12-13 included) nor was diagnosed: campaign only, not CI (a flaky CI check would keep
-# every fix from landing; agent/chaos/scenarios.py says more).  "stop-contractor" left 7-8
+# "reorder" lost jobs in 1 run of 5 and held in 20 since; "partition-tenderer" fails now and then
+# (a robot refuses the higher-epoch tenderer's cancels after the heal, agent/chaos/scenarios.py):
+# campaign only, not CI (a flaky CI check would keep every fix from landing).  "stop-contractor" left 7-8
 # re-awarded jobs doubly held in 1 CI run of 3 and 2 campaign runs of 10 (a resumed session blind
 # to its peers' tokens); it held in 12 of 12 with CI's windows once the robot reopens its session.
 # "partition-contractor" (real network namespaces, the link cut 6 s, then healed; skipped

@@ -65,4 +65,4 @@ def test_the_list(capsys):
     assert main(["chaos", "all", "--list"]) == 0
     text = capsys.readouterr().out
     assert "stop-contractor" in text and "kill-contractor" in text and len(text.splitlines()) == 24
-    assert "expected to fail today" not in text  # none is, since issue 8's mechanisms
+    assert text.count("expected to fail today") == 1  # partition-tenderer (agent/chaos/scenarios.py)
