@@ -47,7 +47,7 @@ from tendernet.agent.drivers.factory import make_driver
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
-from tendernet.agent.roles.election import tenderer_of
+from tendernet.agent.roles.election import Claim, outranks, tenderer_of
 from tendernet.agent.roles.executor import Executor
 from tendernet.agent.roles.improve import (
     TransferSearch,
@@ -263,7 +263,7 @@ class Agent:
         self._next_prune = 0.0
         self._next_audit = 0.0
         self._successions: set[str] = set()  # orders this robot takes over from a tenderer that left
-        self.epochs: dict[str, int] = {}  # order -> epoch of the tenderer this robot believes (OrderState.epoch)
+        self.claims: dict[str, Claim] = {}  # order -> the best claim to tender it heard (see _outranks)
         self._own_bus = False
         self._batch_at = 0.0  # when the step's batch of events began (see step)
         self._said_settled: set[str] = set()  # tendered orders whose settled state was published
@@ -778,8 +778,9 @@ class Agent:
                  sum(1 for j in order.jobs if j.job_id in held), len(done))
         # above every tenderer of it this robot heard of; a succession is above its predecessor
         # even if none of its states arrived here
-        epoch = self.epochs.get(order_id, 0 if how == "taking over" else -1) + 1
-        self.epochs[order_id] = epoch
+        known = self.claims.get(order_id)
+        epoch = (known.epoch if known is not None else 0 if how == "taking over" else -1) + 1
+        self.claims[order_id] = Claim(epoch, self.me.id)
         tender = OrderTender.take_over(order, self.me.id, held, self.next_id, timing=self.timing,
                                        credit_params=self.credit_params, epoch=epoch,
                                        objective=self.fleet.objective)
@@ -896,7 +897,7 @@ class Agent:
     def _forget(self, order_id: str) -> None:
         log.info("forgetting finished order %s", order_id)
         tendered = order_id in self.tenders
-        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since, self.epochs):
+        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since, self.claims):
             table.pop(order_id, None)  # type: ignore[attr-defined]
         self._said_settled.discard(order_id)
         self._stated.discard(order_id)
@@ -929,22 +930,19 @@ class Agent:
         return tenderer_of(order_id, self.live - {self.me.id}) or ""
 
     def _outranks(self, state: OrderState) -> bool:
-        """Whether ``state``'s sender, tendering the order too, wins over the one this robot
-        believes: a higher epoch (it took the order over after the other was presumed lost),
-        or the same epoch and the present election's choice.  The rule
-        every peer applies alike, so two tenderers of one order (a frozen one that came back,
-        both sides of a healed partition) end with one, the same for all (issue 8)."""
-        believed = self._rightful(state.order_id)
-        if not believed:
-            return True
-        mine = self.tenders[state.order_id].epoch if believed == self.me.id and state.order_id in self.tenders \
-            else self.epochs.get(state.order_id, 0)
-        if state.epoch != mine:
-            return state.epoch > mine
-        # the same epoch (both sides of a partition tendered it fresh, or both took it over):
-        # the one the present membership elects; each was the best of its side, so after
-        # the heal the election over everyone picks one of the two
-        return tenderer_of(state.order_id, self.live) == state.sender
+        """Whether ``state``'s sender may state the order: its claim (epoch, sender) wins over
+        the best claim this robot heard, or over its own tender (:func:`outranks`).
+
+        The rule every peer applies alike, to what tenderers said rather than to whom its own
+        view elects: two tenderers of one order (a frozen one that came back, both sides of a
+        healed partition) end with one, the same for all, even when a link that flapped left
+        some peer electing a third robot that never tendered it (issue 8, partition-tenderer
+        seed 3001).  Where no claim was heard yet, any stated one is better than a guess.
+        """
+        order_id = state.order_id
+        own = self.tenders.get(order_id)
+        known = Claim(own.epoch, self.me.id) if own is not None else self.claims.get(order_id)
+        return outranks(order_id, Claim(state.epoch, state.sender), known)
 
     def _succeeded_by(self, state: OrderState) -> None:
         """Another robot tenders this order with a better claim: believe it; step down if this one tendered."""
@@ -988,8 +986,7 @@ class Agent:
                 return "calls for bids without being the order's tenderer"
             case CallForBids() if msg.order_id in self.orders and not self._in_order(msg.order_id, msg.pool):
                 return "calls for bids on jobs that are not in the order"
-            case OrderState() if msg.sender != msg.tenderer or (
-                    msg.sender != self._rightful(msg.order_id) and not self._outranks(msg)):
+            case OrderState() if msg.sender != msg.tenderer or not self._outranks(msg):
                 return "states an order it does not tender"
             case Cancel() if msg.sender != self._rightful(msg.order_id) and not any(
                     h.tenderer == msg.sender for h in self.bidder.held
@@ -1052,7 +1049,7 @@ class Agent:
                     # (only orders this robot knows: a stream of states for invented orders grows nothing)
                     if msg.sender != self._rightful(msg.order_id):
                         self._succeeded_by(msg)
-                    self.epochs[msg.order_id] = max(self.epochs.get(msg.order_id, 0), msg.epoch)
+                    self.claims[msg.order_id] = Claim(msg.epoch, msg.sender)
                     if msg.done and msg.sender == self._rightful(msg.order_id) and msg.order_id not in self.tenders:
                         self._finished_since.setdefault(msg.order_id, now)
                 if msg.order_id in self._resubmit:

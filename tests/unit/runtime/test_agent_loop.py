@@ -349,6 +349,7 @@ def test_a_message_beyond_its_sender_s_authority_is_refused_and_counted(lone, mo
     agent, peers, _ = lone
     send(peers["r2"], agent, Award(**H, order_id="o", round=1, robot="r1", job=JOB))  # r1 holds o/j from r2
     stub = StubTender()
+    stub.epoch = 1  # what it tenders is a take-over: r3's state at epoch 0 is below it (ties: test_claims)
     agent.tenders["o"] = stub
     calls = spy_bidder(agent, monkeypatch)
     before = (list(agent.bidder.held), dict(agent.caps), dict(agent.bidder.credit))

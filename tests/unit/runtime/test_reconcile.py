@@ -209,7 +209,7 @@ def test_a_tenderer_frozen_past_its_lease_steps_down_when_it_comes_back_and_no_j
                   and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
                   max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
-    assert rig.agents[first].claimed_by["o1"] == second and rig.agents[first].epochs["o1"] == 1
+    assert rig.agents[first].claimed_by["o1"] == second and rig.agents[first].claims["o1"] == (1, second)
 
 
 def test_a_healed_partition_merges_two_tenderers_of_one_order_into_one():
@@ -304,3 +304,38 @@ def test_a_robot_resumed_from_a_pause_starts_none_of_its_jobs_until_it_has_recon
             holder = assigned.get(cmd.job_id)
             assert holder == victim, f"{victim} started {cmd.job_id}, held by {holder}"
         before = len(driver.commands)
+
+
+def test_peers_whose_views_flapped_as_the_link_healed_all_follow_the_highest_stated_epoch():
+    """partition-tenderer seed 3001: as the link healed, a contractor lost the successor for a
+    moment and re-elected the order's tenderer over what it saw, a robot that never tendered
+    it.  A state at the same epoch as the one it had heard then lost the tie to that guess, so
+    it refused the successor's states and cancels from then on and kept a job the successor
+    had re-awarded.  Here the flap leaves one contractor alone with the old tenderer (it takes
+    the order over) and the others re-electing when it re-opens its session: authority follows
+    the highest epoch stated, a tie between two stated claims is broken between those two, and
+    an election only fills in where no claim was heard."""
+    rig = Rig(robots={"r1": (0.0, 0.0), "r2": (10.0, 0.0), "r3": (5.0, 8.0), "r4": (2.0, 9.0), "r5": (8.0, 6.0)})
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    rig.net.partition({rig.agents[tenderer].bus.name})
+    for _ in range(int(10 / 0.05)):  # both sides go on on their own
+        rig.sweep()
+    (successor,) = [r for r in one_tenderer(rig, "o1") if r != tenderer]
+    assert rig.agents[successor].tenders["o1"].epoch == 1
+    contractor = max((r for r in rig.agents if r not in (tenderer, successor)),
+                     key=lambda r: len(rig.agents[r].bidder.held))
+    rig.net.partition({rig.agents[tenderer].bus.name, rig.agents[contractor].bus.name})  # the heal flaps
+    for _ in range(int(3 / 0.05)):
+        rig.sweep()
+    rig.net.heal()
+    orders, rig.orders = rig.orders, []
+
+    def one_believed_tenderer() -> bool:
+        tenderers = one_tenderer(rig, "o1")
+        return len(tenderers) == 1 and all(a.claimed_by.get("o1") == tenderers[0] for a in rig.agents.values())
+
+    rig.run_until(lambda: one_believed_tenderer()
+                  and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
+                  max_s=20 * AUDIT_EVERY_S)
+    rig.orders = orders
