@@ -258,6 +258,7 @@ class FakeBus:
         self._open()
         self.reopened += 1
         self.blind = False
+        self.network._severed = {pair for pair in self.network._severed if self.name not in pair}  # new links
         kept = []
         while not self.events.empty():  # the old session's membership events describe lapsed links
             event = self.events.get_nowait()
@@ -316,6 +317,7 @@ class FakeNetwork:
         self.delivered = 0
         self.lost = 0
         self._group: dict[str, int] = {}  # bus name -> its side of a partition (absent: side 0)
+        self._severed: set[frozenset[str]] = set()  # pairs of buses whose link is dead (see sever)
 
     def bus(self, name: str = "", drop: float = 0.0, seed: int = 0) -> FakeBus:
         b = FakeBus(self, name or f"bus{len(self.buses)}", drop=drop, seed=seed)
@@ -326,7 +328,23 @@ class FakeNetwork:
         return [b for b in self.buses if not b.closed]
 
     def _reach(self, a: FakeBus | None, b: FakeBus) -> bool:
+        if a is not None and a is not b and frozenset((a.name, b.name)) in self._severed:
+            return False
         return a is None or self._group.get(a.name, 0) == self._group.get(b.name, 0)
+
+    def sever(self, a: str, b: str, noticed_by: set[str] | frozenset[str] = frozenset()) -> None:
+        """The link between buses ``a`` and ``b`` dies while each keeps its other links: no
+        message or query answer crosses it.  The buses in ``noticed_by`` see the other's tokens
+        go (their side's lease ran out); the other keeps the token it had (Zenoh 1.10.2 after a
+        healed split, partition-half: one side closed the link, the other kept it).  A
+        :meth:`FakeBus.reopen` of either dials a new link."""
+        self._severed.add(frozenset((a, b)))
+        by_name = {x.name: x for x in self._open_buses()}
+        for name in noticed_by:
+            watcher, owner = by_name[name], by_name[b if name == a else a]
+            for key in owner.tokens:
+                if any(intersects(p, key) for p in watcher.watching):
+                    watcher.events.put_nowait(BusEvent("gone", key))
 
     def partition(self, *groups: set[str]) -> None:
         """Cut the network: each group of bus names is a side; buses not named form side 0."""

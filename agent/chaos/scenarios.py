@@ -50,13 +50,10 @@ def _s(name: str, about: str, *faults: str, messages: str = "", drop: float = 0.
 # Built since (issue 8): fencing by epoch, the tenderers' audit, journal generations, duplicate
 # identity refusal, re-submission by a restarted tenderer, a resumed robot's new session.
 # reorder failed once (1 run of 5) and held in 20 runs since; it is campaign only.
-# partition-tenderer fails now and then (1 of 14, then 0 of 28, then 1 of 2 with seed 3001 at
-# 6 x 30): after the heal the successor tenderer (higher epoch) cancels a doubly held job at
-# a robot that refuses it as "beyond its sender's authority": that robot takes the healed
-# original tenderer, first in the election again, for the rightful one.  Replay:
-# tendernet chaos partition-tenderer --runs 1 --seed 3001 --robots 6 --tasks 30
-HEAL_RACE = ("after a healed partition a robot refuses the higher-epoch tenderer's cancels: the authority "
-             "check follows the election, not the epoch")
+# partition-tenderer failed now and then (1 of 14, then 0 of 28, then 1 of 2 with seed 3001 at
+# 6 x 30): a robot whose view flapped as the link healed believed a robot that tendered nothing
+# and refused the successor's cancels; authority now follows stated claims (roles/election.py,
+# outranks), and it held in 20 of 20 runs since (seeds 3000-3009, 4000-4009 at 6 x 30).
 
 SCENARIOS: tuple[Scenario, ...] = (
     _s("drop-10", "every agent drops 10 % of what it sends", drop=0.1),
@@ -83,7 +80,7 @@ SCENARIOS: tuple[Scenario, ...] = (
     _s("stop-tenderer-settled", "SIGSTOP the tenderer for 6 s once settled, then SIGCONT",
        "stop:tenderer@settled/6"),
     _s("partition-tenderer", "the tenderer's host link down for 6 s mid-allocation, then up",
-       "cut:tenderer@allocating/6", known=HEAL_RACE),
+       "cut:tenderer@allocating/6"),
     _s("partition-contractor", "a contractor's host link down for 6 s once settled, then up",
        "cut:contractor@settled/6"),
     _s("partition-half", "half the fleet on another bridge for 6 s mid-allocation, then joined",

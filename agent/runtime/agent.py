@@ -155,8 +155,16 @@ RESYNC_S = 2.0
 # per BLIND_REOPEN_EVERY_S.  Announcements come every announce_s (2 s) and at once on a change.
 BLIND_S = 3.0
 BLIND_REOPEN_EVERY_S = 10.0
+# The other way round: a robot whose token is still seen here but which has not announced
+# itself for this many announcement periods is asked for its contracts, directly (a query is
+# not lost to message drops); no answer means the link to it is dead although this session
+# keeps its token (Zenoh 1.10.2 after a healed split, partition-half: one side closed the
+# link, the other kept it and the peer's token, and the doubled jobs the two sides held were
+# invisible to the tenderer's audits for good).  This robot then opens its session again: a
+# new session dials new links.  Rate-limited with the BLIND reopen.
+MUTE_ANNOUNCES = 3
 
-Purpose = Literal["improve", "take_over", "audit"]
+Purpose = Literal["improve", "take_over", "audit", "probe"]
 # How often a tenderer with open jobs checks its orders against what the robots hold
 # (OrderTender.reconcile: a discrepancy is repaired when two audits in a row find it, so
 # a robot that lost its list has its jobs re-tendered within about two periods).
@@ -276,6 +284,8 @@ class Agent:
         self._pauses = 0  # pauses of this process past its lease that the bus reported (see _resumed)
         self._resync: tuple[float, set[str]] | None = None  # after a pause: (until, robots seen alive since)
         self._heard_unlive: dict[str, float] = {}  # robot/boot believed gone -> its first announcement since
+        # live peer -> when it last announced itself (only peers that did: a silence is a change)
+        self._announced: dict[str, float] = {}
         self._blind_reopen_at = -BLIND_REOPEN_EVERY_S
         self._next_announce = 0.0
         self._next_state = 0.0
@@ -476,6 +486,7 @@ class Agent:
         if self._resubmit and now >= self._next_resubmit:
             self._next_resubmit = now + RESUBMIT_EVERY_S
             self._guard("resubmit", self._resubmit_orders)
+        self._check_mute(now)
         if now >= self._next_audit:
             self._next_audit = now + AUDIT_EVERY_S
             if any(t.open_jobs() for t in self.tenders.values()) and not self._querying("audit", "*"):
@@ -613,6 +624,8 @@ class Agent:
     def _heard_from(self, robot: str, msg_id: str, now: float) -> None:
         """An announcement from ``robot``: if it is believed gone and keeps announcing, this
         robot's view of who is live is stale; it rebuilds it as after a pause."""
+        if robot in self.live:
+            self._announced[robot] = now
         if robot in self.live or robot == self.me.id or robot not in self._fleet_ids:
             return
         # one life of it (its message ids begin with its boot): the last words of a life that
@@ -625,6 +638,26 @@ class Agent:
         self._blind_reopen_at = now
         log.warning("BLIND: %s has announced itself for %.1f s but its liveliness token is not seen here: this "
                     "robot's view of the fleet is stale", robot, now - first)
+        self._resumed(now, paused=False)
+
+    def _check_mute(self, now: float) -> None:
+        """Probe each live peer silent for MUTE_ANNOUNCES announcement periods (see there)."""
+        if self._resync is not None:
+            return
+        quiet_s = MUTE_ANNOUNCES * self.fleet.timing.announce_s
+        for robot, at in sorted(self._announced.items()):
+            if now - at >= quiet_s and robot in self.live and not self._querying("probe", robot):
+                self._announced[robot] = now  # one probe per silence
+                self._guard("probe", self._start_query, "probe", robot, now)
+
+    def _probed(self, robot: str, answered: bool, now: float) -> None:
+        if answered or robot not in self.live or self._resync is not None \
+                or now - self._blind_reopen_at < BLIND_REOPEN_EVERY_S:
+            return
+        self._blind_reopen_at = now
+        log.warning("MUTE: %s is live by its token here but has not announced itself for %.0f s and does not answer: "
+                    "the link to it is dead although this session keeps its token", robot,
+                    MUTE_ANNOUNCES * self.fleet.timing.announce_s)
         self._resumed(now, paused=False)
 
     def _resumed(self, now: float, paused: bool = True) -> None:
@@ -652,6 +685,7 @@ class Agent:
                 log.error("%s: stopping", self.broken)
                 return
         self._resync = (now + max(RESYNC_S, lease_s), {self.me.id})
+        self._announced = dict.fromkeys(self._announced, now)  # silence is counted from the new session
         self.recovering_until = max(self.recovering_until or now, now + RECOVER_S)
         self._next_announce = 0.0
 
@@ -679,6 +713,8 @@ class Agent:
             if robot not in self.live:
                 self.replays.restarted(robot)  # a new life may be numbered below the old one
                 self.live.add(robot)
+                if robot != self.me.id:
+                    log.info("robot %s is live", robot)  # (its leaving is logged too: a flapping view shows)
                 self._next_announce = 0.0  # let the newcomer learn our capabilities (and feeders what we see)
                 for tender in self.tenders.values():  # and the truth about our orders: a
                     tender.changed_at = now  # restarted robot drops what is no longer its own
@@ -693,6 +729,7 @@ class Agent:
         if robot == self.me.id or robot not in self.live:
             return
         self.live.discard(robot)
+        self._announced.pop(robot, None)
         self._next_announce = 0.0  # what we see changed: say so at once
         log.info("robot %s left", robot)
         for tender in self.tenders.values():
@@ -707,13 +744,17 @@ class Agent:
         return any(q.purpose == purpose and q.order_id == order_id for q in self._queries.values())
 
     def _start_query(self, purpose: Purpose, order_id: str, now: float) -> None:
-        """Ask every robot for its contract list; :meth:`_finish_query` continues when they answered."""
+        """Ask every robot for its contract list; :meth:`_finish_query` continues when they answered.
+
+        A ``probe`` asks one robot only (``order_id`` names it)."""
         assert self.bus is not None
         self._query_n += 1
         tag = f"{purpose}/{order_id}/{self._query_n}"
         # recorded first: if the query cannot even be sent, its deadline still ends it
         self._queries[tag] = _PendingQuery(purpose, order_id, now + QUERY_TIMEOUT_S + QUERY_GRACE_S)
-        self.bus.query_async(keys.contracts_all(self.fleet.name), tag, QUERY_TIMEOUT_S)
+        f = self.fleet.name
+        selector = keys.contracts(f, order_id) if purpose == "probe" else keys.contracts_all(f)
+        self.bus.query_async(selector, tag, QUERY_TIMEOUT_S)
 
     def _on_reply(self, event: BusEvent, now: float) -> None:
         q = self._queries.get(event.tag)
@@ -733,7 +774,9 @@ class Agent:
     def _finish_query(self, q: _PendingQuery, now: float) -> None:
         lists = dict(q.replies)
         lists[self.me.id] = self.bidder.contracts()  # our own list, as it is now
-        if q.purpose == "improve":
+        if q.purpose == "probe":
+            self._probed(q.order_id, q.order_id in q.replies, now)
+        elif q.purpose == "improve":
             self._improve(q.order_id, lists, now)
         elif q.purpose == "audit":
             self._audit(lists, now)

@@ -32,9 +32,12 @@ ROBOTS, TASKS = 5, 24
 # "slower than the median".
 CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
-# "reorder" lost jobs in 1 run of 5 and held in 20 since; "partition-tenderer" fails now and then
-# (a robot refuses the higher-epoch tenderer's cancels after the heal, agent/chaos/scenarios.py):
-# campaign only, not CI (a flaky CI check would keep every fix from landing).  "stop-contractor" left 7-8
+# "reorder" lost jobs in 1 run of 5 and held in 20 since: campaign only, not CI (a flaky CI
+# check would keep every fix from landing).  "partition-tenderer" (real network namespaces)
+# failed now and then (a robot whose view flapped as the link healed refused the successor
+# tenderer's cancels: authority followed its own election, not the stated epoch); since
+# authority follows stated claims it held in 20 of 20 campaign runs at 6 x 30, recovery p99
+# 9.6-11.1 s from the cut (the 6 s cut included).  "stop-contractor" left 7-8
 # re-awarded jobs doubly held in 1 CI run of 3 and 2 campaign runs of 10 (a resumed session blind
 # to its peers' tokens); it held in 12 of 12 with CI's windows once the robot reopens its session.
 # "partition-contractor" (real network namespaces, the link cut 6 s, then healed; skipped
@@ -45,7 +48,7 @@ CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 # the issue said so, and holds on main since its issue-8 fixes (3 seeds each, 5 x 24 and 6 x 30).
 HOLDS = ["drop-10", "drop-30", "duplicate", "kill-bidder", "kill-contractor", "kill-tenderer",
          "restart-contractor", "fleet-restart", "restart-tenderer", "stop-tenderer", "journal-truncate",
-         "duplicate-id", "journal-garbage", "stop-contractor", "partition-contractor"]
+         "duplicate-id", "journal-garbage", "stop-contractor", "partition-contractor", "partition-tenderer"]
 FAILS_TODAY: list[str] = []  # strict xfails for scenarios reported broken and not yet fixed
 
 

@@ -65,4 +65,4 @@ def test_the_list(capsys):
     assert main(["chaos", "all", "--list"]) == 0
     text = capsys.readouterr().out
     assert "stop-contractor" in text and "kill-contractor" in text and len(text.splitlines()) == 24
-    assert text.count("expected to fail today") == 1  # partition-tenderer (agent/chaos/scenarios.py)
+    assert "expected to fail today" not in text  # every scenario the issue reported holds (issue 8)

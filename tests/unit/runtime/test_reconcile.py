@@ -339,3 +339,27 @@ def test_peers_whose_views_flapped_as_the_link_healed_all_follow_the_highest_sta
                   and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
                   max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
+
+
+def test_a_link_dead_on_one_side_only_is_found_by_the_peer_that_kept_it_and_dialled_again():
+    """partition-half seeds 5000 and 5004: after the healed split the tenderer's session closed
+    its link to a contractor and saw it go, while the contractor's session kept the link and
+    the tenderer's token.  Nothing crossed it: the tenderer re-awarded the contractor's jobs,
+    its audits ignored the contractor (not live to it) and its states never reached it, so
+    the contractor kept its doubles for good.  The contractor finds that the tenderer has
+    stopped announcing itself and does not answer a direct query; it opens its session again."""
+    rig = Rig()
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", rig.live)
+    victim = max((r for r in rig.agents if r != tenderer), key=lambda r: len(rig.agents[r].bidder.held))
+    kept = sorted(h.job.job_id for h in rig.agents[victim].bidder.held)
+    assert kept
+    t_bus, v_bus = rig.agents[tenderer].bus.name, rig.agents[victim].bus.name
+    rig.net.sever(t_bus, v_bus, noticed_by={t_bus})
+    rig.run_until(lambda: all(any(r != victim for r in rig.holders("o1")[j]) for j in kept), max_s=30)
+    assert all(len(rig.holders("o1")[j]) == 2 for j in kept)  # re-awarded, and still on the victim's list
+    orders, rig.orders = rig.orders, []
+    rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6
+                  and victim in rig.agents[tenderer].live, max_s=20 * AUDIT_EVERY_S)
+    rig.orders = orders
+    assert rig.agents[victim].bus.reopened == 1
