@@ -52,6 +52,9 @@ from tendernet.protocol.instance import Instance
 __all__ = ["RunResult", "Windows", "campaign", "run_one", "summarize"]
 
 ORDER_ID = "o1"
+# the observer's own session can be left with a dead link, like a robot's (see _observer_sees_all)
+OBSERVER_BLIND_S = 4.0
+OBSERVER_REOPEN_EVERY_S = 10.0
 _names = itertools.count()
 
 
@@ -159,6 +162,8 @@ class _Run:
         self.crashed: set[str] = set()
         self.impostor: str | None = None
         self.extra: Counter[str] = Counter()
+        self.unseen_since: dict[str, float] = {}  # running robot -> since when this observer misses it
+        self.observer_reopened_at = -OBSERVER_REOPEN_EVERY_S
 
     def say(self, text: str) -> None:
         self.events.append(f"{time.monotonic() - self.t0:7.2f}s {text}")
@@ -344,12 +349,36 @@ class _Run:
 
     # --- the end ---------------------------------------------------------------------------
 
+    def _observer_sees_all(self, now: float) -> None:
+        """After the faults: a robot whose process runs but which this observer has not seen (no
+        token, or no answer to its contracts query) for OBSERVER_BLIND_S says the observer's own
+        session has a dead link (Zenoh 1.10.2 after a healed split, as the robots' MUTE check):
+        it opens its session again, so it never reports a job "lost" that a robot it cannot see
+        holds (partition-half seed 7002: every job held once in the journals, three reported lost)."""
+        assert self.snap is not None
+        answered = {a.robot for a in self.snap.answers}
+        for r in self.config.robots:
+            proc = self.fleet.procs.get(r.id)
+            running = proc is not None and proc.poll() is None and r.id not in self.fleet.killed
+            if running and not (r.id in self.snap.live and r.id in answered):
+                self.unseen_since.setdefault(r.id, now)
+            else:
+                self.unseen_since.pop(r.id, None)
+        blind = sorted(r for r, t in self.unseen_since.items() if now - t >= OBSERVER_BLIND_S)
+        if blind and now - self.observer_reopened_at >= OBSERVER_REOPEN_EVERY_S:
+            self.observer_reopened_at = now
+            self.unseen_since.clear()
+            self.say(f"observer: {', '.join(blind)} running but unseen here for {OBSERVER_BLIND_S:.0f} s: "
+                     "it opens its session again")
+            self.client.bus.reopen()
+
     def converge(self) -> tuple[bool, float]:
         t_end = time.monotonic()
         stable_since: float | None = None
         while True:
             self.tick()
             now = time.monotonic()
+            self._observer_sees_all(now)
             stable_since = (stable_since or now) if self.v.good else None
             if stable_since is not None and now - t_end >= self.w.settle_min_s \
                     and now - stable_since >= self.w.stable_s:
