@@ -624,7 +624,7 @@ class Agent:
     def _heard_from(self, robot: str, msg_id: str, now: float) -> None:
         """An announcement from ``robot``: if it is believed gone and keeps announcing, this
         robot's view of who is live is stale; it rebuilds it as after a pause."""
-        if robot in self.live:
+        if robot in self.live and robot != self.me.id:  # its own silence is no dead link (it is not probed)
             self._announced[robot] = now
         if robot in self.live or robot == self.me.id or robot not in self._fleet_ids:
             return

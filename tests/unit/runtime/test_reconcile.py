@@ -10,7 +10,7 @@ import pytest
 
 from tendernet.agent.roles.election import ranking, tenderer_of
 from tendernet.agent.roles.tenderer import OrderTender, Pending
-from tendernet.agent.runtime.agent import AUDIT_EVERY_S, Agent
+from tendernet.agent.runtime.agent import AUDIT_EVERY_S, MUTE_ANNOUNCES, Agent
 from tendernet.protocol.messages import Cancel, Contracts, HeldContract, JobSpec, Order
 from tests.unit.runtime.test_agent_loop import Rig
 
@@ -363,3 +363,18 @@ def test_a_link_dead_on_one_side_only_is_found_by_the_peer_that_kept_it_and_dial
                   and victim in rig.agents[tenderer].live, max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
     assert rig.agents[victim].bus.reopened == 1
+
+
+def test_a_robot_whose_own_announcements_are_lost_never_takes_itself_for_a_mute_peer():
+    """CI, test_drop_20_percent seed 0 (and a local repro, seed 7): under 20 % loss three of a
+    robot's own announcements in a row were lost on the way to its own subscriber; it probed
+    itself, a robot ignores its own answer to a contracts query, so it logged MUTE about itself
+    and opened its session again, twice: its peers took its order over and the plan never
+    settled in 90 s.  A robot's own silence is no dead link: only peers are probed."""
+    rig = Rig()
+    rig.allocate_six()
+    robot = sorted(rig.agents)[0]
+    rig.agents[robot].bus.drop = 1.0  # everything it says is lost: to the others and to itself
+    until = rig.clock() + 10 * MUTE_ANNOUNCES * rig.cfg.timing.announce_s
+    rig.run_until(lambda: rig.clock() >= until, max_s=60)
+    assert rig.agents[robot].bus.reopened == 0
