@@ -179,12 +179,14 @@ class Decline(Msg, frozen=True, tag="decline"):
 
 
 class Awarded(Msg, frozen=True, tag="awarded"):
-    """Tells all bidders a job left the pool, so they drop it from their bid pools."""
+    """Tells all bidders which jobs left the pool (job -> winner), so they drop them from
+    their bid pools: one notice per auction round, once its awards are all settled, and one
+    per transfer the improvement step makes (a notice per confirmation woke every peer ten
+    times a round, most of a round's deliveries; issue 10)."""
 
     order_id: Id
     round: Count
-    job_id: Id
-    robot: Id
+    awarded: Annotated[dict[Id, Id], msgspec.Meta(min_length=1, max_length=MAX_JOBS)]
 
 
 class OrderState(Msg, frozen=True, tag="state"):

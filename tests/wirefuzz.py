@@ -70,7 +70,7 @@ def samples() -> list[Msg]:
         Award(**H, order_id="o1", round=3, robot="r2", job=JOB),
         Confirm(**H, order_id="o1", round=3, robot="r2", job_id="t1"),
         Decline(**H, order_id="o1", round=3, robot="r2", job_id="t1", reason="full"),
-        Awarded(**H, order_id="o1", round=3, job_id="t1", robot="r2"),
+        Awarded(**H, order_id="o1", round=3, awarded={"t1": "r2", "t2": "r3"}),
         OrderState(**H, order_id="o1", tenderer="r1", assigned={"t1": "r2"}, pool=["t2"], unassignable=["t3"],
                    settled=True, pending={"t2": "r3"}),
         Cancel(**H, order_id="o1", job_id="t1", robot="r2"),

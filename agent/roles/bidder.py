@@ -335,8 +335,11 @@ class Bidder:
 
     def on_awarded(self, news: Awarded) -> None:
         pool = self._pools.get(news.order_id)
-        if pool is not None and news.robot != self.robot.id:
-            self._drop(pool, news.job_id)
+        if pool is None:
+            return
+        for job_id, robot in news.awarded.items():
+            if robot != self.robot.id:  # its own stay priced: the award adopted them
+                self._drop(pool, job_id)
 
     def on_state(self, state: OrderState) -> bool:
         """Drop jobs of this order that the tenderer's state gives to another robot.

@@ -148,6 +148,9 @@ class OrderTender:
     opened_at: float = 0.0
     changed_at: float = 0.0  # last time the assignment changed (drives state repeats)
     latencies: list[float] = field(default_factory=list)  # round opened -> award confirmed, s
+    # the round's confirmed awards (job -> robot), told to every bidder in one Awarded notice
+    # once the round's awarding is over (tick)
+    round_awarded: dict[str, str] = field(default_factory=dict)
     first_open: float | None = None  # when the first round opened (the benchmarks' time zero)
     confirmed_at: dict[str, float] = field(default_factory=dict)  # job -> its last confirmation (award or transfer)
     # the audit (reconcile): findings of the last audit, acted on when the next one repeats them
@@ -291,6 +294,11 @@ class OrderTender:
         elif self.phase == "awarding":
             out += self._expire(self.pending, now, live)
             self._awarding_over(now)
+        if self.round_awarded and self.phase != "awarding":
+            out.append(Send("news", self.order.order_id, Awarded(
+                sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=self.round,
+                awarded=self.round_awarded)))
+            self.round_awarded = {}
         if self.moving:
             out += self._expire(self.moving, now, live)
         if self.phase in ("idle", "done") and not self.pool and not self.pending and self.transfers:
@@ -458,7 +466,7 @@ class OrderTender:
                                                   planned=self.planned.get(move.old, []))),
                    Send("news", self.order.order_id, Awarded(sender=self.me, msg_id=self.next_id(),
                                                              order_id=self.order.order_id, round=msg.round,
-                                                             job_id=msg.job_id, robot=msg.robot))]
+                                                             awarded={msg.job_id: msg.robot}))]
             self.messages_out += len(out)
             return out
         award = self.pending.get(msg.job_id)
@@ -469,13 +477,10 @@ class OrderTender:
             self.awards += 1
             self.latencies.append(now - self.opened_at)
             del self.pending[msg.job_id]
+            self.round_awarded[msg.job_id] = msg.robot  # told to all when the round's awarding is over
             self._awarding_over(now)
             self.changed_at = now
-            out = [Send("news", self.order.order_id, Awarded(
-                sender=self.me, msg_id=self.next_id(), order_id=self.order.order_id, round=msg.round,
-                job_id=msg.job_id, robot=msg.robot))]
-            self.messages_out += len(out)
-            return out
+            return []
         # A late confirmation of an award that timed out: the job is someone else's now,
         # or back in the pool; either way this robot must not keep it.
         self.messages_out += 1

@@ -16,6 +16,7 @@ from tendernet.agent.planning.auction import AuctionParams, score_bids, select_a
 from tendernet.agent.roles.tenderer import OrderTender, Timing
 from tendernet.protocol.messages import (
     Award,
+    Awarded,
     Bid,
     CallForBids,
     Cancel,
@@ -97,13 +98,17 @@ def test_one_round_awards_every_distinct_job_and_waits_for_all_confirmations():
     assert awards(out) == [("a", "j0"), ("b", "j1"), ("c", "j2"), ("d", "j3")]
     assert t.state().pending == {"j0": "a", "j1": "b", "j2": "c", "j3": "d"} and t.phase == "awarding"
     for robot, job in (("a", "j0"), ("b", "j1"), ("c", "j2")):
-        news = t.on_confirm(confirm(robot, job), 0.2)
-        assert [s.dest for s in news] == ["news"] and t.assigned[job] == robot and job not in t.pool
+        assert t.on_confirm(confirm(robot, job), 0.2) == []  # the news waits for the round's end
+        assert t.assigned[job] == robot and job not in t.pool
     assert t.phase == "awarding" and t.tick(0.25, caps(*ROBOTS)) == []  # d's confirmation is still due
-    t.on_confirm(confirm("d", "j3"), 0.3)
-    out = t.tick(0.3, caps(*ROBOTS))  # all settled: the next round, on what is left
+    assert t.on_confirm(confirm("d", "j3"), 0.3) == []
+    out = t.tick(0.3, caps(*ROBOTS))  # all settled: one notice of the round to all, then the next round
+    news = [s for s in out if isinstance(s.msg, Awarded)]
+    assert [(s.dest, s.target) for s in news] == [("news", "o")]
+    assert news[0].msg.awarded == {"j0": "a", "j1": "b", "j2": "c", "j3": "d"} and news[0].msg.round == 1
     cfp = [s.msg for s in out if isinstance(s.msg, CallForBids)]
     assert t.round == 2 and sorted(j.job_id for j in cfp[0].pool) == ["j4", "j5"]
+    assert not [s for s in t.tick(0.35, caps(*ROBOTS)) if isinstance(s.msg, Awarded)]  # told once
     assert t.awards == 4 and len(t.latencies) == 4
 
 

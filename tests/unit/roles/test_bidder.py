@@ -28,7 +28,7 @@ def priced_bidder() -> Bidder:
 
 
 def awarded(order: str, job: str, robot: str) -> Awarded:
-    return Awarded(sender="t", msg_id=nid(), order_id=order, round=1, job_id=job, robot=robot)
+    return Awarded(sender="t", msg_id=nid(), order_id=order, round=1, awarded={job: robot})
 
 
 def test_on_awarded_drops_the_job_from_that_order_s_bid_pool():

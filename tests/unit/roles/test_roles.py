@@ -181,8 +181,9 @@ def test_tenderer_closes_a_round_when_everyone_answered():
                     completion_s=1.0, current_s=0.0))  # a stale round: ignored
     out = t.tick(0.2, live)  # long before the deadline
     assert [(s.dest, s.target, type(s.msg).__name__) for s in out] == [("inbox", "b", "Award")]
-    news = t.on_confirm(Confirm(sender="b", msg_id="c1", order_id="o", round=1, robot="b", job_id="j"), 0.3)
-    assert news[0].dest == "news" and t.allocated()
+    assert t.on_confirm(Confirm(sender="b", msg_id="c1", order_id="o", round=1, robot="b", job_id="j"), 0.3) == []
+    news = t.tick(0.3, live)  # the round is over: every bidder is told who won what
+    assert [(s.dest, s.msg.awarded) for s in news] == [("news", {"j": "b"})] and t.allocated()
     assert t.on_confirm(Confirm(sender="b", msg_id="c1", order_id="o", round=1, robot="b", job_id="j"), 0.3) == []
     late = t.on_confirm(Confirm(sender="a", msg_id="c2", order_id="o", round=1, robot="a", job_id="j"), 0.4)
     assert isinstance(late[0].msg, Cancel)  # a late confirmation never makes a second holder

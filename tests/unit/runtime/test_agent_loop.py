@@ -259,7 +259,7 @@ TO_BIDDER = [
     (Award(**H, order_id="o", round=1, robot="r1", job=JOB), "on_award"),
     (Cancel(**H, order_id="o", job_id="j", robot="r1"), "on_cancel"),
     (OrderState(**H, order_id="o", tenderer="r2", assigned={}, pool=["j"]), "on_state"),
-    (Awarded(**H, order_id="o", round=1, job_id="j", robot="r2"), "on_awarded"),
+    (Awarded(**H, order_id="o", round=1, awarded={"j": "r2"}), "on_awarded"),
 ]
 IGNORED = [
     Cancel(**H, order_id="o", job_id="j", robot="r3"),  # another robot's contract
@@ -338,7 +338,7 @@ BEYOND_AUTHORITY = [
     CallForBids(**R3, order_id="o", round=1, tenderer="r2", pool=[JOB]),  # naming the rightful one is not enough
     Cancel(**R3, order_id="o", job_id="j", robot="r1"),
     OrderState(**R3, order_id="o", tenderer="r3", assigned={"j": "r3"}, pool=[]),
-    Awarded(**R3, order_id="o", round=1, job_id="j", robot="r3"),
+    Awarded(**R3, order_id="o", round=1, awarded={"j": "r3"}),
     CreditUpdate(**H, robot="r2", kind="move", credit=1e12),  # beyond beta, whoever it is for
 ]
 
