@@ -85,8 +85,9 @@ def run_up(config: FleetConfig, config_path: Path | None, logdir: Path, say: Cal
     """
     logdir.mkdir(parents=True, exist_ok=True)
     if fresh:
-        for journal in [*logdir.glob("*.journal.json"), *logdir.glob("*.journal.json.prev")]:
-            journal.unlink()
+        for suffix in ("", ".prev", ".orders", ".orders.prev"):  # contracts, and the orders tendered
+            for journal in logdir.glob(f"*.journal.json{suffix}"):
+                journal.unlink()
     else:
         for path, n, note in journaled(logdir):
             if n is None:

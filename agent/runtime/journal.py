@@ -6,6 +6,12 @@ it, keeps the current journal as the previous generation (``<name>.prev``), rena
 new one over the journal and fsyncs the directory, so the file on disk is always either
 the old list or the new one, never a torn mix, and one generation back is kept.
 
+The orders the robot tenders go to a file of their own beside it (``<name>.orders``,
+written the same way, with its own ``.prev``), only when that set changes: an order
+carries all its jobs, and rewriting 200 of them with each of the tenderer's own awards
+made its journal write ten times the size of anyone else's, on the path of every round
+(issue 10).  A journal written before holds its orders inside; they are read from there.
+
 A journal that cannot be read (cut short by a power loss on a file system that does not
 order the writes, emptied, garbled, or from another format version) is set aside as
 ``<name>.corrupt`` and the previous generation is resumed instead (it misses at most the
@@ -36,12 +42,19 @@ class JournalFile(msgspec.Struct, kw_only=True):
     version: int
     robot: str = ""
     contracts: list[HeldContract]
-    # the orders this robot tenders: after a restart of the whole fleet nobody else knows the
-    # jobs a robot lost with its list, so the tenderer submits its orders again (agent.py)
+    orders: list[Order] = []  # a journal written before the orders got their own file (OrdersFile)
+
+
+class OrdersFile(msgspec.Struct, kw_only=True):
+    """The orders this robot tenders: after a restart of the whole fleet nobody else knows the
+    jobs a robot lost with its list, so the tenderer submits its orders again (agent.py)."""
+
+    version: int
+    robot: str = ""
     orders: list[Order] = []
 
 
-def check(doc: JournalFile, robot: str = "") -> str | None:
+def check(doc: JournalFile | OrdersFile, robot: str = "") -> str | None:
     """Why this journal must not be resumed (another format version, another robot), or None."""
     if doc.version != JOURNAL_VERSION:
         return f"format version {doc.version}, this agent writes {JOURNAL_VERSION}"
@@ -90,6 +103,33 @@ class Journal:
     def previous(self) -> Path | None:
         return None if self.path is None else self.path.with_name(self.path.name + ".prev")
 
+    @property
+    def orders_path(self) -> Path | None:
+        return None if self.path is None else self.path.with_name(self.path.name + ".orders")
+
+    def _load_orders(self) -> None:
+        """The tendered orders: their file, else its previous generation, else what an older
+        journal held inside (already in :attr:`orders`).  An unreadable one is logged and
+        skipped: the feeders submit their orders again; the contracts must not be lost."""
+        path = self.orders_path
+        assert path is not None
+        why = []
+        for p in (path, path.with_name(path.name + ".prev")):
+            if not p.exists():
+                continue
+            try:
+                doc = msgspec.json.decode(p.read_bytes(), type=OrdersFile)
+            except (OSError, msgspec.DecodeError, RecursionError) as exc:
+                why.append(f"{p.name} unreadable ({' '.join(str(exc).split())[:200]})")
+                continue
+            problem = check(doc, self.robot)
+            if problem is None:
+                self.orders = {o.order_id: o for o in doc.orders}
+                break
+            why.append(f"{p.name}: {problem}")
+        if why:
+            log.error("journal of tendered orders: %s", "; ".join(why))
+
     def _read(self, path: Path) -> tuple[list[HeldContract] | None, str | None]:
         try:
             doc = msgspec.json.decode(path.read_bytes(), type=JournalFile)
@@ -102,6 +142,12 @@ class Journal:
         return doc.contracts, None
 
     def load(self) -> list[HeldContract]:
+        held = self._load_contracts()
+        if self.path is not None:
+            self._load_orders()
+        return held
+
+    def _load_contracts(self) -> list[HeldContract]:
         self.problem, self.recovering, self.orders = None, False, {}
         if self.path is None:
             return []
@@ -135,28 +181,33 @@ class Journal:
             os.replace(self.path, self.path.with_name(self.path.name + ".corrupt"))
 
     def save_orders(self, orders: dict[str, Order]) -> None:
-        """The orders this robot tenders changed: journal them with the contracts last saved."""
+        """The orders this robot tenders changed: journal them (their own file, see the module)."""
         self.orders = dict(orders)
-        self.save(self._held)
+        if self.orders_path is not None:
+            _write_atomically(self.orders_path, msgspec.json.encode(OrdersFile(
+                version=JOURNAL_VERSION, robot=self.robot, orders=list(self.orders.values()))))
 
     def save(self, held: list[HeldContract]) -> None:
         self._held = list(held)
-        if self.path is None:
-            return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        data = msgspec.json.encode(JournalFile(version=JOURNAL_VERSION, robot=self.robot, contracts=list(held),
-                                               orders=list(self.orders.values())))
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if self.path.exists():
-            # one generation back; a crash between the two renames leaves the journal missing
-            # and the previous generation in place, which load() resumes
-            os.replace(self.path, self.previous)  # type: ignore[arg-type]
-        os.replace(tmp, self.path)
-        _fsync_dir(self.path.parent)
+        if self.path is not None:
+            _write_atomically(self.path, msgspec.json.encode(JournalFile(
+                version=JOURNAL_VERSION, robot=self.robot, contracts=list(held))))
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    """``data`` as ``path``, durably; the file it replaces kept as ``<path>.prev``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    if path.exists():
+        # one generation back; a crash between the two renames leaves the file missing and
+        # the previous generation in place, which the loader resumes
+        os.replace(path, path.with_name(path.name + ".prev"))
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
 
 
 def _fsync_dir(folder: Path) -> None:

@@ -9,7 +9,7 @@ import pytest
 
 from tendernet.agent.runtime import journal as journal_mod
 from tendernet.agent.runtime.journal import JOURNAL_VERSION, Journal
-from tendernet.protocol.messages import HeldContract, JobSpec
+from tendernet.protocol.messages import HeldContract, JobSpec, Order
 
 OLD = [HeldContract(order_id="o", job=JobSpec(job_id="j1", at=(1.0, 2.0), kind="pick", pieces=3), tenderer="t")]
 NEW = [*OLD, HeldContract(order_id="o", job=JobSpec(job_id="j2", at=(3.0, 4.0)), tenderer="t", done=True)]
@@ -194,3 +194,48 @@ def test_an_agent_whose_journal_is_lost_says_so_and_takes_no_new_work_while_it_r
     peer.put(keys.inbox(FLEET, "r2", "r1"), encode(Award(**h, order_id=order_id, round=2, robot="r1", job=job)))
     agent.step(0)
     assert agent.bidder.holds(order_id, "j")
+
+
+ORDER = Order(sender="f", msg_id="m", order_id="o", jobs=[JobSpec(job_id=f"j{k}", at=(float(k), 0.0))
+                                                           for k in range(200)])
+
+
+def test_the_tendered_orders_have_their_own_file_written_only_when_they_change(tmp_path):
+    """Issue 10: the tenderer rewrote its 200-job order with each of its own awards (its
+    journal write ten times anyone else's, on the path of every round).  The contracts file
+    holds contracts only; the orders file is written when the tendered set changes."""
+    path = tmp_path / "r1.journal.json"
+    j = Journal(path, "r1")
+    j.save_orders({"o": ORDER})
+    orders_file = tmp_path / "r1.journal.json.orders"
+    written = orders_file.stat().st_mtime_ns, orders_file.read_bytes()
+    for k in range(1, 4):
+        j.save(NEW[:k])
+    assert (orders_file.stat().st_mtime_ns, orders_file.read_bytes()) == written
+    assert len(path.read_bytes()) < len(written[1]) / 20  # the contracts alone
+    again = Journal(path, "r1")
+    assert again.load() == NEW[:3] and again.orders == {"o": ORDER} and again.problem is None
+    j.save_orders({})  # the order is over: the next start submits nothing again
+    assert Journal(path, "r1").load() == NEW[:3] and Journal(path, "r1").orders == {}
+
+
+def test_a_damaged_orders_file_resumes_its_previous_generation_and_never_costs_the_contracts(tmp_path):
+    path = tmp_path / "r1.journal.json"
+    j = Journal(path, "r1")
+    j.save(NEW)
+    j.save_orders({"o": ORDER})
+    j.save_orders({"o": ORDER, "o2": msgspec.structs.replace(ORDER, order_id="o2")})
+    (tmp_path / "r1.journal.json.orders").write_bytes(b"{garbage")
+    again = Journal(path, "r1")
+    assert again.load() == NEW and set(again.orders) == {"o"} and not again.recovering
+    (tmp_path / "r1.journal.json.orders.prev").write_bytes(b"")
+    again = Journal(path, "r1")
+    assert again.load() == NEW and again.orders == {} and not again.recovering
+
+
+def test_a_journal_written_before_the_orders_file_still_gives_its_orders(tmp_path):
+    path = tmp_path / "r1.journal.json"
+    path.write_bytes(msgspec.json.encode(journal_mod.JournalFile(version=JOURNAL_VERSION, robot="r1",
+                                                                 contracts=NEW, orders=[ORDER])))
+    j = Journal(path, "r1")
+    assert j.load() == NEW and j.orders == {"o": ORDER}
