@@ -103,6 +103,10 @@ class Bidder:
     # when the last award priced by insertion alone was adopted, the list untidied since (None: tidy)
     untidy_at: float | None = None
     _cost_memo: tuple[tuple, float] | None = None  # (version, start, held) -> the list's route cost
+    # (order, job) -> (its spec, capable (4), its service seconds): what pricing asks of each
+    # pooled job every round, a third of a re-pricing at 200 jobs; the spec is compared, so a
+    # reused id with another job is looked at afresh
+    _job_facts: dict[tuple[str, str], tuple[JobSpec, bool, float | None]] = field(default_factory=dict)
 
     # --- pricing ---------------------------------------------------------------------
 
@@ -110,16 +114,30 @@ class Bidder:
         """Travel costs between points: the layout's paths if given, else the fleet's metric."""
         return self.cost_fn(points) if self.cost_fn is not None else distance_matrix(points, metric=self.metric)
 
-    def _node_costs(self, extra: list[JobSpec]) -> np.ndarray:
+    def _node_costs(self, extra: list[JobSpec], among_extra: bool = True) -> np.ndarray:
         """The planning node matrix: the robot (node 0), the held jobs, then ``extra``.
 
         A job with stops is one node entered at its ``at`` and left from its last stop,
         its internal route folded in (``planning.jobs.node_matrix``, as the planner does).
+
+        ``among_extra`` False: the costs between two ``extra`` jobs are left NaN where the
+        metric's matrix is used.  Pricing a pool inserts one pooled job into the list at a
+        time (``planning.auction.price_pool``) and never asks them: at 200 pooled jobs and a
+        list of 10 they were 90 % of the matrix and a third of a re-pricing.
         """
         jobs = [*[h.job for h in self.held], *extra]
         if not any(j.stops for j in jobs):  # point tasks: the metric's matrix (node_matrix's own
             # case), without one small route array per job (a third of a bid's pricing at 200 jobs)
-            return self._dist(np.array([self.robot.start, *(j.at for j in jobs)], dtype=np.float64).reshape(-1, 2))
+            points = np.array([self.robot.start, *(j.at for j in jobs)], dtype=np.float64).reshape(-1, 2)
+            if among_extra or self.cost_fn is not None or not extra:
+                return self._dist(points)
+            n, listed = len(points), 1 + len(self.held)
+            dist = np.full((n, n), np.nan)
+            border = distance_matrix(points[:listed], points, metric=self.metric)  # (listed, n)
+            dist[:listed, :] = border
+            dist[:, :listed] = border.T  # the metrics are symmetric, bit for bit
+            np.fill_diagonal(dist, 0.0)
+            return dist
         routes = [np.array([self.robot.start], dtype=np.float64), *[job_route(j.at, j.stops) for j in jobs]]
         dist, internal = node_matrix(self._dist, routes)
         for j, length in zip(jobs, internal[1:].tolist(), strict=True):
@@ -196,8 +214,32 @@ class Bidder:
         self._learn_internal(jobs)
         return [j.job_id for j in jobs if self.battery.beyond_full(j, self._internal.get(j.job_id, 0.0))]
 
+    def _fact(self, order_id: str, job: JobSpec) -> tuple[JobSpec, bool, float | None]:
+        key = (order_id, job.job_id)
+        fact = self._job_facts.get(key)
+        if fact is None or not (fact[0] is job or fact[0] == job):
+            fact = self._job_facts[key] = (job, capable_one(self.robot.capabilities, job.requires), None)
+            while len(self._job_facts) > MAX_INTERNAL:  # bounded: a long-lived robot sees many jobs
+                self._job_facts.pop(next(iter(self._job_facts)))
+        return fact
+
+    def _capable_of(self, order_id: str, pool: list[JobSpec]) -> list[JobSpec]:
+        """The jobs of ``pool`` this robot is capable of (4)."""
+        return [j for j in pool if self._fact(order_id, j)[1]]
+
+    def _seconds_of(self, order_id: str, jobs: list[JobSpec]) -> np.ndarray:
+        """Each job's service time as pricing counts it (:meth:`job_s`), remembered."""
+        out = np.empty(len(jobs))
+        for k, j in enumerate(jobs):
+            spec, ok, seconds = self._fact(order_id, j)
+            if seconds is None:
+                seconds = self.job_s(j)
+                self._job_facts[(order_id, j.job_id)] = (spec, ok, seconds)
+            out[k] = seconds
+        return out
+
     def _price(self, order_id: str, pool: list[JobSpec], since: float | None = None) -> _Pool:
-        mine = [j for j in pool if capable_one(self.robot.capabilities, j.requires)]
+        mine = self._capable_of(order_id, pool)
         # a job beyond a full battery is, for this robot, like one it lacks the capability for
         beyond = self._beyond_battery(mine)
         if beyond:
@@ -209,7 +251,7 @@ class Bidder:
                 self._drop(cached, jid)
             cached.beyond = beyond
             return cached
-        dist = self._node_costs(mine)
+        dist = self._node_costs(mine, among_extra=False)
         base = 1 + len(self.held)
         tasks = np.arange(base, base + len(mine))
         cp = self.credit_params
@@ -217,7 +259,7 @@ class Bidder:
         timing = {} if self.objective == "distance" else dict(
             objective=self.objective, speed=self.robot.speed, ref_speed=1.0,
             dwell=float(sum(self.job_s(h.job) for h in self.held)),
-            task_dwell=np.array([self.job_s(j) for j in mine]))
+            task_dwell=self._seconds_of(order_id, mine))
         priced = price_pool(dist, self._list_state(), tasks, credit, self.rng, self.ga, self.auction,
                             stop=self._pricing_stop(since), **timing)
         entry = _Pool(self.version, {j.job_id: j for j in mine}, priced, [j.job_id for j in mine], beyond)
