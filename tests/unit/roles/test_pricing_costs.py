@@ -38,11 +38,11 @@ def test_the_bordered_matrix_prices_every_task_as_the_full_one(metric, objective
     rng = np.random.default_rng(7)
     pool, held = pool_of(rng, 60), pool_of(rng, 6, "h")
     priced = []
+    node_costs = Bidder._node_costs
     for full in (False, True):
         b = bidder(metric, objective, budget, seed=3)
         b.held = [HeldContract(order_id="x", job=j, tenderer="t") for j in held if "move" in j.requires]
         if full:  # what pricing computed before: every cost, the pooled jobs' among themselves too
-            node_costs = Bidder._node_costs
             monkeypatch.setattr(Bidder, "_node_costs", lambda self, extra, among_extra=True:
                                 node_costs(self, extra, True))
         p = b._price("o", pool).priced
