@@ -118,12 +118,20 @@ class Order(Msg, frozen=True, tag="order"):
 
 
 class CallForBids(Msg, frozen=True, tag="cfp"):
-    """The tenderer's contract document for one round: the task pool it still holds."""
+    """The tenderer's contract document for one round: the task pool it still holds.
+
+    ``pool`` gives the jobs in full; ``pool_ids`` only names them, for a bidder that holds
+    the order (every peer receives it): a job's spec does not change from round to round,
+    and sending 200 of them to each bidder each round was most of a round's bytes and
+    decoding (issue 10).  A bidder that cannot resolve the names answers a NoBid with
+    ``needs_jobs`` and is sent the pool in full.
+    """
 
     order_id: Id
     round: Count
     tenderer: Id
-    pool: Annotated[list[JobSpec], msgspec.Meta(max_length=MAX_JOBS)]
+    pool: Annotated[list[JobSpec], msgspec.Meta(max_length=MAX_JOBS)] = []
+    pool_ids: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []
 
 
 class Bid(Msg, frozen=True, tag="bid"):
@@ -150,6 +158,8 @@ class NoBid(Msg, frozen=True, tag="nobid"):
     current_s: NonNegative = 0.0
     reason: str = ""
     beyond_battery: Annotated[list[Id], msgspec.Meta(max_length=MAX_JOBS)] = []  # as in Bid
+    # a call for bids named jobs of an order this robot does not hold: send it the pool in full
+    needs_jobs: bool = False
 
 
 class Award(Msg, frozen=True, tag="award"):

@@ -64,6 +64,7 @@ def samples() -> list[Msg]:
         Capabilities(**H, robot="r1", capabilities={"move": 1.0}, speed=1.2, position=(0.0, 1.0), sees=["r1", "r2"]),
         Order(**H, order_id="o1", jobs=[JOB, JobSpec(job_id="t2", at=(3.0, 4.0))]),
         CallForBids(**H, order_id="o1", round=3, tenderer="r1", pool=[JOB]),
+        CallForBids(**H, order_id="o1", round=4, tenderer="r1", pool_ids=["t1", "t2"]),
         Bid(**H, order_id="o1", round=3, robot="r1", job_id="t1", bid=-2.5, new_cost=4.0, completion_s=9.0,
             current_s=1.0),
         NoBid(**H, order_id="o1", round=3, robot="r1", current_s=1.0, reason="busy"),

@@ -81,6 +81,7 @@ from tendernet.protocol.messages import (
     Contracts,
     CreditUpdate,
     Decline,
+    JobSpec,
     Msg,
     NoBid,
     Order,
@@ -280,6 +281,11 @@ class Agent:
         # order state that tenderer stamped before it is older than the award, and must not take
         # the job away (states and awards arrive on different subscriptions, so out of order)
         self._award_seq: dict[tuple[str, str], tuple[str, int]] = {}
+        # calls for bids name the pool's jobs (CallForBids.pool_ids) except to these robots of an
+        # order, which said they do not hold it; the last call so shortened; orders' jobs by id
+        self._full_pool_to: dict[str, set[str]] = {}
+        self._named_cfp: tuple[CallForBids, CallForBids] | None = None
+        self._order_jobs: dict[str, tuple[Order, dict[str, JobSpec]]] = {}
         self._contracts_bytes = encode(self.bidder.contracts())
         self._pauses = 0  # pauses of this process past its lease that the bus reported (see _resumed)
         self._resync: tuple[float, set[str]] | None = None  # after a pause: (until, robots seen alive since)
@@ -396,10 +402,40 @@ class Agent:
                     self.faults["reply.no_tenderer"] += 1
                     continue
                 key = keys.inbox(f, me, tenderer)
-            data = encoded.get(id(item.msg))
+            msg = item.msg
+            if isinstance(msg, CallForBids) and msg.pool and item.target not in self._full_pool_to.get(
+                    msg.order_id, ()):
+                msg = self._named_pool(msg)  # every peer holds the order: its jobs by name
+            data = encoded.get(id(msg))
             if data is None:  # (one sequence number for all its receivers: each sees it once)
-                data = encoded[id(item.msg)] = encode(self.sequencer.stamp(item.msg))
+                data = encoded[id(msg)] = encode(self.sequencer.stamp(msg))
             self.bus.put(key, data)
+
+    def _named_pool(self, cfp: CallForBids) -> CallForBids:
+        """``cfp`` with its pool by job names (CallForBids.pool_ids), made once per call."""
+        if self._named_cfp is None or self._named_cfp[0] is not cfp:
+            self._named_cfp = (cfp, msgspec.structs.replace(cfp, pool=[], pool_ids=[j.job_id for j in cfp.pool]))
+        return self._named_cfp[1]
+
+    def _resolved_pool(self, cfp: CallForBids) -> CallForBids | None:
+        """A call for bids with its pool in full: named jobs looked up in the order this robot
+        holds (None: it holds no such order, or the order has no job of one of the names)."""
+        if not cfp.pool_ids:
+            return cfp
+        jobs = self._jobs_of(cfp.order_id)
+        if jobs is None or not all(i in jobs for i in cfp.pool_ids):
+            return None
+        return msgspec.structs.replace(cfp, pool=[jobs[i] for i in cfp.pool_ids], pool_ids=[])
+
+    def _jobs_of(self, order_id: str) -> dict[str, JobSpec] | None:
+        """The jobs of an order this robot holds, by id (None: it holds no such order)."""
+        order = self.orders.get(order_id)
+        if order is None:
+            return None
+        jobs = self._order_jobs.get(order_id)
+        if jobs is None or jobs[0] is not order:
+            jobs = self._order_jobs[order_id] = (order, {j.job_id: j for j in order.jobs})
+        return jobs[1]
 
     def _reply_to(self, order_id: str) -> str:
         """Who answers, confirmations and results about ``order_id`` go to: its tenderer as this
@@ -940,7 +976,8 @@ class Agent:
     def _forget(self, order_id: str) -> None:
         log.info("forgetting finished order %s", order_id)
         tendered = order_id in self.tenders
-        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since, self.claims):
+        for table in (self.tenders, self.orders, self.claimed_by, self._heard, self._finished_since, self.claims,
+                      self._full_pool_to, self._order_jobs):
             table.pop(order_id, None)  # type: ignore[attr-defined]
         self._said_settled.discard(order_id)
         self._stated.discard(order_id)
@@ -1027,7 +1064,7 @@ class Agent:
                 return "speaks for another robot"
             case CallForBids() if not (msg.sender == msg.tenderer == self._rightful(msg.order_id)):
                 return "calls for bids without being the order's tenderer"
-            case CallForBids() if msg.order_id in self.orders and not self._in_order(msg.order_id, msg.pool):
+            case CallForBids() if msg.order_id in self.orders and not self._in_order(msg.order_id, msg):
                 return "calls for bids on jobs that are not in the order"
             case OrderState() if msg.sender != msg.tenderer or not self._outranks(msg):
                 return "states an order it does not tender"
@@ -1066,6 +1103,10 @@ class Agent:
                 self._heard_from(msg.robot, msg.msg_id, now)
             case Order():
                 self._on_order(msg, now)
+            case CallForBids() if self._resolved_pool(msg) is None:
+                self._send([Send("reply", msg.order_id, NoBid(
+                    sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
+                    robot=self.me.id, needs_jobs=True, reason="the call named jobs of an order it does not hold"))])
             case CallForBids() if self.recovering:
                 self._send([Send("reply", msg.order_id, NoBid(
                     sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
@@ -1075,7 +1116,9 @@ class Agent:
             case CallForBids():  # from the rightful tenderer (checked above; rate-limited in _cfp_welcome)
                 # priced within what is left of its budget since this batch began (it may have
                 # waited behind other work of the loop)
-                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg, self._batch_at))])
+                cfp = self._resolved_pool(msg)
+                assert cfp is not None
+                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(cfp, self._batch_at))])
             case Award():
                 reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id), now=now)
                 self._send([Send("reply", msg.order_id, reply)])
@@ -1098,6 +1141,13 @@ class Agent:
                 if msg.order_id in self._resubmit:
                     self._stated.add(msg.order_id)
                 self.bidder.on_state(self._fenced(msg))
+            case NoBid() if msg.needs_jobs:
+                tender = self.tenders.get(msg.order_id)
+                if tender is not None and msg.robot in self._fleet_ids:
+                    # it lacks the order: from now on its calls carry the pool in full, this one too
+                    self._full_pool_to.setdefault(msg.order_id, set()).add(msg.robot)
+                    if tender.cfp is not None and tender.phase == "collecting" and msg.round == tender.round:
+                        self._send([Send("inbox", msg.robot, tender.cfp)])
             case Bid() | NoBid():
                 tender = self.tenders.get(msg.order_id)
                 if tender is not None:
@@ -1153,9 +1203,10 @@ class Agent:
                              "calls for bids on orders nobody submitted, faster than the limit", now)
         return False
 
-    def _in_order(self, order_id: str, jobs: list) -> bool:
-        known = {j.job_id for j in self.orders[order_id].jobs}
-        return all(j.job_id in known for j in jobs)
+    def _in_order(self, order_id: str, cfp: CallForBids) -> bool:
+        """Whether every job ``cfp`` calls for, in full or by name, is one of the order's."""
+        known = self._jobs_of(order_id) or {}
+        return all(j.job_id in known for j in cfp.pool) and all(i in known for i in cfp.pool_ids)
 
     def _on_order(self, order: Order, now: float) -> None:
         if order.order_id in self.orders or order.order_id in self._forgotten:

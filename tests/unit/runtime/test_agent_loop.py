@@ -378,7 +378,7 @@ def test_an_order_this_agent_is_elected_for_is_tendered_by_it(lone):
     agent.step(0)  # the first round opens: a call to every live robot whose capabilities it knows (itself)
     calls = [(k, decode(p)) for k, p in agent.bus.puts if isinstance(decode(p), CallForBids)]
     expected = [(keys.inbox(FLEET, "r1", "r1"), "r1", mine, 6)]
-    assert [(k, m.tenderer, m.order_id, len(m.pool)) for k, m in calls] == expected
+    assert [(k, m.tenderer, m.order_id, len(m.pool) + len(m.pool_ids)) for k, m in calls] == expected
 
 
 def test_an_award_from_a_peer_that_is_not_the_elected_tenderer_is_declined(lone):
