@@ -420,8 +420,6 @@ class Agent:
     def _resolved_pool(self, cfp: CallForBids) -> CallForBids | None:
         """A call for bids with its pool in full: named jobs looked up in the order this robot
         holds (None: it holds no such order, or the order has no job of one of the names)."""
-        if not cfp.pool_ids:
-            return cfp
         jobs = self._jobs_of(cfp.order_id)
         if jobs is None or not all(i in jobs for i in cfp.pool_ids):
             return None
@@ -1095,6 +1093,14 @@ class Agent:
         order_id = getattr(msg, "order_id", None)
         if order_id is not None and order_id in self.orders:
             self._heard[order_id] = now
+        if isinstance(msg, CallForBids) and msg.pool_ids:
+            resolved = self._resolved_pool(msg)
+            if resolved is None:  # named jobs of an order it does not hold: ask for them in full
+                self._send([Send("reply", msg.order_id, NoBid(
+                    sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
+                    robot=self.me.id, needs_jobs=True, reason="the call named jobs of an order it does not hold"))])
+                return
+            msg = resolved
         match msg:
             case Capabilities() if msg.robot == self.me.id and not msg.msg_id.startswith(self._id_prefix):
                 self._namesake(msg)
@@ -1103,10 +1109,6 @@ class Agent:
                 self._heard_from(msg.robot, msg.msg_id, now)
             case Order():
                 self._on_order(msg, now)
-            case CallForBids() if self._resolved_pool(msg) is None:
-                self._send([Send("reply", msg.order_id, NoBid(
-                    sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
-                    robot=self.me.id, needs_jobs=True, reason="the call named jobs of an order it does not hold"))])
             case CallForBids() if self.recovering:
                 self._send([Send("reply", msg.order_id, NoBid(
                     sender=self.me.id, msg_id=self.next_id(), order_id=msg.order_id, round=msg.round,
@@ -1116,9 +1118,7 @@ class Agent:
             case CallForBids():  # from the rightful tenderer (checked above; rate-limited in _cfp_welcome)
                 # priced within what is left of its budget since this batch began (it may have
                 # waited behind other work of the loop)
-                cfp = self._resolved_pool(msg)
-                assert cfp is not None
-                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(cfp, self._batch_at))])
+                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg, self._batch_at))])
             case Award():
                 reply = self.bidder.on_award(msg, tenderer_ok=msg.sender == self._rightful(msg.order_id), now=now)
                 self._send([Send("reply", msg.order_id, reply)])
