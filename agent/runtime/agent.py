@@ -421,9 +421,11 @@ class Agent:
         """A call for bids with its pool in full: named jobs looked up in the order this robot
         holds (None: it holds no such order, or the order has no job of one of the names)."""
         jobs = self._jobs_of(cfp.order_id)
-        if jobs is None or not all(i in jobs for i in cfp.pool_ids):
+        try:
+            return None if jobs is None else msgspec.structs.replace(
+                cfp, pool=[jobs[i] for i in cfp.pool_ids], pool_ids=[])
+        except KeyError:  # (a held order's own names were checked in _refusal; this is the rest)
             return None
-        return msgspec.structs.replace(cfp, pool=[jobs[i] for i in cfp.pool_ids], pool_ids=[])
 
     def _jobs_of(self, order_id: str) -> dict[str, JobSpec] | None:
         """The jobs of an order this robot holds, by id (None: it holds no such order)."""

@@ -28,6 +28,7 @@ import contextlib
 import logging
 import os
 from pathlib import Path
+from typing import TypeVar
 
 import msgspec
 
@@ -63,6 +64,19 @@ def check(doc: JournalFile | OrdersFile, robot: str = "") -> str | None:
     return None
 
 
+D = TypeVar("D", JournalFile, OrdersFile)
+
+
+def _read_doc(path: Path, kind: type[D], robot: str, detail: bool = True) -> tuple[D | None, str]:
+    """The file at ``path`` decoded as ``kind`` and fit to resume, or (None, why not)."""
+    try:
+        doc = msgspec.json.decode(path.read_bytes(), type=kind)
+    except (OSError, msgspec.DecodeError, RecursionError) as exc:
+        return None, f"unreadable ({' '.join(str(exc).split())[:200]})" if detail else "unreadable"
+    problem = check(doc, robot)
+    return (None, problem) if problem else (doc, "")
+
+
 def peek(path: Path, robot: str = "") -> tuple[int | None, str]:
     """What an agent starting on ``path`` would resume, read-only: (contracts, note).
 
@@ -71,12 +85,8 @@ def peek(path: Path, robot: str = "") -> tuple[int | None, str]:
     is usable, the agent would reconcile with the fleet before taking work.
     """
     def read(p: Path) -> tuple[int | None, str]:
-        try:
-            doc = msgspec.json.decode(p.read_bytes(), type=JournalFile)
-        except (OSError, msgspec.DecodeError, RecursionError):
-            return None, "unreadable"
-        problem = check(doc, robot)
-        return (None, problem) if problem else (len(doc.contracts), "")
+        doc, why = _read_doc(p, JournalFile, robot, detail=False)
+        return (None, why) if doc is None else (len(doc.contracts), "")
 
     n, why = read(path) if path.exists() else (None, "missing")
     if n is not None:
@@ -117,13 +127,8 @@ class Journal:
         for p in (path, path.with_name(path.name + ".prev")):
             if not p.exists():
                 continue
-            try:
-                doc = msgspec.json.decode(p.read_bytes(), type=OrdersFile)
-            except (OSError, msgspec.DecodeError, RecursionError) as exc:
-                why.append(f"{p.name} unreadable ({' '.join(str(exc).split())[:200]})")
-                continue
-            problem = check(doc, self.robot)
-            if problem is None:
+            doc, problem = _read_doc(p, OrdersFile, self.robot)
+            if doc is not None:
                 self.orders = {o.order_id: o for o in doc.orders}
                 break
             why.append(f"{p.name}: {problem}")
@@ -131,12 +136,8 @@ class Journal:
             log.error("journal of tendered orders: %s", "; ".join(why))
 
     def _read(self, path: Path) -> tuple[list[HeldContract] | None, str | None]:
-        try:
-            doc = msgspec.json.decode(path.read_bytes(), type=JournalFile)
-        except (OSError, msgspec.DecodeError, RecursionError) as exc:
-            return None, f"unreadable ({' '.join(str(exc).split())[:200]})"
-        problem = check(doc, self.robot)
-        if problem is not None:
+        doc, problem = _read_doc(path, JournalFile, self.robot)
+        if doc is None:
             return None, problem
         self.orders = {o.order_id: o for o in doc.orders}
         return doc.contracts, None
