@@ -214,7 +214,10 @@ def sans_of(cert: x509.Certificate) -> list[Host]:
         ext = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
     except x509.ExtensionNotFound:
         return []
-    return [*ext.get_values_for_type(x509.IPAddress), *(n.lower() for n in ext.get_values_for_type(x509.DNSName))]
+    # a certificate's IPAddress names are addresses (networks only appear in name constraints)
+    ips: list[Host] = [a for a in ext.get_values_for_type(x509.IPAddress)
+                       if isinstance(a, ipaddress.IPv4Address | ipaddress.IPv6Address)]
+    return [*ips, *(n.lower() for n in ext.get_values_for_type(x509.DNSName))]
 
 
 def _server_auth(cert: x509.Certificate) -> bool:

@@ -12,19 +12,18 @@ gives the polished aga-cnp (for the distance too) where it is comparable.
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from tendernet.agent import plots
 from tendernet.agent.catalog import load_instance, random_instance
 from tendernet.agent.planner import PlanOptions, ga_params, plan_instance, route_lengths
 from tendernet.agent.planning.distance import distance_matrix
 from tendernet.agent.planning.ga import order_tasks
+from tendernet.agent.reporting import progress_bar, write_json
+from tendernet.agent.warehouse import experiment as warehouse
 
 FIG7_POPULATIONS = [5, 10, 20, 30, 40, 50, 60, 100, 200, 250, 300]
 FIG7_INSTANCE_SEED = 7
@@ -40,25 +39,6 @@ def parse_populations(text: str) -> list[int]:
     if not pops or min(pops) < 2:
         raise ValueError("population sizes must be >= 2")
     return pops
-
-
-@contextmanager
-def progress_bar(description: str, total: int, quiet: bool = False) -> Iterator[Callable[[], None]]:
-    """A rich progress bar (on stderr); yields the function that advances it by one step."""
-    if quiet:
-        yield lambda: None
-        return
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), transient=False) as prog:
-        task = prog.add_task(description, total=total)
-        yield lambda: prog.advance(task)
-
-
-def _write_json(out: Path, name: str, data: dict) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{name}.json"
-    path.write_text(json.dumps(data, indent=1))
-    return path
 
 
 FIG7_LISTS = 40  # panel (b): 10 fleets of 4 robots with 10 tasks each, as in 4 x 40
@@ -115,7 +95,7 @@ def fig7(out: Path, seeds: int = 5, populations: list[int] | None = None, quiet:
         "auction": stats(auction), "ordering": stats(ordering),
         "paper": {"pop30": {"SGA": 107.8, "AGA": 89.32}, "pop300": {"SGA": 84.08, "AGA": 75.62}},
     }
-    _write_json(out, "fig7", data)
+    write_json(out, "fig7", data)
     return data
 
 
@@ -135,7 +115,7 @@ def fig8_9(out: Path, seed: int = 0, quiet: bool = False) -> dict:
                 step()
             plots.save_route_maps(out / f"{fig}.png", panels)
             data[fig] = {"population": pop, **entry}
-    _write_json(out, "fig8-9", data)
+    write_json(out, "fig8-9", data)
     return data
 
 
@@ -177,7 +157,7 @@ def fig10(out: Path, seeds: int = 10, quiet: bool = False) -> dict:
         "paper": {"traditional": 69.84, "traditional_variance": 38.58, "improved": 46.64,
                   "improved_variance": 0.683},
     }
-    _write_json(out, "fig10", data)
+    write_json(out, "fig10", data)
     return data
 
 
@@ -207,16 +187,13 @@ def fig11(out: Path, seed: int = 0, quiet: bool = False) -> dict:
         plots.save_route_maps(out / f"fig11{'abc'[w] if w < 3 else w}.png", [panel], [hl])
     data = {"instance": inst.name, "seed": seed, "waves": per_wave,
             "task_30_holder": per_wave[-1]["new_tasks"].get("30"), "paper": {"task_30_holder": "Robot1"}}
-    _write_json(out, "fig11", data)
+    write_json(out, "fig11", data)
     return data
 
 
 def fig13(out: Path, seeds: int | None = None, quiet: bool = False) -> dict:
     """Section 4.3's Figure 13: completion time vs 50-200 orders (tendernet.agent.warehouse.experiment)."""
-    from tendernet.agent.warehouse.experiment import FIG13_SEEDS
-    from tendernet.agent.warehouse.experiment import fig13 as run
-
-    return run(out, seeds=FIG13_SEEDS if seeds is None else seeds, quiet=quiet)
+    return warehouse.fig13(out, seeds=warehouse.FIG13_SEEDS if seeds is None else seeds, quiet=quiet)
 
 
 EXPERIMENTS: dict[str, Callable[..., dict]] = {"fig7": fig7, "fig8-9": fig8_9, "fig10": fig10, "fig11": fig11,

@@ -16,7 +16,9 @@ from matplotlib.axes import Axes
 from tendernet.agent.planning.problem import Problem
 from tendernet.agent.planning.route import route_cost
 
-_COLOURS = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors
+# get_cmap is typed to return a Colormap; tab10 and Dark2 are ListedColormaps, whose .colors
+# are tuples of RGB tuples
+_COLOURS = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors  # type: ignore[attr-defined]
 
 
 def draw_routes(ax: Axes, problem: Problem, routes: list[list[int]], title: str = "",

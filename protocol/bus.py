@@ -34,7 +34,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 import zenoh
@@ -43,7 +43,7 @@ from tendernet.protocol.errors import BusError
 from tendernet.protocol.faults import ENV as FAULTS_ENV
 from tendernet.protocol.faults import DelayLine, FaultSpecError, MessageFaults, parse_faults
 
-__all__ = ["Bus", "BusError", "BusEvent", "BusEventKind", "peer_config", "peer_settings"]
+__all__ = ["Bus", "BusError", "BusEvent", "BusEventKind", "BusLike", "peer_config", "peer_settings"]
 
 log = logging.getLogger("tendernet.bus")
 
@@ -67,6 +67,31 @@ class BusEvent:
     key: str
     payload: bytes = b""
     tag: str = ""
+
+
+@runtime_checkable
+class BusLike(Protocol):
+    """What an agent, a driver or a client needs of a bus: :class:`Bus`, or a test's fake
+    (tests/fakes.py ``FakeBus``; both are checked against this by mypy and a unit test)."""
+
+    events: queue.Queue[BusEvent]
+    sent: int  # messages put
+    dropped: int  # outgoing, by the fault injector
+    overflow: int  # incoming, dropped because the queue was full
+    pauses: int  # pauses of this process past its lease (the pause watch)
+    last_pause_s: float
+
+    def subscribe(self, key: str, callback: Callable[[str, bytes], None] | None = None) -> None: ...
+    def serve(self, key: str, answer: Callable[[], bytes]) -> None: ...
+    def declare_token(self, key: str) -> None: ...
+    def watch_liveliness(self, pattern: str) -> None: ...
+    def put(self, key: str, payload: bytes) -> bool: ...
+    def query(self, selector: str, timeout_s: float = 1.0) -> list[tuple[str, bytes]]: ...
+    def query_async(self, selector: str, tag: str, timeout_s: float = 1.0) -> None: ...
+    def live_tokens(self, pattern: str, timeout_s: float = 1.0) -> list[str]: ...
+    def wake(self) -> None: ...
+    def reopen(self) -> None: ...
+    def close(self) -> None: ...
 
 
 def _one_line(exc: BaseException) -> str:

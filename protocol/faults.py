@@ -32,7 +32,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, cast
 
 from tendernet.protocol.errors import TendernetError
 from tendernet.protocol.messages import Msg, kind_of
@@ -46,7 +46,8 @@ MAX_DELAY_S = 10.0  # a larger delay is a partition, not a slow message
 MAX_PENDING = 10_000  # delayed copies waiting at once; beyond, a copy is dropped (and counted)
 DEFAULT_DUP_S = 0.02
 DEFAULT_REORDER_S = 0.05
-KINDS = frozenset(c.__struct_config__.tag for c in Msg.__subclasses__())
+# every message type is tagged with its kind's name (messages.py: tag="caps", ...); msgspec types a tag str | int | None
+KINDS: frozenset[str] = cast("frozenset[str]", frozenset(c.__struct_config__.tag for c in Msg.__subclasses__()))
 
 Fault = Literal["drop", "delay", "dup", "reorder"]
 FAULTS: tuple[Fault, ...] = ("drop", "delay", "dup", "reorder")

@@ -101,12 +101,17 @@ class ZenohSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fi
 
 
 class TimingSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
-    """The fleet file's ``[timing]``: a tenderer's deadlines and retries, the announcements.
+    """The fleet's timing, one table: the fleet file's ``[timing]``, which the agents hand to
+    their tenderers (roles/tenderer.py) as it is; every field can be set in the file.
 
     ``bid_deadline_s``: a round closes when every eligible bidder answered or after this
     (bidders stop pricing at half of it); ``confirm_deadline_s``: an award not confirmed
     within this is sent again, ``award_retries`` times in all, then given up (struck and
-    cancelled, the job stays pooled); ``announce_s``: how often a robot repeats its
+    cancelled, the job stays pooled); ``strikes``: declines or silences after which a robot
+    is not awarded that job again; ``retry_idle_s``: the wait before a new round when nobody
+    eligible is live; ``parallel_transfers``: transfers of the improvement step in flight at
+    once, each between two robots no other one in flight involves (one at a time cost ~30 ms
+    each on the 2-core machine: 2 s for 70); ``announce_s``: how often a robot repeats its
     capabilities and position; ``awards_per_round``: bids one round of the auction may
     award, distinct jobs to distinct robots in score order (17) with the fleet makespan
     (16) updated after each; 1 is the paper's protocol, one award per round (10: measured
@@ -118,15 +123,29 @@ class TimingSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     a round lasts as long as its slowest winner's re-pricing, ten GAs share the 2-core
     machine, and the improvement step after the auction re-plans every list anyway
     (measured at 10 agents x 200 tasks, one run: settle 5.0 s and makespan 30.90 with
-    insertion prices, 11.1 s and 31.58 with the GA's; README "The runtime").
+    insertion prices, 11.1 s and 31.58 with the GA's; docs/performance.md).
+
+    The bounds are checked on decoding (the ``Meta``) and on construction in code
+    (``__post_init__``), so a tenderer built in a test is held to the same rules.
     """
 
     bid_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 1.0
     confirm_deadline_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 0.5
     award_retries: Annotated[int, msgspec.Meta(ge=1, le=20)] = 3
+    strikes: Annotated[int, msgspec.Meta(ge=1, le=20)] = 2
+    retry_idle_s: Annotated[float, msgspec.Meta(gt=0, le=60)] = 0.5
+    parallel_transfers: Annotated[int, msgspec.Meta(ge=1, le=MAX_ROBOTS)] = 4
     announce_s: Annotated[float, msgspec.Meta(gt=0, le=600)] = 2.0
     awards_per_round: Annotated[int, msgspec.Meta(ge=1, le=MAX_ROBOTS)] = 10
     pricing_budget_s: Annotated[float, msgspec.Meta(ge=0, le=60)] | None = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("bid_deadline_s", "confirm_deadline_s", "retry_idle_s", "announce_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} <= 0 not understood ({getattr(self, name)}).")
+        for name in ("award_retries", "strikes", "parallel_transfers", "awards_per_round"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} < 1 not understood ({getattr(self, name)}).")
 
 
 class TwinSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

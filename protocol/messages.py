@@ -333,6 +333,9 @@ class Contracts(Msg, frozen=True, tag="contracts"):
     journal: Annotated[str, msgspec.Meta(max_length=400)] = ""
     recovering: bool = False
     queue_dropped: Count = 0  # incoming messages dropped because its bounded queue was full
+    # failures of its own loop's work, per kind (a guarded step that raised: a bug, counted and
+    # logged once; runtime/agent.py): what ``status`` shows beside the bad and refused counts
+    faults: Annotated[dict[Annotated[str, msgspec.Meta(max_length=64)], Count], msgspec.Meta(max_length=64)] = {}
 
 
 Wire = (Capabilities | Order | CallForBids | Bid | NoBid | Award | Confirm | Decline | Awarded

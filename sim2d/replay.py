@@ -21,7 +21,8 @@ from matplotlib.patches import Rectangle
 from tendernet.protocol.twinlog import TwinRecord, read_record
 from tendernet.sim2d.layout import Layout, load_layout
 
-_COLOURS = plt.get_cmap("tab10").colors
+# get_cmap is typed to return a Colormap; tab10 is a ListedColormap, whose .colors is its tuple of RGB tuples
+_COLOURS = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]
 _ZONE_COLOURS = {"picking": "#b8e0b8", "parking": "#c8d8f0", "charging": "#f0e0a0", "storage": "#f4f4f4"}
 
 
@@ -65,7 +66,8 @@ def frames(doc: TwinRecord, out: Path, count: int = 8) -> list[Path]:
             xy = np.array([[x, y] for tt, x, y in trail if tt <= t]) if trail else np.zeros((0, 2))
             if len(xy):
                 ax.plot(xy[:, 0], xy[:, 1], "-", color=_COLOURS[i % 10], lw=1.2, zorder=3)
-                ax.scatter(*xy[-1], s=60, color=_COLOURS[i % 10], edgecolor="k", zorder=4, label=rid)
+                px, py = xy[-1]  # where the robot is at t
+                ax.scatter(px, py, s=60, color=_COLOURS[i % 10], edgecolor="k", zorder=4, label=rid)
         ax.set_title(f"{doc.layout}: t = {t:.1f} s (simulated)", fontsize=10)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="upper right")

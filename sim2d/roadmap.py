@@ -210,7 +210,8 @@ class Roadmap:
         x, y = p
         for _ in range(4):  # overlapping boxes: a few pushes settle it
             b = self.boxes
-            hit = np.flatnonzero((b[:, 0] < x) & (x < b[:, 2]) & (b[:, 1] < y) & (y < b[:, 3])) if len(b) else []
+            hit: np.ndarray | list[int] = (
+                np.flatnonzero((b[:, 0] < x) & (x < b[:, 2]) & (b[:, 1] < y) & (y < b[:, 3])) if len(b) else [])
             if not len(hit):
                 break
             b = b[hit[0]]

@@ -14,6 +14,7 @@ import queue
 import time
 from collections import OrderedDict
 from pathlib import Path
+from typing import Literal
 
 from tendernet.protocol import keys, security
 from tendernet.protocol.badlog import BadMessages
@@ -32,11 +33,16 @@ TRAIL_EVERY_S = 0.5  # simulated seconds between trail samples in the record
 IDLE_SLEEP_S = 0.002  # wall seconds the loop yields the core each turn
 REMEMBERED_COMMANDS = 10_000  # finished commands kept to answer repeats; the oldest are forgotten
 MIN_RADIUS_M = 0.05  # a robot footprint smaller than this is a typo, not a robot
+# the twin's events that end a command, as the drive event the agent gets
+_DRIVE_KIND: dict[str, Literal["arrived", "done", "cancelled", "rejected"]] = {
+    "arrived": "arrived", "done": "done", "cancelled": "cancelled", "rejected": "rejected",
+    "charged": "done", "empty": "cancelled"}
 
 
 def world_for(config: FleetConfig, layout_name: str | None = None, seed: int | None = None) -> World:
     layout = load_layout(layout_name or config.twin.layout)
-    specs = [RobotSpec(id=r.id, start=tuple(r.start), radius=r.radius or max(layout.robot_radius, MIN_RADIUS_M),
+    specs = [RobotSpec(id=r.id, start=(r.start[0], r.start[1]),
+                       radius=r.radius or max(layout.robot_radius, MIN_RADIUS_M),
                        speed_empty=r.speed, speed_loaded=r.speed_loaded or r.speed * 2.0 / 3.0)
              for r in config.robots]
     return World(layout, specs, seed=config.twin.seed if seed is None else seed, battery=config.battery)
@@ -94,8 +100,7 @@ class TwinServer:
                                    job_id=cmd.job_id, reason="internal error in the twin"), tr)
 
     def _finish(self, ev: TwinEvent, tr: Bus) -> None:
-        kind = {"arrived": "arrived", "done": "done", "cancelled": "cancelled", "rejected": "rejected",
-                "charged": "done", "empty": "cancelled"}[ev.kind]
+        kind = _DRIVE_KIND[ev.kind]
         msg = DriveEvent(sender=keys.TWIN, msg_id=self._id(), robot=ev.robot, cmd_id=ev.cmd_id or "none", kind=kind,
                          t=ev.t, detail=ev.reason)
         self.done_cmds[(ev.robot, ev.cmd_id)] = msg

@@ -39,8 +39,9 @@ with simulated times).  Robot-robot contacts are recorded and counted per robot.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, overload
 
 import numpy as np
 import pymunk
@@ -55,8 +56,10 @@ from tendernet.sim2d.roadmap import Roadmap
 
 ROBOT, STATIC = 1, 2
 # the property's setter itself: pymunk's Body.__setattr__ is a pass-through for type checkers
-# that costs more than the set, and this runs every physics step for the robots being steered
-_SET_VELOCITY = pymunk.Body.velocity.fset
+# that costs more than the set, and this runs every physics step for the robots being steered.
+# (mypy types a property with a setter, read off the class, as an overloaded function; at run
+# time it is the property object and ``fset`` its setter: Body.velocity's own, pymunk/body.py)
+_SET_VELOCITY: Callable[[pymunk.Body, tuple[float, float]], None] = pymunk.Body.velocity.fset  # type: ignore[attr-defined]
 _ARRIVE_TOL = 0.05  # m: a goto is done this close to its target and nearly at rest
 _STOP_SPEED = 0.05  # m/s
 PIECE_KG = 1.8  # the mass of one piece on board, for the battery's draw (the goods: 0.1-3.5 kg)
@@ -258,7 +261,8 @@ class World:
         self._steer(r, report=False)  # start now, not at the next tick
 
     def _plan(self, r: _Robot, target: tuple[float, float]) -> np.ndarray:
-        here = tuple(r.body.position)
+        x, y = r.body.position
+        here = (x, y)
         start = self.roadmap.free_point(here)  # pressed against a shelf: step off it first
         path = self.roadmap.path(start, target)
         if start != here:
@@ -535,6 +539,10 @@ class World:
         for k in (hit if rows is None else rows[hit]).tolist():
             self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
 
+    @overload
+    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: None = None) -> tuple[list[TwinEvent], None]: ...
+    @overload
+    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray) -> tuple[list[TwinEvent], np.ndarray]: ...
     def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray | None = None) -> tuple[list[TwinEvent],
                                                                                                  np.ndarray | None]:
         """Robots of ``rows`` (None: all) at their final waypoint and at rest: (their events, the rows
@@ -580,7 +588,7 @@ class World:
             self._resume_evaders(pos, heading)
         blocked = traffic.blocking(pos, heading, self._radius, self._driving.copy())
         self._wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
-        free = (~blocked.any(axis=1)).tolist()
+        free = (~np.any(blocked, axis=1)).tolist()
         for r in self._list:
             if r.waiting_since is not None and free[r.k]:
                 r.waiting_since = None
@@ -634,7 +642,7 @@ class World:
                 demands.setdefault(j, []).append(k)
         for j, ks in demands.items():
             self._make_way(self._list[j], [self._list[k] for k in ks], pos)
-        for k in np.nonzero(wait)[0]:
+        for k in np.nonzero(wait)[0].tolist():
             r = self._list[k]
             if r.waiting_since is None:
                 r.waiting_since = self.time

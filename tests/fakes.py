@@ -184,6 +184,7 @@ class FakeBus:
     sent: int = 0
     dropped: int = 0  # outgoing, by this bus's own fault injector
     lost: int = 0  # incoming, lost on the network (FakeNetwork.drop)
+    overflow: int = 0  # incoming, dropped for a full queue (never: the fake's queue is unbounded)
     closed: bool = False
     subs: list[_Sub] = field(default_factory=list)
     served: dict[str, Callable[[], bytes]] = field(default_factory=dict)

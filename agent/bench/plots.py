@@ -45,15 +45,15 @@ def histograms_png(res: FleetBench, path: Path) -> Path:
 def sweep_png(points: list[SweepPoint], path: Path) -> Path:
     """Time to allocate / settle and resident memory per agent against tasks, one line per agent count."""
     plt = _pyplot()
-    done = [p for p in points if p.result is not None]
+    done = [(p.robots, p.tasks, p.result) for p in points if p.result is not None]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
-    for n in sorted({p.robots for p in done}):
-        pts = sorted((p for p in done if p.robots == n), key=lambda p: p.tasks)
-        xs = [p.tasks for p in pts]
-        line, = a.plot(xs, [p.result.settle_s for p in pts], marker="o", label=f"{n} agents: settle")
-        a.plot(xs, [p.result.allocate_s for p in pts], marker=".", linestyle="--", color=line.get_color(),
+    for n in sorted({robots for robots, _, _ in done}):
+        pts = sorted(((tasks, res) for robots, tasks, res in done if robots == n), key=lambda p: p[0])
+        xs = [tasks for tasks, _ in pts]
+        line, = a.plot(xs, [res.settle_s for _, res in pts], marker="o", label=f"{n} agents: settle")
+        a.plot(xs, [res.allocate_s for _, res in pts], marker=".", linestyle="--", color=line.get_color(),
                label=f"{n} agents: allocate")
-        b.plot(xs, [p.result.rss_mib_mean for p in pts], marker="o", color=line.get_color(), label=f"{n} agents")
+        b.plot(xs, [res.rss_mib_mean for _, res in pts], marker="o", color=line.get_color(), label=f"{n} agents")
     a.set_xlabel("tasks")
     a.set_ylabel("seconds")
     a.set_xscale("log")

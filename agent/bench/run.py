@@ -144,8 +144,9 @@ def summary(rows: list[Row], memory: dict[str, float]) -> list[str]:
     by = {(r.instance, r.objective): r for r in rows if r.method == "aga-cnp" and r.total_distance is not None}
     pairs = [(by[(i, "makespan")], by[(i, "distance")]) for i, o in by if o == "makespan" and (i, "distance") in by]
     if pairs:
-        extra = [a.total_distance / b.total_distance - 1.0 for a, b in pairs]
-        sooner = [b.makespan_s / a.makespan_s for a, b in pairs if a.makespan_s]
+        extra = [a.total_distance / b.total_distance - 1.0 for a, b in pairs
+                 if a.total_distance is not None and b.total_distance is not None]  # all: `by` keeps only those
+        sooner = [b.makespan_s / a.makespan_s for a, b in pairs if a.makespan_s and b.makespan_s is not None]
         lines.append(f"aga-cnp (makespan) vs (distance): {mean(extra):+.2%} total distance (worst {max(extra):+.2%}),"
                      f" finishes {mean(sooner):.2f}x sooner on average")
         for objective in ("makespan", "distance"):

@@ -34,6 +34,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import assert_never
 
 import msgspec
 import numpy as np
@@ -267,10 +268,16 @@ class _Run:
     # --- faults ----------------------------------------------------------------------------
 
     def apply(self, f: ProcessFault) -> None:
-        if f.action == "impostor":
+        """Carry out one fault, for its duration.
+
+        The actions are a closed type (``faults.Action``): every one has its branch, and one
+        without (a new action added to the type but not here) fails loudly, before doing
+        anything, instead of being skipped as if it had been carried out (mypy flags it first).
+        """
+        action = f.action
+        if action == "impostor":
             self.start_impostor(self.victim(f.target))
-            return
-        if f.action == "split":
+        elif action == "split":
             assert self.lab is not None
             n = len(self.config.robots)
             ks = sorted(self.rng.sample(range(n), n // 2))
@@ -279,13 +286,12 @@ class _Run:
             self.idle(f.seconds)
             self.lab.join(ks)
             self.say("split healed")
-            return
-        victim = self.victim(f.target)
-        what = f"{f.target} {victim} ({self.holdings().get(victim, 0)} jobs held)"
-        if f.action == "kill":
+        elif action == "kill":
+            victim, what = self.aim(f.target)
             self.mark_fault(f"SIGKILL {what}")
             self.fleet.kill(victim)
-        elif f.action == "stop":
+        elif action == "stop":
+            victim, what = self.aim(f.target)
             self.mark_fault(f"SIGSTOP {what} for {f.seconds:g} s")
             self.fleet.kill(victim, signal.SIGSTOP)
             try:
@@ -293,14 +299,16 @@ class _Run:
             finally:
                 self.fleet.kill(victim, signal.SIGCONT)
             self.say(f"SIGCONT {victim}")
-        elif f.action == "restart":
+        elif action == "restart":
+            victim, what = self.aim(f.target)
             self.mark_fault(f"SIGKILL {what}, restart in {f.seconds:g} s")
             self.fleet.kill(victim)
             self.idle(f.seconds)
             self.corrupt(victim, f)
             self.fleet.start_one(victim)
             self.say(f"restarted {victim} with its journal")
-        elif f.action == "fleet-restart":
+        elif action == "fleet-restart":
+            victim, what = self.aim(f.target)
             self.mark_fault(f"every agent stopped (SIGTERM); then {f.journal or 'no'} damage to the journal of {what}")
             self.fleet.stop(children=[r.id for r in self.config.robots])
             self.fleet.killed.update(r.id for r in self.config.robots)
@@ -308,7 +316,8 @@ class _Run:
             self.idle(f.seconds)
             self.fleet.start()
             self.say("every agent started again")
-        elif f.action == "cut":
+        elif action == "cut":
+            victim, what = self.aim(f.target)
             assert self.lab is not None
             self.mark_fault(f"link of {what} down for {f.seconds:g} s")
             self.lab.cut(self.index(victim))
@@ -317,6 +326,13 @@ class _Run:
             finally:
                 self.lab.heal(self.index(victim))
             self.say(f"link of {victim} up")
+        else:
+            assert_never(action)
+
+    def aim(self, target: str) -> tuple[str, str]:
+        """The robot a fault hits, and how the timeline names it."""
+        victim = self.victim(target)
+        return victim, f"{target} {victim} ({self.holdings().get(victim, 0)} jobs held)"
 
     def mark_fault(self, text: str) -> None:
         if self.t_fault is None:

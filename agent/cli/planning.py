@@ -144,8 +144,8 @@ def bench(
     """Total distance, makespan and wall time of every method; the gap to OR-Tools if installed."""
     from tendernet.agent.bench import ortools_ref
     from tendernet.agent.bench.run import METRICS, SIZES, parse_sizes, rows_as_dicts, run_bench, steps, summary
-    from tendernet.agent.experiments import progress_bar
     from tendernet.agent.planning.objective import OBJECTIVES
+    from tendernet.agent.reporting import progress_bar
 
     try:
         size_list = parse_sizes(sizes) if sizes else SIZES

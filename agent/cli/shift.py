@@ -40,8 +40,8 @@ def shift_lines(res) -> list[str]:
 def run_orders(orders_file: Path, config: Path | None, layout: str | None, speedup: float | None,
                keep: Path | None, as_json: bool) -> None:
     from tendernet.agent.runtime.procs import NegotiationError
-    from tendernet.agent.runtime.shiftrun import run_shift
     from tendernet.agent.warehouse.catalogue import load_catalogue
+    from tendernet.agent.warehouse.shiftrun import run_shift
     from tendernet.agent.warehouse.storage import DEFAULT_LAYOUT
     from tendernet.protocol.fleet import load_fleet
     from tendernet.protocol.orders import read_orders

@@ -99,12 +99,13 @@ def check_job_with_stops(h: Harness) -> None:
     here = h.driver.state()
     assert here is not None
     there = h.start if math.dist((here.x, here.y), h.reachable) < h.tolerance_m else h.reachable
-    steps = [("pick", 1, None), ("goto", 0, there), ("pick", 1, None), ("goto", 0, (here.x, here.y)),
-             ("place", 2, None)]
+    steps: list[tuple[str, int, tuple[float, float] | None]] = [
+        ("pick", 1, None), ("goto", 0, there), ("pick", 1, None), ("goto", 0, (here.x, here.y)), ("place", 2, None)]
     for k, (action, pieces, point) in enumerate(steps):
         cmd_id = f"conf-stops-{k}"
         if action == "goto":
-            h.driver.goto(*point, cmd_id=cmd_id)  # type: ignore[misc]
+            assert point is not None  # every goto step has its point
+            h.driver.goto(*point, cmd_id=cmd_id)
             assert h.await_completion(cmd_id).kind == "arrived"
             h.wait(0.2)
             state = h.driver.state()

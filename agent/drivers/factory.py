@@ -31,12 +31,16 @@ refuses those arguments, is a one-line :class:`~tendernet.protocol.fleet.FleetEr
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 from tendernet.agent.drivers.base import Driver
 from tendernet.protocol.fleet import DriverSettings, FleetConfig, FleetError
 
+if TYPE_CHECKING:  # (a type only: importing the bus imports zenoh)
+    from tendernet.protocol.bus import BusLike
 
-def make_driver(settings: DriverSettings, bus: object, fleet: FleetConfig, robot: str) -> Driver | None:
+
+def make_driver(settings: DriverSettings, bus: BusLike, fleet: FleetConfig, robot: str) -> Driver | None:
     """Build the driver ``settings`` names (see the module docstring); None for ``"none"``."""
     kind = settings.kind
     if kind == "auto":

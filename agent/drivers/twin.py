@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 from tendernet.agent.drivers.base import Completion, DriverState
 from tendernet.protocol import keys
-from tendernet.protocol.bus import Bus
+from tendernet.protocol.bus import BusLike
 from tendernet.protocol.messages import DriveCommand, DriveEvent, DriveState, Msg, WireError, decode, encode
 
 
@@ -28,7 +28,7 @@ class TwinDriver:
     handed over then, so none is lost to the start-up race.
     """
 
-    def __init__(self, bus: Bus, fleet: str, robot: str) -> None:
+    def __init__(self, bus: BusLike, fleet: str, robot: str) -> None:
         self.bus, self.fleet, self.robot = bus, fleet, robot
         self._state: DriverState | None = None
         self._callback: Callable[[Completion], None] | None = None

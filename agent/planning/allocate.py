@@ -7,10 +7,11 @@ routes out.  The runtime's agents run the same steps distributed over Zenoh.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
-from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool, select_awards
+from tendernet.agent.planning.auction import AuctionParams, BidPool, PricingTiming, price_pool, select_awards
 from tendernet.agent.planning.capability import eligible_bidders
 from tendernet.agent.planning.credit import CreditParams, CreditTable, credit_bid
 from tendernet.agent.planning.ga import GAParams
@@ -106,7 +107,7 @@ def improved_auction_wave(
                 continue
             mine = pool_arr[problem.capable[tl.robot, pool_arr - problem.n_robots]]
             kinds = [problem.task_kind[problem.task_of(n)] for n in mine]
-            timing = {} if objective == "distance" else dict(
+            timing: PricingTiming = {} if objective == "distance" else PricingTiming(
                 objective=objective, speed=float(problem.speed[tl.robot]), ref_speed=ref,
                 dwell=float(problem.service[[problem.task_of(n) for n in tl.open_tasks()]].sum()),
                 task_dwell=problem.service[mine - problem.n_robots])
@@ -139,6 +140,15 @@ def improved_auction_wave(
     return rounds
 
 
+class _PolishTiming(TypedDict, total=False):
+    """:func:`polish_routes`' keywords for the makespan objective (none for the distance: its defaults)."""
+
+    objective: str
+    speed: np.ndarray
+    service: np.ndarray
+    offset: np.ndarray
+
+
 def allocate_improved(
     problem: Problem,
     rng: np.random.Generator,
@@ -166,7 +176,7 @@ def allocate_improved(
         tasks = _drop_incapable(problem, tasks, unassigned)
         rounds += improved_auction_wave(problem, lists, tasks, credit, rng, ga, params, objective)
         if polish:
-            timing = {} if objective == "distance" else dict(
+            timing: _PolishTiming = {} if objective == "distance" else _PolishTiming(
                 objective=objective, speed=problem.speed, service=problem.service,
                 offset=np.array([committed_time(problem, tl) for tl in lists]))
             new_pending = polish_routes(

@@ -7,8 +7,9 @@ tenderer of the runtime: :func:`price_pool` is what a bidder computes on a call 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -83,6 +84,16 @@ class BidPool:
     def best(self) -> int | None:
         """Formula (15): index of the bidder's minimum bid, or None for an empty pool."""
         return None if self.tasks.size == 0 else int(np.argmin(self.bids))
+
+
+class PricingTiming(TypedDict, total=False):
+    """:func:`price_pool`'s keywords for the makespan objective (none for the distance: its defaults)."""
+
+    objective: str
+    speed: float
+    ref_speed: float
+    dwell: float
+    task_dwell: np.ndarray | None
 
 
 def price_pool(
@@ -166,8 +177,8 @@ def score_bids(
     return score(bids, makespan_increment(new_times, fleet_makespan), params)
 
 
-def select_awards(jobs: list[str] | np.ndarray, prices: np.ndarray, new_times: np.ndarray, fleet_makespan: float,
-                  params: AuctionParams, limit: int | None = None) -> list[int]:
+def select_awards(jobs: Sequence[str] | Sequence[int] | np.ndarray, prices: np.ndarray, new_times: np.ndarray,
+                  fleet_makespan: float, params: AuctionParams, limit: int | None = None) -> list[int]:
     """The bids one round awards, in award order: formula (17) applied greedily.
 
     Each bidder answers with one bid (15), so the bids come from distinct robots; they may

@@ -194,7 +194,7 @@ def move_gene(a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 def mutate(a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Half the rows get an inversion, half an insertion move."""
     out = a.copy()
-    inv = rng.random(a.shape[0]) < 0.5
+    inv = rng.random((a.shape[0],)) < 0.5  # a shape (not a bare size): numpy's stubs then type it an array
     if inv.any():
         out[inv] = invert_segment(a[inv], rng)
     if (~inv).any():

@@ -42,6 +42,7 @@ per job does not depend on the order.  Distances (9) are untouched.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import overload
 
 import numpy as np
 
@@ -79,6 +80,12 @@ def default_loaded(speed: float, speed_loaded: float | None) -> float:
     return float(speed_loaded) if speed_loaded is not None else float(speed) * 2.0 / 3.0
 
 
+@overload
+def job_seconds(dwell_s: float, internal_m: float, factor: float) -> float: ...
+@overload
+def job_seconds(dwell_s: np.ndarray, internal_m: float | np.ndarray, factor: float) -> np.ndarray: ...
+@overload
+def job_seconds(dwell_s: float | np.ndarray, internal_m: np.ndarray, factor: float) -> np.ndarray: ...
 def job_seconds(dwell_s: float | np.ndarray, internal_m: float | np.ndarray,
                 factor: float) -> float | np.ndarray:
     """A job's service time for planning: its dwell plus its internal route's loaded surcharge.

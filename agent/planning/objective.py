@@ -28,7 +28,7 @@ def check_objective(objective: object) -> ObjectiveName:
     """``objective`` if it names one, else ValueError naming it."""
     if objective not in OBJECTIVES:
         raise ValueError(f"objective {objective!r} not understood; expected 'makespan' or 'distance'.")
-    return objective  # type: ignore[return-value]
+    return objective  # type: ignore[return-value]  # checked just above: one of ObjectiveName's values
 
 
 def route_times(lengths: np.ndarray, speed: np.ndarray, dwell: np.ndarray,

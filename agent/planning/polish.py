@@ -42,6 +42,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -147,13 +148,14 @@ def _tail_capable(cap_n: np.ndarray, routes: list[list[int]], size: int) -> np.n
 
 
 def _best_move(d: np.ndarray, st: _Routes, tasks: np.ndarray, play: np.ndarray, nb: np.ndarray,
-               cap_n: np.ndarray, tail: np.ndarray, pre: tuple[np.ndarray, np.ndarray] | None = None):
+               cap_n: np.ndarray, tail: np.ndarray,
+               pre: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[Any, ...] | None:
     """Best improving move over all neighbourhoods, or None at a local optimum.
 
     ``pre``: the routes' prefix costs (:func:`_prefixes`) for asymmetric costs, else None."""
     end = st.end
     succ, pred, rid = st.succ, st.pred, st.rid
-    best = (-_IMPROVE, None)
+    best: tuple[float, tuple[Any, ...] | None] = (-_IMPROVE, None)  # (delta, move for _apply)
     n_anchor = play.size - tasks.size
     nb_t = nb[n_anchor:]  # neighbours of the task rows
     u = tasks[:, None]
@@ -225,7 +227,7 @@ def _best_move(d: np.ndarray, st: _Routes, tasks: np.ndarray, play: np.ndarray, 
     return best[1]
 
 
-def _apply(move: tuple, st: _Routes, routes: list[list[int]]) -> None:
+def _apply(move: tuple[Any, ...], st: _Routes, routes: list[list[int]]) -> None:
     kind = move[0]
     if kind == "relocate":
         _, u, k, v, rev = move
@@ -297,12 +299,12 @@ def _retender(d: np.ndarray, anchors: list[int], routes: list[list[int]], cap_n:
         released = list(routes[int(busy[rng.integers(len(busy))])])
     elif mode < 0.35:
         # a scattered handful, from anywhere
-        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, len(tasks) // 5) + 1)))
+        n_out = min(len(tasks) - 1, int(rng.integers(2, max(3, len(tasks) // 5) + 1)))
         released = [tasks[i] for i in rng.choice(len(tasks), n_out, replace=False)]
     else:
         # a cluster around a seed task: small most of the time, now and then a third
         cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
-        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
+        n_out = min(len(tasks) - 1, int(rng.integers(2, max(3, cap) + 1)))
         seed = tasks[int(rng.integers(len(tasks)))]
         order = np.argsort(d[seed, np.array(tasks)])
         released = [tasks[i] for i in order[:n_out]]
@@ -374,15 +376,15 @@ def polish_routes(
             svc=_node_service(service, n_robots, size),
             offset=np.zeros(n) if offset is None else np.asarray(offset, dtype=np.float64))
         return _polish_makespan(d, anchors, routes, cap_n, rng, rounds, fleet, patience, asym, internal, stop)
-    shape = {"asym": asym, "internal": internal}
-    routes = local_search(d, anchors, routes, cap_n, **shape)
+    routes = local_search(d, anchors, routes, cap_n, asym=asym, internal=internal)
     if n_tasks < 3:
         return routes
     best, best_cost = routes, _total(d, anchors, routes)
     for _ in range(rounds):
         if stop is not None and stop():
             break
-        trial = local_search(d, anchors, _retender(d, anchors, best, cap_n, rng, size), cap_n, **shape)
+        trial = local_search(d, anchors, _retender(d, anchors, best, cap_n, rng, size), cap_n,
+                             asym=asym, internal=internal)
         cost = _total(d, anchors, trial)
         if cost < best_cost - _IMPROVE:
             best, best_cost = trial, cost
@@ -680,7 +682,7 @@ def _release(d: np.ndarray, routes: list[list[int]], rng: np.random.Generator, c
     if mode < 0.45 and crit:
         # a cluster around one of the critical route's tasks (its neighbours in other routes too)
         cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
-        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
+        n_out = min(len(tasks) - 1, int(rng.integers(2, max(3, cap) + 1)))
         seed = crit[int(rng.integers(len(crit)))]
         order = np.argsort(d[seed, np.array(tasks)])
         return [tasks[i] for i in order[:n_out]]
@@ -688,10 +690,10 @@ def _release(d: np.ndarray, routes: list[list[int]], rng: np.random.Generator, c
         busy = [k for k, r in enumerate(routes) if r]
         return list(routes[int(busy[rng.integers(len(busy))])])
     if mode < 0.75:
-        n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, len(tasks) // 5) + 1)))
+        n_out = min(len(tasks) - 1, int(rng.integers(2, max(3, len(tasks) // 5) + 1)))
         return [tasks[i] for i in rng.choice(len(tasks), n_out, replace=False)]
     cap = len(tasks) // 3 if rng.random() < 0.3 else len(tasks) // 6
-    n_out = int(min(len(tasks) - 1, rng.integers(2, max(3, cap) + 1)))
+    n_out = min(len(tasks) - 1, int(rng.integers(2, max(3, cap) + 1)))
     seed = tasks[int(rng.integers(len(tasks)))]
     order = np.argsort(d[seed, np.array(tasks)])
     return [tasks[i] for i in order[:n_out]]
@@ -744,8 +746,7 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
     size = d.shape[0] - 1
     best, best_key = [list(r) for r in routes], _key(d, anchors, routes, fleet)
     cache: dict = {}
-    shape = {"asym": asym, "internal": internal}
-    routes = local_search_makespan(d, anchors, routes, cap_n, fleet, cache=cache, **shape)
+    routes = local_search_makespan(d, anchors, routes, cap_n, fleet, cache=cache, asym=asym, internal=internal)
     key = _key(d, anchors, routes, fleet)
     if not better(best_key, key, 0.0):  # a descent never is worse than what came in; be sure
         best, best_key = routes, key
@@ -756,7 +757,8 @@ def _polish_makespan(d: np.ndarray, anchors: list[int], routes: list[list[int]],
         if (k >= patience and k - last >= patience) or (stop is not None and stop()):
             break
         trial, touched = _retender_makespan(d, anchors, best, cap_n, rng, size, fleet)
-        trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched, cache=cache, **shape)
+        trial = local_search_makespan(d, anchors, trial, cap_n, fleet, active=touched, cache=cache,
+                                      asym=asym, internal=internal)
         key = _key(d, anchors, trial, fleet)
         if better(key, best_key):
             best, best_key, last = trial, key, k

@@ -7,6 +7,8 @@ return: the path is open.
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
 
 ArrayOrFloat = float | np.ndarray
@@ -45,6 +47,12 @@ def cheapest_insertion(
     return pos, deltas[np.arange(len(pos)), pos]
 
 
+@overload
+def completion_time(cost: float, speed: float, dwell: float) -> float: ...
+@overload
+def completion_time(cost: np.ndarray, speed: ArrayOrFloat, dwell: ArrayOrFloat) -> np.ndarray: ...
+@overload
+def completion_time(cost: ArrayOrFloat, speed: ArrayOrFloat, dwell: ArrayOrFloat) -> ArrayOrFloat: ...
 def completion_time(cost: ArrayOrFloat, speed: ArrayOrFloat, dwell: ArrayOrFloat) -> ArrayOrFloat:
     """Time to drive a route of cost (8) ``cost`` at ``speed`` and dwell ``dwell`` seconds at its tasks.
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tendernet.agent.planning.auction import AuctionParams, BidPool, price_pool
+from tendernet.agent.planning.auction import AuctionParams, BidPool, PricingTiming, price_pool
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.distance import Metric, distance_matrix
@@ -256,7 +256,7 @@ class Bidder:
         tasks = np.arange(base, base + len(mine))
         cp = self.credit_params
         credit = np.array([self.credit.get(j.kind, cp.initial) for j in mine]) / cp.beta
-        timing = {} if self.objective == "distance" else dict(
+        timing: PricingTiming = {} if self.objective == "distance" else PricingTiming(
             objective=self.objective, speed=self.robot.speed, ref_speed=1.0,
             dwell=float(sum(self.job_s(h.job) for h in self.held)),
             task_dwell=self._seconds_of(order_id, mine))

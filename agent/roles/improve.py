@@ -127,7 +127,7 @@ def search_key(s: TransferSearch, routes: list[list[int]]) -> tuple[float, float
     lengths = np.array([route_cost(dist, a, c) for a, c in zip(s.anchors, routes, strict=True)])
     if s.objective != "makespan":
         return s.committed + float(lengths.sum()), 0.0
-    assert s.speed is not None and s.service is not None
+    assert s.speed is not None and s.service is not None and s.offset is not None
     service = s.service
     dwell = np.array([service[np.array(c, dtype=np.intp) - n].sum() if c else 0.0 for c in routes])
     return plan_key(s.objective, route_times(lengths, s.speed, dwell, s.offset), lengths)

@@ -9,7 +9,7 @@ repeated award is idempotent at the bidder); only then does the job leave the po
 every bidder hear of it.  A decline or a silent winner puts the job back; a robot that
 declined or ignored a job twice is not awarded it again in this order.
 
-With ``Timing.awards_per_round`` > 1 a round awards several bids at once (distinct jobs,
+With ``TimingSettings.awards_per_round`` > 1 a round awards several bids at once (distinct jobs,
 distinct robots, in score order with the fleet makespan of (16) updated after each:
 :func:`~tendernet.agent.planning.auction.select_awards`); each award has its own confirm
 deadline, retries and strikes, and the next round opens when all of them are settled.
@@ -31,6 +31,7 @@ from tendernet.agent.planning.auction import AuctionParams, select_awards
 from tendernet.agent.planning.capability import capable_one
 from tendernet.agent.planning.credit import CreditParams, update_credit
 from tendernet.agent.roles.send import Send
+from tendernet.protocol.fleet import TimingSettings
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -58,36 +59,6 @@ Phase = Literal["idle", "collecting", "awarding", "done"]
 STATE_QUIET_S = 10.0
 
 
-@dataclass(frozen=True)
-class Timing:
-    """A tenderer's deadlines (seconds) and retry limits; checked where built."""
-
-    bid_deadline_s: float = 1.0
-    confirm_deadline_s: float = 0.5
-    award_retries: int = 3
-    strikes: int = 2  # declines / silences after which a robot is not awarded a job again
-    retry_idle_s: float = 0.5  # wait before a new round when nobody eligible is live
-    # transfers of the improvement step in flight at once, each between two robots no other
-    # one in flight involves (one at a time cost ~30 ms each on the 2-core machine: 2 s for 70)
-    parallel_transfers: int = 4
-    # bids one round may award (planning.auction.select_awards); 1 = the paper's one award
-    # per round.  Agents take the fleet file's (protocol/fleet.py TimingSettings, default 10).
-    awards_per_round: int = 1
-
-    def __post_init__(self) -> None:
-        for name in ("bid_deadline_s", "confirm_deadline_s", "retry_idle_s"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} <= 0 not understood ({getattr(self, name)}).")
-        if self.award_retries < 1:
-            raise ValueError(f"award_retries < 1 not understood ({self.award_retries}).")
-        if self.strikes < 1:
-            raise ValueError(f"strikes < 1 not understood ({self.strikes}).")
-        if self.parallel_transfers < 1:
-            raise ValueError(f"parallel_transfers < 1 not understood ({self.parallel_transfers}).")
-        if self.awards_per_round < 1:
-            raise ValueError(f"awards_per_round < 1 not understood ({self.awards_per_round}).")
-
-
 @dataclass
 class Pending:
     """An award of the auction out to ``robot``, not confirmed yet: re-sent at ``deadline``."""
@@ -112,7 +83,7 @@ class OrderTender:
     order: Order
     me: str
     next_id: Callable[[], str]
-    timing: Timing = field(default_factory=Timing)
+    timing: TimingSettings = field(default_factory=TimingSettings)  # the fleet's one timing table
     auction: AuctionParams = field(default_factory=AuctionParams)
     credit_params: CreditParams = field(default_factory=CreditParams)  # (7): xi, beta, the initial credit
     # what the fleet minimises (its fleet file's `objective`): under "makespan" the bidders'

@@ -170,8 +170,7 @@ def feed_orders(config: FleetConfig, orders: list, say: Callable[[str], None], i
     else wall seconds from the start; orders due together go as one fleet order (one task
     pool).  Returns how many orders were fed.  Their progress is for ``top`` / ``status``.
     """
-    from tendernet.agent.runtime.shift import OrderFeed
-    from tendernet.agent.runtime.shiftrun import TwinClock, shift_jobs
+    from tendernet.agent.runtime.shift import OrderFeed, TwinClock, shift_jobs
 
     layout = config.twin.layout if config.twin.layout != "open" else "paper-warehouse"
     sj = shift_jobs(orders, config, layout)

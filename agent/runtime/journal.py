@@ -154,6 +154,7 @@ class Journal:
             return []
         prev = self.previous
         assert prev is not None
+        why: str | None  # what is wrong with the file (None: nothing)
         if not self.path.exists():
             if not prev.exists():
                 return []  # a first start

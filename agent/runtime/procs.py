@@ -25,10 +25,12 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import cast
 
 from tendernet.protocol.errors import RunError
 from tendernet.protocol.fleet import FleetConfig, RobotEntry, TimingSettings, TwinSettings, ZenohSettings, dump_fleet
 from tendernet.protocol.instance import Instance
+from tendernet.protocol.types import Objective
 
 # Loopback answers in well under a millisecond (ZENOH.md: a 10-bidder query gathers in
 # ~2 ms), so half a second per round of bids is generous; 4 award retries ride out the
@@ -85,7 +87,9 @@ def fleet_for(inst: Instance, name: str, ports: list[int], timing: TimingSetting
                          listen=f"tcp/127.0.0.1:{p}") for r, p in zip(inst.robots, ports, strict=True)]
     return FleetConfig(name=name, robots=robots, metric=inst.metric, zenoh=ZenohSettings(lease_ms=LOOPBACK_LEASE_MS),
                        timing=timing, twin=twin or TwinSettings(),
-                       objective=objective or inst.objective)
+                       # FleetConfig's fields are checked where a fleet file is decoded (load_fleet, by
+                       # every process of the fleet); callers pass an `--objective` choice, or None
+                       objective=cast("Objective", objective or inst.objective))
 
 
 class Supervisor:

@@ -1,13 +1,19 @@
 """A warehouse shift: customer orders fed to a running fleet on the twin's clock, and what it did.
 
-:class:`OrderFeed` submits each customer order (docs/order-format.md) once the twin's
-simulated clock has passed its ``arrival_s``, counted from when the feed started: its
-jobs (one pick-by-order job, or several when it was split, agent/warehouse/jobs.py) go
-in one fleet order, together with every other order due at the same moment (one task
-pool, section 3.2.3).  :func:`shift_report` reads the twin's ground-truth event log afterwards: when
-each order was delivered (the last place of its last job), lead times, what every robot
-spent its time on, the pieces picked, contacts.  Pure bookkeeping over typed events
-(protocol/twinlog.py); the processes are started by agent/runtime/shiftrun.py.
+:func:`shift_jobs` turns customer orders into the jobs a fleet's robots can carry
+(agent/warehouse/jobs.py, on the layout's classified storage), as they go on the wire;
+:class:`TwinClock` follows the twin's simulated clock on the bus.  :class:`OrderFeed`
+submits each customer order (docs/order-format.md) once the twin's simulated clock has
+passed its ``arrival_s``, counted from when the feed started: its jobs (one pick-by-order
+job, or several when it was split) go in one fleet order, together with every other order
+due at the same moment (one task pool, section 3.2.3).  :func:`shift_report` reads the
+twin's ground-truth event log afterwards: when each order was delivered (the last place of
+its last job), lead times, what every robot spent its time on, the pieces picked,
+contacts: pure bookkeeping over typed events (protocol/twinlog.py).
+
+``tendernet order`` feeds a running fleet with these (agent/runtime/fleetctl.py);
+``tendernet run``, the one-shot shift that starts its own twin and fleet, is an
+application over them (agent/warehouse/shiftrun.py).
 """
 
 from __future__ import annotations
@@ -16,13 +22,68 @@ import threading
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 
+import msgspec
 import numpy as np
 
-from tendernet.protocol.messages import JobSpec
+from tendernet.agent.planning.jobs import default_loaded
+from tendernet.agent.runtime.feeder import job_spec
+from tendernet.agent.warehouse.catalogue import WarehouseError, load_catalogue
+from tendernet.agent.warehouse.jobs import Job, fleet_limits, lower_bound, orders_jobs
+from tendernet.agent.warehouse.storage import classified_storage
+from tendernet.protocol import keys
+from tendernet.protocol.fleet import FleetConfig
+from tendernet.protocol.messages import Clock, JobSpec, WireError, decode
 from tendernet.protocol.orders import Order as CustomerOrder
 from tendernet.protocol.twinlog import TwinEvent
 
 ARM_KINDS = ("pick", "place")
+
+
+@dataclass
+class ShiftJobs:
+    jobs: list[Job]
+    by_order: dict[str, list[JobSpec]]  # customer order -> its jobs, as they go on the wire
+    job_order: dict[str, str]  # job id -> customer order
+    lower_bound_s: float
+
+
+def shift_jobs(orders: list[CustomerOrder], config: FleetConfig, layout: str, stations: int = 4) -> ShiftJobs:
+    """The orders as pick-by-order jobs on ``layout``'s classified storage, sized for the fleet's robots."""
+    catalogue = load_catalogue()
+    storage = classified_storage(catalogue, layout, stations)
+    limits = fleet_limits([dict(r.capabilities) for r in config.robots])
+    jobs = orders_jobs(orders, catalogue, storage, limits)
+    by_order: dict[str, list[JobSpec]] = {}
+    for j in jobs:  # each job names its customer order: top follows customer orders, not batches
+        by_order.setdefault(j.order, []).append(msgspec.structs.replace(job_spec(j.task), customer=j.order))
+    job_order = {j.task.id: j.order for j in jobs}
+    if len(job_order) != len(jobs):  # an order named like another's split part ("o1" split into "o1.1")
+        dup = sorted({j.task.id for j in jobs if sum(k.task.id == j.task.id for k in jobs) > 1})
+        raise WarehouseError(f"job ids collide: {', '.join(dup[:5])} (rename the orders)")
+    speed_loaded = max(default_loaded(r.speed, r.speed_loaded) for r in config.robots)
+    return ShiftJobs(jobs, by_order, job_order, lower_bound(jobs, len(config.robots), speed_loaded))
+
+
+class TwinClock:
+    """The twin's simulated time as last heard (None until then), from its clock key."""
+
+    def __init__(self, bus, fleet: str) -> None:
+        self._t: float | None = None
+        self._lock = threading.Lock()
+        bus.subscribe(keys.twin_clock(fleet), self._on_clock)
+
+    def _on_clock(self, key: str, payload: bytes) -> None:  # a Zenoh thread: store only
+        try:
+            msg = decode(payload)
+        except WireError:
+            return
+        if isinstance(msg, Clock) and msg.sender == keys.TWIN:
+            with self._lock:
+                self._t = msg.t if self._t is None else max(self._t, msg.t)
+
+    def now(self) -> float | None:
+        with self._lock:
+            return self._t
 
 
 @dataclass
@@ -178,15 +239,15 @@ def shift_report(events: list[TwinEvent], orders: list[CustomerOrder], job_order
     by_cmd = {(e.robot, e.cmd_id): e for e in events if e.kind in ARM_KINDS}
     for e in events:
         if e.kind == "done" and (e.robot, e.cmd_id) in by_cmd:
-            arm = by_cmd[(e.robot, e.cmd_id)]
-            mark = (arm.job_id, arm.kind, f"{arm.x:.1f},{arm.y:.1f}")
-            if arm.kind == "pick":
+            cmd = by_cmd[(e.robot, e.cmd_id)]  # the pick or place this done finishes
+            mark = (cmd.job_id, cmd.kind, f"{cmd.x:.1f},{cmd.y:.1f}")
+            if cmd.kind == "pick":
                 if mark in seen_picks:
                     repeated += 1
                 seen_picks.add(mark)
-                picked += arm.pieces
+                picked += cmd.pieces
             else:
-                placed += arm.pieces
+                placed += cmd.pieces
     jobs_of: dict[str, list[str]] = {}
     for job, order in job_order.items():
         jobs_of.setdefault(order, []).append(job)
@@ -204,8 +265,8 @@ def shift_report(events: list[TwinEvent], orders: list[CustomerOrder], job_order
     util = {}
     for r in robots:
         busy = {"goto": 0.0, "pick": 0.0, "place": 0.0, "charge": 0.0}
-        for t, e, what, _job in spans.get(r, []):
-            busy[what] += max(min(e, end) - max(t, start), 0.0)
+        for t, t_end, what, _job in spans.get(r, []):
+            busy[what] += max(min(t_end, end) - max(t, start), 0.0)
         driving, arm, charging = busy["goto"], busy["pick"] + busy["place"], busy["charge"]
         util[r] = Utilisation(driving, arm, charging, max(completion - driving - arm - charging, 0.0))
     leads = list(lead.values())

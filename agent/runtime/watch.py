@@ -199,8 +199,8 @@ class FleetWatch:
             for j in st.unassignable:
                 tenderer[j] = st.tenderer
         jobs_of: dict[str, list[str]] = {}
-        for j, c in self._customer_of.items():
-            jobs_of.setdefault(c, []).append(j)
+        for j, customer in self._customer_of.items():
+            jobs_of.setdefault(customer, []).append(j)
         rows = []
         for cid, js in jobs_of.items():
             todo = [j for j in js if j not in unassignable]

@@ -32,13 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from tendernet.agent import costs
-from tendernet.agent.experiments import _write_json, progress_bar
 from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.planning.jobs import default_loaded
+from tendernet.agent.reporting import progress_bar, write_json
 from tendernet.agent.warehouse.catalogue import load_catalogue
 from tendernet.agent.warehouse.figures import save_completion_curves
 from tendernet.agent.warehouse.generate import generate_orders
-from tendernet.agent.warehouse.jobs import Job, fleet_limits, orders_instance, orders_jobs
+from tendernet.agent.warehouse.jobs import Job, fleet_limits, lower_bound, orders_instance, orders_jobs
 from tendernet.agent.warehouse.storage import DEFAULT_LAYOUT, classified_storage
 from tendernet.protocol.instance import Instance, Plan, Robot
 
@@ -53,17 +53,6 @@ PAPER_ROBOTS = tuple(
     Robot(id=f"CR{k + 1}", start=start, speed=1.5, speed_loaded=1.0,
           capabilities={"move": 1, "pick": 1, "payload_kg": 30, "tote_l": 8})
     for k, start in enumerate([(16.5, 39.5), (19.5, 39.5), (16.5, 42.5), (19.5, 42.5)]))
-
-
-def lower_bound(jobs: list[Job], n_robots: int, speed_loaded: float) -> float:
-    """(sum of each job's arm dwell + internal route / speed_loaded) / n_robots, at least the longest job.
-
-    The internal route (first pick to the place) is driven carrying the goods, so at the
-    loaded speed (Table 7); the approach to a job's first pick, which a plan can make
-    short, is left out, so no plan finishes sooner.
-    """
-    each = np.array([j.dwell_s + j.route_m / speed_loaded for j in jobs])
-    return float(max(each.sum() / n_robots, each.max(initial=0.0)))
 
 
 def completion_times(plan: Plan, inst: Instance, jobs: list[Job]) -> dict[str, float]:
@@ -148,5 +137,5 @@ def fig13(out: Path, seeds: int = FIG13_SEEDS, quiet: bool = False, counts: tupl
                   "note": "not reachable at 5-8 s per piece: 200 orders of ~10 pieces are thousands of "
                           "seconds of arm time for 4 robots; the shape is what compares"},
     }
-    _write_json(out, "fig13", data)
+    write_json(out, "fig13", data)
     return data

@@ -21,6 +21,10 @@ Requirements (formula (4)): each job ``requires`` ``pick`` 1 (an arm), ``payload
 goods' mass) and ``tote_l`` (their volume); a robot may bid for it only if its
 ``capabilities`` carry at least as much of each.
 
+The lower bound of a set of jobs (:func:`lower_bound`): the arm's dwell and the internal
+routes at the loaded speed, shared over the robots; no plan finishes sooner (Figure 13's
+bound, and ``tendernet run``'s).
+
 Pure: orders, the catalogue, the storage (with its travel costs) and the limits in; jobs out.
 """
 
@@ -28,6 +32,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from tendernet.agent.warehouse.catalogue import Catalogue, Sku, WarehouseError
 from tendernet.agent.warehouse.route import best_route
@@ -182,6 +188,17 @@ def orders_jobs(orders: list[Order], catalogue: Catalogue, storage: Storage, lim
     if len(jobs) > MAX_TASKS:
         raise WarehouseError(f"{len(orders)} orders make {len(jobs)} jobs, more than an instance holds ({MAX_TASKS})")
     return jobs
+
+
+def lower_bound(jobs: list[Job], n_robots: int, speed_loaded: float) -> float:
+    """(sum of each job's arm dwell + internal route / speed_loaded) / n_robots, at least the longest job.
+
+    The internal route (first pick to the place) is driven carrying the goods, so at the
+    loaded speed (Table 7); the approach to a job's first pick, which a plan can make
+    short, is left out, so no plan finishes sooner.
+    """
+    each = np.array([j.dwell_s + j.route_m / speed_loaded for j in jobs])
+    return float(max(each.sum() / n_robots, each.max(initial=0.0)))
 
 
 def order_tasks(orders: list[Order], catalogue: Catalogue, storage: Storage, limits: Limits = Limits(),

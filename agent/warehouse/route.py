@@ -48,9 +48,10 @@ def _held_karp(d: np.ndarray, e: np.ndarray) -> tuple[list[int], int, float]:
         dp[targets] = best
         parent[targets] = arg
     total = dp[full][:, None] + e  # (n, m)
-    j, end = np.unravel_index(int(np.argmin(total)), total.shape)
-    length = float(total[j, end])
-    seq, mask, j = [int(j)], full, int(j)
+    first, end = np.unravel_index(int(np.argmin(total)), total.shape)
+    length = float(total[first, end])
+    j = int(first)
+    seq, mask = [j], full
     while mask & (mask - 1):  # more than one point left
         pj = int(parent[mask, j])
         mask ^= 1 << j

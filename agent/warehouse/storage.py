@@ -54,8 +54,8 @@ class Storage:
     dist: np.ndarray
     row: dict[str, int]  # SKU -> its row in points / dist
 
-    def station_rows(self) -> np.ndarray:
-        return np.arange(len(self.slots), len(self.slots) + len(self.stations))
+    def station_rows(self) -> list[int]:
+        return list(range(len(self.slots), len(self.slots) + len(self.stations)))
 
     def row_of_station(self, at: tuple[float, float]) -> int:
         return len(self.slots) + self.stations.index(tuple(at))

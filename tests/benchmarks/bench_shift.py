@@ -21,9 +21,9 @@ from pathlib import Path
 import msgspec
 import numpy as np
 
-from tendernet.agent.runtime.shiftrun import run_shift
 from tendernet.agent.warehouse.catalogue import load_catalogue
 from tendernet.agent.warehouse.generate import generate_orders
+from tendernet.agent.warehouse.shiftrun import run_shift
 from tendernet.protocol.fleet import load_fleet
 from tendernet.sim2d.bench import free_points
 from tendernet.sim2d.layout import load_layout

@@ -1,12 +1,14 @@
 """Issue 8's chaos scenarios as tests: real agent processes, the independent observer.
 
-The scenarios that hold today are plain tests and must keep holding.  The ones the issue
-reports broken are strict xfails naming the missing mechanism: each fails today (which is
-the point: the failing-first test of its fix), and the day the mechanism makes it pass,
-strict turns the XPASS into a failure so the marker is removed.  A failing-today scenario
-is tried on three seeds, stopping at the first violation, so a lucky pass on one seed does
-not flip it.  Partition scenarios need root and ``ip`` (one network namespace per robot
-host); without them they are skipped with the reason.  Failing runs are kept under
+CI runs the scenarios that declare it (``Scenario.ci`` in agent/chaos/scenarios.py; each
+of the others says why it is left to the campaign), nothing listed here.  Those that hold
+today are plain tests and must keep holding.  Those the issue reports broken (``known``)
+are strict xfails naming the missing mechanism: each fails today (which is the point: the
+failing-first test of its fix), and the day the mechanism makes it pass, strict turns the
+XPASS into a failure so the marker is removed.  A failing-today scenario is tried on three
+seeds, stopping at the first violation, so a lucky pass on one seed does not flip it.
+Partition scenarios need root and ``ip`` (one network namespace per robot host); without
+them they are skipped with the reason.  Failing runs are kept under
 ``$TENDERNET_CHAOS_KEEP`` (default: pytest's tmp_path) with their replay command.
 """
 
@@ -19,7 +21,7 @@ import pytest
 
 from tendernet.agent.chaos.campaign import Windows, run_one
 from tendernet.agent.chaos.netns import unavailable
-from tendernet.agent.chaos.scenarios import by_name
+from tendernet.agent.chaos.scenarios import SCENARIOS, by_name
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
@@ -32,24 +34,11 @@ ROBOTS, TASKS = 5, 24
 # "slower than the median".
 CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)
 
-# "reorder" lost jobs in 1 run of 5 and held in 20 since: campaign only, not CI (a flaky CI
-# check would keep every fix from landing).  "partition-tenderer" (real network namespaces)
-# failed now and then (a robot whose view flapped as the link healed refused the successor
-# tenderer's cancels: authority followed its own election, not the stated epoch); since
-# authority follows stated claims it held in 20 of 20 campaign runs at 6 x 30, recovery p99
-# 9.6-11.1 s from the cut (the 6 s cut included).  "stop-contractor" left 7-8
-# re-awarded jobs doubly held in 1 CI run of 3 and 2 campaign runs of 10 (a resumed session blind
-# to its peers' tokens); it held in 12 of 12 with CI's windows once the robot reopens its session.
-# "partition-contractor" (real network namespaces, the link cut 6 s, then healed; skipped
-# without root) held in 12 of 12 runs since the fixes (5 + 5 in the two campaigns of
-# 2026-12-13), converging 2.3-3.7 s after the heal; "partition-half" held in 12 of 12 too
-# but converges up to 11 s after its heal at 6 x 30, too near CI's 12 s window: campaign only.
-# Every other scenario failed on the base the chaos branch started from (27e3814) where
-# the issue said so, and holds on main since its issue-8 fixes (3 seeds each, 5 x 24 and 6 x 30).
-HOLDS = ["drop-10", "drop-30", "duplicate", "kill-bidder", "kill-contractor", "kill-tenderer",
-         "restart-contractor", "fleet-restart", "restart-tenderer", "stop-tenderer", "journal-truncate",
-         "duplicate-id", "journal-garbage", "stop-contractor", "partition-contractor", "partition-tenderer"]
-FAILS_TODAY: list[str] = []  # strict xfails for scenarios reported broken and not yet fixed
+# Which scenarios CI runs is declared on each (Scenario.ci; why not, in why_not_ci, with what
+# was measured): the ones that hold are plain tests, the ones known to fail today (``known``)
+# strict xfails.  `tendernet chaos all` runs every one, CI's or not.
+HOLDS = [s.name for s in SCENARIOS if s.ci and not s.known]
+FAILS_TODAY = [s.name for s in SCENARIOS if s.ci and s.known]  # strict xfails: reported broken, not yet fixed
 
 
 def _keep(tmp_path: Path) -> Path:

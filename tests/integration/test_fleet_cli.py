@@ -176,7 +176,7 @@ def test_up_twin_then_order_feeds_customer_orders_that_get_delivered(tmp_path):
     import time
 
     from tendernet.agent.runtime.feeder import FleetClient
-    from tendernet.agent.runtime.shiftrun import shift_fleet
+    from tendernet.agent.warehouse.shiftrun import shift_fleet
     from tendernet.protocol.fleet import load_fleet
 
     root = Path(__file__).resolve().parents[2]

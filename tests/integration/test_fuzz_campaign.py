@@ -17,6 +17,7 @@ from tendernet.agent.catalog import load_instance
 from tendernet.agent.runtime.feeder import holders, jobs_of
 from tendernet.protocol import keys
 from tendernet.protocol.bus import Bus, peer_config
+from tests.integration.conftest import wait_until
 from tests.wirefuzz import run
 
 pytestmark = pytest.mark.slow
@@ -43,7 +44,8 @@ def test_deep_nesting_on_every_key_kills_no_agent_and_the_fleet_still_allocates(
     with Bus(peer_config([], dial, config.zenoh.lease_ms)) as attacker:
         answer = iter(HOSTILE * 1000)  # bounded: at most this many answers to contracts queries
         attacker.serve(keys.contracts(f, "evil"), lambda: next(answer, HOSTILE[0]))
-        time.sleep(1.0)  # the attacker's session joins the peers
+        wait_until(lambda: set(robots) <= {keys.robot_of(k) for k in attacker.live_tokens(keys.alive_all(f))},
+                   30.0, "the attacker's session sees every robot")  # it has joined the peers
         targets = [keys.order(f, "evil", "wave0"), keys.order(f, "evil", "evil"), keys.news(f, "evil", "wave0"),
                    keys.news(f, "evil", "evil"), keys.caps(f, "evil")]
         for r in robots:  # on every robot's keys too: without an ACL anyone can put there
@@ -53,9 +55,18 @@ def test_deep_nesting_on_every_key_kills_no_agent_and_the_fleet_still_allocates(
             for key in targets:
                 for payload in HOSTILE:
                     attacker.put(key, payload)
-            time.sleep(0.3)
-        time.sleep(1.0)
-        fleet.check()  # no agent died
+            time.sleep(0.3)  # three bursts spread over a second, not one: the flood is the thing under test
+        # a last hostile message on a key of its own: once an agent counted it, it has taken in
+        # everything the attacker sent before (one link, in order), and lived or died of it
+        sentinel = keys.caps(f, "evil-last")
+        attacker.put(sentinel, HOSTILE[0])
+
+        def all_took_it_in() -> bool:
+            fleet.check()  # no agent died
+            answers = client.contracts()
+            return set(robots) <= set(answers) and all(answers[r].bad_in.get(sentinel, 0) >= 1 for r in robots)
+
+        wait_until(all_took_it_in, 30.0, "every agent counted the last hostile message")
         assert robots and set(robots) <= client.live()
         order = client.order("wave0", jobs_of(inst, 0))
         for key in targets[:6]:  # and again while the order is being tendered

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 
 import msgspec
 
 from tendernet.agent.catalog import load_instance
+from tendernet.agent.runtime.feeder import FleetClient
 from tendernet.agent.runtime.procs import Fleet, fleet_for, free_ports
 from tendernet.protocol.fleet import dump_fleet
 
@@ -20,7 +20,8 @@ def test_a_second_agent_with_a_live_robot_id_exits_with_one_line(tmp_path):
     fleet = Fleet(cfg, tmp_path)
     fleet.start(["Robot1", "Robot2"])
     try:
-        time.sleep(2.0)  # the two link up
+        with FleetClient(cfg, supervisor=fleet) as client:  # the two link up: each sees both tokens
+            client.wait_ready({"Robot1", "Robot2"}, timeout_s=30.0)
         elsewhere = [msgspec.structs.replace(r, listen=f"tcp/127.0.0.1:{free_ports(1)[0]}") if r.id == "Robot1"
                      else r for r in cfg.robots]  # the same id on another endpoint, as a misconfigured host would
         other = dump_fleet(msgspec.structs.replace(cfg, robots=elsewhere), tmp_path / "elsewhere.json")

@@ -6,7 +6,6 @@ import json
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -149,9 +148,9 @@ def test_negotiate_refuses_it_at_load_before_any_agent_starts(capsys, tmp_path, 
 
     monkeypatch.setattr(negotiation, "negotiate", must_not_run)
     monkeypatch.setattr(subprocess, "Popen", must_not_run)
-    t0 = time.monotonic()
+    # refused by the load itself: the only wait (the negotiation, --timeout-s) is the stub that fails
     code, _, err = run(capsys, "negotiate", str(instance_with_task_id(tmp_path, task_id)), "--timeout-s", "5")
-    assert code == 2 and time.monotonic() - t0 < 5.0
+    assert code == 2
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "`$.tasks[1].id`" in lines[0], err
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import random
 import threading
-import time
 
 import pytest
 
+from tendernet.agent.runtime.procs import wait_until
+from tendernet.protocol import bus as bus_module
 from tendernet.protocol.bus import Bus, BusError, peer_config
 from tendernet.protocol.faults import ENV, DelayLine, FaultSpecError, MessageFaults, Rule, parse_faults
 from tendernet.protocol.messages import Award, JobSpec, NoBid, encode
@@ -138,24 +139,36 @@ def test_reordering_lets_later_messages_overtake():
 
 
 def test_the_delay_line_thread_sends_when_due_and_never_blocks_the_caller():
-    got: list[tuple[str, bytes, float]] = []
-    done = threading.Event()
-    t0 = time.monotonic()
+    """The real thread on a fake clock: a copy leaves once the clock reaches its due time, never
+    before; a push returns while the thread is busy sending (held inside ``send`` here)."""
+    clock = FakeClock()
+    sent: list[tuple[bytes, float]] = []  # (payload, the clock when it left)
+    inside, release, left = threading.Event(), threading.Event(), threading.Event()
 
     def send(k, p):
-        got.append((k, p, time.monotonic() - t0))
-        if len(got) == 2:
-            done.set()
+        sent.append((p, clock()))
+        if p == b"first":
+            inside.set()
+            release.wait(5.0)
+            left.set()
 
-    line = DelayLine(send)
+    line = DelayLine(send, clock=clock)
     try:
-        line.push(0.15, "k", b"b")
-        line.push(0.05, "k", b"a")
-        assert time.monotonic() - t0 < 0.05  # push returned at once
-        assert done.wait(2.0)
-        assert [p for _k, p, _t in got] == [b"a", b"b"]
-        assert got[0][2] >= 0.05 and got[1][2] >= 0.15
+        assert line.push(0.0, "k", b"first")  # due now
+        assert inside.wait(5.0)  # the thread is sending it, and held there
+        assert line.push(0.15, "k", b"b") and line.push(0.05, "k", b"a")
+        assert not left.is_set()  # the pushes returned while the thread was still inside send
+        release.set()
+        assert len(line) == 2 and sent == [(b"first", 0.0)]  # the clock has not moved: nothing else is due
+        clock.advance(0.05)
+        wait_until(lambda: len(sent) == 2, 5.0, "the copy due at 0.05 sent")
+        assert sent[1] == (b"a", pytest.approx(0.05)) and len(line) == 1  # b is not due yet
+        clock.advance(0.1)
+        wait_until(lambda: len(sent) == 3, 5.0, "the copy due at 0.15 sent")
+        assert [p for p, _t in sent] == [b"first", b"a", b"b"] and sent[2][1] == pytest.approx(0.15)
+        assert line.sent == 3
     finally:
+        release.set()
         line.close()
 
 
@@ -182,18 +195,20 @@ def _bus(**kw) -> tuple[Bus, _Session]:
     return bus, session
 
 
-def test_the_bus_duplicates_and_delays_without_waiting():
+def test_the_bus_duplicates_and_delays_without_waiting(monkeypatch):
+    """The late copy goes to the delay line (on a fake clock here), never waited for in put."""
+    clock = FakeClock()
+    monkeypatch.setattr(bus_module, "DelayLine", lambda send: DelayLine(send, clock=clock))
     bus, session = _bus(faults="dup=1/0.05; delay=0.05@award", seed=3)
     nobid = encode(NoBid(sender="r1", msg_id="m2", order_id="o", round=1, robot="r1"))
-    t0 = time.monotonic()
     try:
         assert bus.put("k", nobid)
-        assert time.monotonic() - t0 < 0.05
-        deadline = time.monotonic() + 2
-        while len(session.puts) < 2 and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert session.puts == [("k", nobid), ("k", nobid)]
+        # put returned with the copy still held: the clock has not reached its due time
+        assert session.puts == [("k", nobid)] and bus._delay_line is not None and len(bus._delay_line) == 1
         assert bus.sent == 1 and bus.duplicated == 1 and bus.delayed == 1
+        clock.advance(0.05)  # the dup's delay is at most 0.05
+        wait_until(lambda: len(session.puts) == 2, 5.0, "the late copy sent by the delay line")
+        assert session.puts == [("k", nobid), ("k", nobid)]
     finally:
         bus.close()
 

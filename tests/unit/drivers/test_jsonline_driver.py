@@ -1,4 +1,4 @@
-"""The README's real-robot driver, through the conformance kit, against a simulated bridge."""
+"""The documented real-robot driver (docs/twin-and-drivers.md): the conformance kit, a simulated bridge."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from tendernet.agent.drivers.base import Driver
 from tendernet.agent.drivers.conformance import Harness, run_all
 from tendernet.agent.drivers.jsonline import JsonLineDriver, TcpLink
 
-README = Path(__file__).resolve().parents[3] / "README.md"
+ROOT = Path(__file__).resolve().parents[3]
+DRIVERS_DOC = ROOT / "docs" / "twin-and-drivers.md"
 
 
 class SimulatedBridge:
@@ -129,11 +130,11 @@ def test_it_talks_json_lines_over_tcp():
     assert got == ["goto"] and isinstance(driver.link, TcpLink)
 
 
-def test_the_readme_shows_this_driver_verbatim():
-    """The README's example is this module's code, so it cannot drift from what the tests run."""
-    readme = README.read_text()
-    start = readme.index("<!-- driver-example:start -->")
-    end = readme.index("<!-- driver-example:end -->")
-    block = readme[start:end].split("```python\n", 1)[1].rsplit("```", 1)[0]
-    code = (README.parent / "agent" / "drivers" / "jsonline.py").read_text()
+def test_the_docs_show_this_driver_verbatim():
+    """The example in docs/twin-and-drivers.md is this module's code, so it cannot drift from what the tests run."""
+    doc = DRIVERS_DOC.read_text()
+    start = doc.index("<!-- driver-example:start -->")
+    end = doc.index("<!-- driver-example:end -->")
+    block = doc[start:end].split("```python\n", 1)[1].rsplit("```", 1)[0]
+    code = (ROOT / "agent" / "drivers" / "jsonline.py").read_text()
     assert block.strip() and block in code

@@ -1,4 +1,4 @@
-"""Several awards per round (Timing.awards_per_round, AuctionParams.awards_per_round).
+"""Several awards per round (TimingSettings.awards_per_round, AuctionParams.awards_per_round).
 
 A round awards every non-conflicting bid in score order (17), each award with its own
 confirm deadline, retries, strikes and cancel; the next round opens once all of them
@@ -13,7 +13,8 @@ import pytest
 from tendernet.agent.catalog import load_instance, random_instance
 from tendernet.agent.planner import PlanOptions, plan_instance
 from tendernet.agent.planning.auction import AuctionParams, score_bids, select_awards
-from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.agent.roles.tenderer import OrderTender
+from tendernet.protocol.fleet import TimingSettings
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -54,7 +55,7 @@ def awards(out) -> list[tuple[str, str]]:
 
 def round_with(k: int, answers: list[Bid | NoBid], live=ROBOTS) -> tuple[OrderTender, list]:
     t = OrderTender(order=ORDER, me="t", next_id=nid,
-                    timing=Timing(bid_deadline_s=100, confirm_deadline_s=0.5, award_retries=2, awards_per_round=k))
+                    timing=TimingSettings(bid_deadline_s=100, confirm_deadline_s=0.5, award_retries=2, awards_per_round=k))
     t.tick(0.0, caps(*live))
     for a in answers:
         t.on_answer(a)
@@ -169,7 +170,7 @@ def test_an_audit_leaves_every_award_in_flight_alone():
 @pytest.mark.parametrize("seed", range(4))
 def test_several_awards_per_round_with_dropped_messages_award_every_task_exactly_once(seed):
     inst = load_instance("paper-fig10")
-    tender, bidders = negotiate(inst, drop=0.2, seed=seed, timing=Timing(bid_deadline_s=1, confirm_deadline_s=1,
+    tender, bidders = negotiate(inst, drop=0.2, seed=seed, timing=TimingSettings(bid_deadline_s=1, confirm_deadline_s=1,
                                                                          awards_per_round=3))
     held = [h.job.job_id for b in bidders.values() for h in b.held]
     assert sorted(held) == sorted(t.id for t in inst.tasks), "lost or duplicated"
@@ -179,7 +180,7 @@ def test_several_awards_per_round_with_dropped_messages_award_every_task_exactly
 def test_several_awards_per_round_take_fewer_rounds_than_tasks():
     inst = load_instance("paper-fig10")
     one, _ = negotiate(inst)
-    three, bidders = negotiate(inst, timing=Timing(bid_deadline_s=1, confirm_deadline_s=1, awards_per_round=3))
+    three, bidders = negotiate(inst, timing=TimingSettings(bid_deadline_s=1, confirm_deadline_s=1, awards_per_round=3))
     assert one.round == 24 and three.round < 20
     assert sorted(h.job.job_id for b in bidders.values() for h in b.held) == sorted(t.id for t in inst.tasks)
 

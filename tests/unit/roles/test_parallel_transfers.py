@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import itertools
 
-from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.agent.roles.tenderer import OrderTender
+from tendernet.protocol.fleet import TimingSettings
 from tendernet.protocol.messages import Award, Awarded, Cancel, Capabilities, Confirm, JobSpec, Order
 
 _ids = itertools.count()
@@ -24,7 +25,7 @@ def live() -> dict[str, Capabilities]:
 
 def tender(**timing) -> OrderTender:
     # j0..j3 held by r0..r3; j4..j7 by r0..r3 too
-    t = OrderTender(order=ORDER, me="r0", next_id=nid, pool={}, timing=Timing(**timing),
+    t = OrderTender(order=ORDER, me="r0", next_id=nid, pool={}, timing=TimingSettings(**timing),
                     assigned={f"j{k}": f"r{k % 4}" for k in range(8)})
     return t
 

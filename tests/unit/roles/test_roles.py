@@ -13,7 +13,8 @@ from tendernet.agent.planning.ga import GAParams
 from tendernet.agent.planning.route import route_cost
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.election import ranking, tenderer_of
-from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.agent.roles.tenderer import OrderTender
+from tendernet.protocol.fleet import TimingSettings
 from tendernet.protocol.messages import (
     Award,
     Bid,
@@ -62,7 +63,7 @@ def negotiate(inst, drop=0.0, seed=0, kill=None, timing=None):
     live = {r: caps_of(b) for r, b in bidders.items()}
     order = Order(sender="feeder", msg_id=nid(), order_id="o1", jobs=jobs_of(inst))
     tender = OrderTender(order=order, me="t", next_id=nid,
-                         timing=timing or Timing(bid_deadline_s=1, confirm_deadline_s=1))
+                         timing=timing or TimingSettings(bid_deadline_s=1, confirm_deadline_s=1, awards_per_round=1))
     now = 0.0
     for _ in range(5000):
         if tender.phase == "done":
@@ -168,7 +169,7 @@ def test_bidder_awards_are_idempotent_and_cancellable():
 
 def test_tenderer_closes_a_round_when_everyone_answered():
     order = Order(sender="f", msg_id="o", order_id="o", jobs=[JobSpec(job_id="j", at=(1.0, 0.0))])
-    t = OrderTender(order=order, me="t", next_id=nid, timing=Timing(bid_deadline_s=100))
+    t = OrderTender(order=order, me="t", next_id=nid, timing=TimingSettings(bid_deadline_s=100))
     live = {r: Capabilities(sender=r, msg_id="c", robot=r, capabilities={}, speed=1.0, position=(0.0, 0.0))
             for r in ("a", "b")}
     out = t.tick(0.0, live)
@@ -285,4 +286,4 @@ def test_bidder_pricing_budget_ample_changes_nothing():
 ])
 def test_bad_timing_names_itself(bad, message):
     with pytest.raises(ValueError, match=message):
-        Timing(**bad)
+        TimingSettings(**bad)

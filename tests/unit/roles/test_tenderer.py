@@ -5,7 +5,8 @@ from __future__ import annotations
 import itertools
 
 from tendernet.agent.planning.credit import CreditParams
-from tendernet.agent.roles.tenderer import OrderTender, Timing
+from tendernet.agent.roles.tenderer import OrderTender
+from tendernet.protocol.fleet import TimingSettings
 from tendernet.protocol.messages import (
     Award,
     Awarded,
@@ -45,7 +46,7 @@ def allocated(assigned: dict[str, str]) -> OrderTender:
 
 def test_take_over_rebuilds_the_pool_and_assignment_from_what_live_robots_hold():
     held = {"j0": "a", "j2": "b", "other-order-job": "a"}
-    t = OrderTender.take_over(ORDER, "b", held, nid, timing=Timing(bid_deadline_s=1.0),
+    t = OrderTender.take_over(ORDER, "b", held, nid, timing=TimingSettings(bid_deadline_s=1.0),
                             credit_params=CreditParams(xi=3.0))
     assert t.me == "b" and t.assigned == {"j0": "a", "j2": "b"}
     assert sorted(t.pool) == ["j1", "j3"] and t.phase == "idle" and t.credit_params.xi == 3.0
@@ -117,7 +118,7 @@ def test_a_transfer_awards_the_new_holder_then_cancels_the_old_one():
 
 def test_a_transfer_to_a_silent_robot_leaves_the_job_with_its_holder():
     t = OrderTender(order=ORDER, me="t", next_id=nid, pool={}, assigned={j.job_id: "a" for j in JOBS},
-                    timing=Timing(confirm_deadline_s=0.5, award_retries=2))
+                    timing=TimingSettings(confirm_deadline_s=0.5, award_retries=2))
     t.start_transfers([("j0", "a", "c")], 0.0)
     live = caps("a", "c")
     sent = []

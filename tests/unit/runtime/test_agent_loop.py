@@ -97,7 +97,7 @@ class Rig:
         self.steps += 1
         if self.steps % 20 == 0:  # the feeder repeats an order until every agent has it
             for order in self.orders:
-                if any(order.order_id not in a.orders for a in self.live.values()):
+                if any(order.order_id not in a.book.orders for a in self.live.values()):
                     self.feeder.put(keys.order(FLEET, order.sender, order.order_id), encode(order))
 
     def run_until(self, done, max_s: float = 120.0, dt: float = 0.05) -> float:
@@ -149,7 +149,7 @@ class Rig:
 
     def tender(self, order_id: str):
         t = tenderer_of(order_id, self.live)
-        return self.agents[t].tenders.get(order_id)
+        return self.agents[t].book.tenders.get(order_id)
 
     def allocated_once(self, order_id: str) -> bool:
         tender = self.tender(order_id)
@@ -188,13 +188,13 @@ def lone():
         peers[r].declare_token(keys.alive(FLEET, r))
         peers[r].subscribe(keys.inbox_of(FLEET, r))
     agent.step(0)
-    assert agent.live == {"r1", "r2", "r3"}
+    assert agent.members.live == {"r1", "r2", "r3"}
     return agent, peers, clock
 
 
 def foreign_order(agent: Agent) -> str:
     """An order id whose elected tenderer (over r1, r2, r3) is not r1."""
-    return next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) != "r1")
+    return next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.members.live) != "r1")
 
 
 def send(peer: FakeBus, agent: Agent, msg, key: str | None = None) -> None:
@@ -202,13 +202,29 @@ def send(peer: FakeBus, agent: Agent, msg, key: str | None = None) -> None:
     agent.step(0)
 
 
-class StubTender:
-    """Stands in for an OrderTender: records which handler got which message."""
+JOB = JobSpec(job_id="j", at=(1.0, 0.0))
 
-    def __init__(self) -> None:
+
+class StubTender:
+    """Stands in for an OrderTender: records which handler got which message.
+
+    It satisfies the agent's ``Tender`` protocol in full (checked by mypy and by
+    tests/unit/test_protocols.py): a stub that lacks a method the loop calls raises on every
+    step, and the rig's fault check (tests/conftest.py) fails the test."""
+
+    def __init__(self, order_id: str = "o") -> None:
         self.calls: list[tuple[str, object]] = []
-        self.latencies, self.awards, self.round, self.messages_out = [], 0, 0, 0
-        self.epoch = 0
+        self.order = Order(sender="feeder", msg_id=f"{order_id}.m", order_id=order_id, jobs=[JOB])
+        self.epoch, self.objective, self.improved, self.changed_at = 0, "distance", False, 0.0
+        self.assigned: dict[str, str] = {}
+        self.completed: set[str] = set()
+        self.cfp: CallForBids | None = None
+        self.phase, self.round, self.repairs = "idle", 0, 0
+        self.suspects: list[tuple[str, str, str]] = []
+        self.latencies: list[float] = []
+        self.awards = self.messages_out = 0
+        self.first_open: float | None = None
+        self.confirmed_at: dict[str, float] = {}
 
     def on_answer(self, m):
         self.calls.append(("on_answer", m))
@@ -236,15 +252,30 @@ class StubTender:
     def tick(self, now, live, known=None):
         return []
 
+    def settled(self):
+        return False
+
+    def open_jobs(self):
+        return False
+
     def wants_improvement(self):
         return False
+
+    def start_transfers(self, transfers, now, planned=None):
+        self.calls.append(("start_transfers", transfers))
 
     def state_worth_repeating(self, now):
         return False
 
+    def state(self):
+        return OrderState(sender="r1", msg_id="s", order_id=self.order.order_id, tenderer="r1", assigned={}, pool=[],
+                          epoch=self.epoch)
+
+    def reconcile(self, lists, now):
+        return []
+
 
 H = {"sender": "r2", "msg_id": "x1"}
-JOB = JobSpec(job_id="j", at=(1.0, 0.0))
 TO_TENDER = [
     (Bid(**H, order_id="o", round=1, robot="r2", job_id="j", bid=1.0, new_cost=1.0, completion_s=1.0,
          current_s=0.0), "on_answer"),
@@ -287,23 +318,23 @@ def spy_bidder(agent: Agent, monkeypatch) -> list[tuple[str, object]]:
 def test_dispatch_routes_answers_and_feedback_to_the_order_s_tender(lone, monkeypatch, msg, handler):
     agent, peers, _ = lone
     stub, other = StubTender(), StubTender()
-    agent.tenders["o"] = stub
-    agent.tenders["zz"] = other
+    agent.book.start_tender("o", stub)
+    agent.book.start_tender("zz", other)
     bidder_calls = spy_bidder(agent, monkeypatch)
     send(peers["r2"], agent, msg)
     assert stub.calls == [(handler, msg)] and other.calls == [] and bidder_calls == []
     send(peers["r2"], agent, msgspec.structs.replace(msg, order_id="unknown"))  # no tender: dropped quietly
-    assert len(stub.calls) == 1 and not agent.bad
+    assert len(stub.calls) == 1 and not agent.intake.bad
 
 
 @pytest.mark.parametrize(("msg", "handler"), TO_BIDDER, ids=lambda v: v if isinstance(v, str) else type(v).__name__)
 def test_dispatch_routes_calls_awards_and_news_to_the_bidder(lone, monkeypatch, msg, handler):
     agent, peers, _ = lone
     stub = StubTender()
-    agent.tenders["zz"] = stub  # another order's tender (its own replies to "o" go to nobody here)
+    agent.book.start_tender("zz", stub)  # another order's tender (its own replies to "o" go to nobody here)
     calls = spy_bidder(agent, monkeypatch)
     send(peers["r2"], agent, msg)
-    assert calls == [(handler, msg)] and stub.calls == [] and not agent.bad
+    assert calls == [(handler, msg)] and stub.calls == [] and not agent.intake.bad
 
 
 def test_dispatch_keeps_capabilities_orders_and_its_own_credit(lone, monkeypatch):
@@ -311,20 +342,20 @@ def test_dispatch_keeps_capabilities_orders_and_its_own_credit(lone, monkeypatch
     calls = spy_bidder(agent, monkeypatch)
     caps = Capabilities(**H, robot="r2", capabilities={"move": 1.0}, speed=2.0, position=(3.0, 4.0))
     send(peers["r2"], agent, caps, keys.caps(FLEET, "r2"))
-    assert agent.caps["r2"] == caps
+    assert agent.members.caps["r2"] == caps
     order = six_jobs(foreign_order(agent))
     send(peers["r2"], agent, order, keys.order(FLEET, order.sender, order.order_id))
-    assert agent.orders[order.order_id] == order and agent.claimed_by[order.order_id] != "r1"
-    assert order.order_id not in agent.tenders
+    assert agent.book.orders[order.order_id] == order and agent.book.claimed_by[order.order_id] != "r1"
+    assert order.order_id not in agent.book.tenders
     send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
-    assert agent.bidder.credit == {} and agent.refusals.total == 1  # no contract with r2 yet
+    assert agent.bidder.credit == {} and agent.intake.refusals.total == 1  # no contract with r2 yet
     send(peers["r2"], agent, Award(**H, order_id="o", round=1, robot="r1", job=JOB))  # r2 tenders "o"
     send(peers["r2"], agent, CreditUpdate(**H, robot="r1", kind="move", credit=7.0))
     send(peers["r2"], agent, CreditUpdate(**H, robot="r3", kind="move", credit=1.0))  # someone else's
     assert agent.bidder.credit == {"move": 7.0}
     for msg in IGNORED:
         send(peers["r2"], agent, msg)
-    assert [c for c, _ in calls] == ["on_award"] and not agent.bad
+    assert [c for c, _ in calls] == ["on_award"] and not agent.intake.bad
 
 
 R3 = {"sender": "r3", "msg_id": "x3"}  # r3: a live robot, but not the tenderer of order "o" (r2 is)
@@ -350,15 +381,15 @@ def test_a_message_beyond_its_sender_s_authority_is_refused_and_counted(lone, mo
     send(peers["r2"], agent, Award(**H, order_id="o", round=1, robot="r1", job=JOB))  # r1 holds o/j from r2
     stub = StubTender()
     stub.epoch = 1  # what it tenders is a take-over: r3's state at epoch 0 is below it (ties: test_claims)
-    agent.tenders["o"] = stub
+    agent.book.start_tender("o", stub)
     calls = spy_bidder(agent, monkeypatch)
-    before = (list(agent.bidder.held), dict(agent.caps), dict(agent.bidder.credit))
+    before = (list(agent.bidder.held), dict(agent.members.caps), dict(agent.bidder.credit))
     drain(peers["r2"])
     send(peers["r3"] if msg.sender == "r3" else peers["r2"], agent, msg)
     assert calls == [] and stub.calls == [] and drain(peers["r2"]) == []
-    assert (list(agent.bidder.held), dict(agent.caps), dict(agent.bidder.credit)) == before
-    assert agent.refusals.total == 1 and not agent.bad
-    assert next(iter(agent.refusals.counts)) == (keys.inbox(FLEET, msg.sender, "r1"), type(msg).__name__)  # by key
+    assert (list(agent.bidder.held), dict(agent.members.caps), dict(agent.bidder.credit)) == before
+    assert agent.intake.refusals.total == 1 and not agent.intake.bad
+    assert next(iter(agent.intake.refusals.counts)) == (keys.inbox(FLEET, msg.sender, "r1"), type(msg).__name__)  # by key
 
 
 def test_the_rightful_tenderer_may_cancel_and_state(lone):
@@ -367,14 +398,14 @@ def test_the_rightful_tenderer_may_cancel_and_state(lone):
     send(peers["r2"], agent, OrderState(**H, order_id="o", tenderer="r2", assigned={"j": "r1"}, pool=[]))
     assert agent.bidder.holds("o", "j")
     send(peers["r2"], agent, Cancel(**H, order_id="o", job_id="j", robot="r1"))
-    assert not agent.bidder.holds("o", "j") and not agent.refusals.total
+    assert not agent.bidder.holds("o", "j") and not agent.intake.refusals.total
 
 
 def test_an_order_this_agent_is_elected_for_is_tendered_by_it(lone):
     agent, peers, _ = lone
-    mine = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) == "r1")
+    mine = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.members.live) == "r1")
     send(peers["r2"], agent, six_jobs(mine), keys.order(FLEET, "feeder", mine))
-    assert mine in agent.tenders and agent.claimed_by[mine] == "r1"
+    assert mine in agent.book.tenders and agent.book.claimed_by[mine] == "r1"
     agent.step(0)  # the first round opens: a call to every live robot whose capabilities it knows (itself)
     calls = [(k, decode(p)) for k, p in agent.bus.puts if isinstance(decode(p), CallForBids)]
     expected = [(keys.inbox(FLEET, "r1", "r1"), "r1", mine, 6)]
@@ -384,7 +415,7 @@ def test_an_order_this_agent_is_elected_for_is_tendered_by_it(lone):
 def test_an_award_from_a_peer_that_is_not_the_elected_tenderer_is_declined(lone):
     agent, peers, _ = lone
     order_id = foreign_order(agent)
-    rightful = tenderer_of(order_id, agent.live)
+    rightful = tenderer_of(order_id, agent.members.live)
     impostor = next(r for r in ("r2", "r3") if r != rightful)
     send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, "feeder", order_id))
     drain(peers[rightful])
@@ -402,7 +433,7 @@ def test_an_award_from_a_peer_that_is_not_the_elected_tenderer_is_declined(lone)
 def test_a_call_for_bids_from_a_peer_that_is_not_the_elected_tenderer_is_ignored(lone):
     agent, peers, _ = lone
     order_id = foreign_order(agent)
-    rightful = tenderer_of(order_id, agent.live)
+    rightful = tenderer_of(order_id, agent.members.live)
     impostor = next(r for r in ("r2", "r3") if r != rightful)
     send(peers[rightful], agent, six_jobs(order_id), keys.order(FLEET, "feeder", order_id))
     drain(peers[rightful])
@@ -430,10 +461,10 @@ def test_garbled_and_failing_input_is_counted_never_raised(lone, monkeypatch):
     monkeypatch.setattr(agent.bidder, "on_cancel", broken)
     peers["r2"].put(inbox, encode(Cancel(**H, order_id="o", job_id="j", robot="r1")))
     agent.step(0)  # must not raise
-    assert agent.bad == Counter({("?", "?"): 1, ("r/../x", "confirm"): 1, ("r2", "confirm"): 1, ("r2", "Cancel"): 1})
+    assert agent.intake.bad == Counter({("?", "?"): 1, ("r/../x", "confirm"): 1, ("r2", "confirm"): 1, ("r2", "Cancel"): 1})
     caps = Capabilities(**H, robot="r2", capabilities={}, speed=1.0, position=(0.0, 0.0))
     send(peers["r2"], agent, caps, keys.caps(FLEET, "r2"))
-    assert agent.caps["r2"] == caps  # and the loop goes on
+    assert agent.members.caps["r2"] == caps  # and the loop goes on
 
 
 def test_step_reads_time_only_through_the_clock(lone, monkeypatch):
@@ -444,7 +475,7 @@ def test_step_reads_time_only_through_the_clock(lone, monkeypatch):
         raise AssertionError("the loop read the wall clock")
 
     monkeypatch.setattr(agent_mod.time, "monotonic", no_wall_clock)
-    order_id = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.live) == "r1")
+    order_id = next(o for o in (f"o{k}" for k in range(100)) if tenderer_of(o, agent.members.live) == "r1")
     send(peers["r2"], agent, six_jobs(order_id), keys.order(FLEET, "feeder", order_id))
     announced = []
     peers["r3"].subscribe(keys.caps_all(FLEET), callback=lambda k, p: announced.append(clock()))
@@ -468,8 +499,8 @@ def test_three_agents_allocate_a_six_job_order_each_job_held_once():
     held = sorted(j for hs in rig.holders("o1").values() for j in hs)
     assert len(held) == 6 and len(set(held)) >= 2  # spread over the fleet, not one robot doing it all
     tenderer = tenderer_of("o1", rig.agents)
-    assert all(a.claimed_by["o1"] == tenderer for a in rig.agents.values())
-    assert not any(a.bad for a in rig.agents.values())
+    assert all(a.book.claimed_by["o1"] == tenderer for a in rig.agents.values())
+    assert not any(a.intake.bad for a in rig.agents.values())
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -491,14 +522,14 @@ def test_a_tenderer_s_death_hands_the_order_to_the_next_in_the_ranking():
     assert lost_jobs and kept  # the tenderer held some itself; the others too
     rig.kill(first)
     rig.sweep()
-    assert "o1" in rig.agents[second].tenders  # took over at once, on the gone event
-    assert all(a.claimed_by["o1"] == second for a in rig.live.values())
-    resumed = rig.agents[second].tenders["o1"]
+    assert "o1" in rig.agents[second].book.tenders  # took over at once, on the gone event
+    assert all(a.book.claimed_by["o1"] == second for a in rig.live.values())
+    resumed = rig.agents[second].book.tenders["o1"]
     assert resumed.assigned == kept and set(resumed.pool) == lost_jobs  # from the survivors' lists
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
     holders = rig.holders("o1")
     assert sorted(holders) == [f"j{k}" for k in range(6)] and first not in {h[0] for h in holders.values()}
-    assert lost_jobs <= set(rig.agents[second].tenders["o1"].assigned)
+    assert lost_jobs <= set(rig.agents[second].book.tenders["o1"].assigned)
 
 
 def test_agents_with_drivers_execute_what_they_hold_and_each_result_counts_once():
@@ -543,15 +574,15 @@ def test_after_a_take_over_the_new_tenderer_s_credit_updates_count():
         for r, d in rig.drivers.items():
             if r not in rig.dead and d.commands and d.last.cmd_id not in {c.cmd_id for c in d.completed}:
                 d.complete(d.last.cmd_id)
-        t = rig.agents[second].tenders.get("o1")
+        t = rig.agents[second].book.tenders.get("o1")
         return t is not None and t.completed == everything
 
     rig.run_until(finish, max_s=120)
     for _ in range(50):
         rig.sweep()
-    tender = rig.agents[second].tenders["o1"]
+    tender = rig.agents[second].book.tenders["o1"]
     for r, a in rig.live.items():
-        assert a.bidder.credit.get("move") == tender.credit.get((r, "move")), (r, dict(a.refusals.counts))
+        assert a.bidder.credit.get("move") == tender.credit.get((r, "move")), (r, dict(a.intake.refusals.counts))
 
 
 def test_a_former_tenderer_restarted_from_its_journal_drops_what_was_given_away():
@@ -561,7 +592,7 @@ def test_a_former_tenderer_restarted_from_its_journal_drops_what_was_given_away(
     stale = list(rig.agents[first].bidder.held)
     assert stale
     rig.kill(first)
-    rig.run_until(lambda: "o1" in rig.agents[second].tenders and rig.agents[second].tenders["o1"].settled(),
+    rig.run_until(lambda: "o1" in rig.agents[second].book.tenders and rig.agents[second].book.tenders["o1"].settled(),
                   max_s=60)
     restarted = Agent(rig.cfg, first, seed=9, clock=rig.clock)
     restarted.bidder.held = list(stale)  # what its journal held when it died
@@ -572,7 +603,7 @@ def test_a_former_tenderer_restarted_from_its_journal_drops_what_was_given_away(
     for _ in range(300):
         rig.sweep()
     rig.orders = orders
-    assert restarted._rightful("o1") == second and not restarted.refusals.total
+    assert restarted.authority.rightful("o1") == second and not restarted.intake.refusals.total
     assert all(len(h) == 1 for h in rig.holders("o1").values()), rig.holders("o1")
 
 
@@ -592,4 +623,4 @@ def test_a_negative_bid_is_legitimate_and_counts():
                                pool=[JobSpec(job_id="new", at=(11.0, 0.0))]))
     assert isinstance(bid, Bid) and bid.bid < 0
     agent = Agent(fleet_config(), "r1", clock=FakeClock(0.0))
-    assert agent._refusal(msgspec.structs.replace(bid, sender="r1", robot="r1")) is None
+    assert agent.authority.refusal(msgspec.structs.replace(bid, sender="r1", robot="r1"), agent.bidder.held) is None

@@ -10,7 +10,8 @@ import msgspec
 import pytest
 
 from tendernet.agent.roles.election import tenderer_of
-from tendernet.agent.runtime.agent import ISOLATION_WARN_S, Agent
+from tendernet.agent.runtime.agent import Agent
+from tendernet.agent.runtime.membership import ISOLATION_WARN_S
 from tendernet.protocol import keys
 from tendernet.protocol.messages import (
     Award,
@@ -32,7 +33,7 @@ JOB = JobSpec(job_id="j", at=(1.0, 1.0))
 
 
 def _tendered_by(agent: Agent, robot: str) -> str:
-    return next(o for o in (f"o{k}" for k in range(200)) if tenderer_of(o, agent.live) == robot)
+    return next(o for o in (f"o{k}" for k in range(200)) if tenderer_of(o, agent.members.live) == robot)
 
 
 # --- the key names the sender -----------------------------------------------------------------
@@ -50,8 +51,8 @@ def test_a_message_claiming_another_sender_than_its_key_is_refused(lone):
     send(peers["r3"], agent, forged, keys.news(FLEET, "r3", order_id))  # r3's key, r2's name
     send(peers["r3"], agent, Cancel(**h, order_id=order_id, job_id="j", robot="r1"), keys.inbox(FLEET, "r3", "r1"))
     assert agent.bidder.holds(order_id, "j")
-    assert agent.refusals.total == 2
-    assert {k for k, _kind in agent.refusals.counts} == {keys.news(FLEET, "r3", order_id),
+    assert agent.intake.refusals.total == 2
+    assert {k for k, _kind in agent.intake.refusals.counts} == {keys.news(FLEET, "r3", order_id),
                                                           keys.inbox(FLEET, "r3", "r1")}
     # the rightful tenderer, on its own key, still can
     send(peers["r2"], agent, Cancel(**h, order_id=order_id, job_id="j", robot="r1"))
@@ -60,10 +61,10 @@ def test_a_message_claiming_another_sender_than_its_key_is_refused(lone):
 
 def test_a_forged_capability_announcement_on_another_robot_s_key_is_refused(lone):
     agent, peers, _ = lone
-    before = agent.caps.get("r2")
+    before = agent.members.caps.get("r2")
     ghost = Capabilities(sender="r3", msg_id="c", robot="r3", capabilities={}, speed=1.0, position=(0.0, 0.0))
     send(peers["r3"], agent, ghost, keys.caps(FLEET, "r2"))
-    assert agent.caps.get("r2") == before and "r3" not in agent.caps and agent.refusals.total == 1
+    assert agent.members.caps.get("r2") == before and "r3" not in agent.members.caps and agent.intake.refusals.total == 1
 
 
 def test_a_contracts_answer_for_another_robot_is_not_believed(lone):
@@ -74,9 +75,9 @@ def test_a_contracts_answer_for_another_robot_is_not_believed(lone):
                                                                               contracts=[])))
     order_id = "o1"
     agent._start_query("improve", order_id, agent.clock())
-    q = next(iter(agent._queries.values()))
+    q = next(iter(agent.queries.in_flight.values()))
     agent.step(0)
-    assert "r3" not in q.replies and agent.refusals.total == 1
+    assert "r3" not in q.replies and agent.intake.refusals.total == 1
 
 
 # --- replays and duplicates -------------------------------------------------------------------
@@ -151,7 +152,7 @@ def test_a_replayed_cancel_after_the_job_was_awarded_again_changes_nothing(lone)
     assert agent.bidder.holds(order_id, "j")
     put(cancel)  # the replay
     put(cancel)
-    assert agent.bidder.holds(order_id, "j") and agent.replays.dropped == 2
+    assert agent.bidder.holds(order_id, "j") and agent.intake.replays.dropped == 2
 
 
 def test_what_an_agent_sends_is_stamped_in_increasing_order(lone):
@@ -183,15 +184,15 @@ def test_an_agent_that_reaches_no_configured_peer_says_so_and_tenders_nothing_al
             feeder.put(keys.order(FLEET, "feeder", "o1"), encode(order))
             agent.step(0)
             clock.advance(0.5)
-    assert agent.isolated and not agent.tenders
+    assert agent.members.isolated and not agent.book.tenders
     assert any("ISOLATED" in r.getMessage() and r.levelno == logging.ERROR for r in caplog.records)
-    assert decode(agent._contracts_bytes).isolated
+    assert decode(agent.answer.data).isolated
     assert not [p for k, p in agent.bus.puts if "/to/" in k]  # no call for bids went out
     peer = net.bus("r2")
     peer.declare_token(keys.alive(FLEET, "r2"))
     agent.step(0)
-    assert not agent.isolated and "o1" in agent.claimed_by
-    assert ("o1" in agent.tenders) == (tenderer_of("o1", {"r1", "r2"}) == "r1")
+    assert not agent.members.isolated and "o1" in agent.book.claimed_by
+    assert ("o1" in agent.book.tenders) == (tenderer_of("o1", {"r1", "r2"}) == "r1")
 
 
 def test_a_fleet_of_one_is_not_isolated():
@@ -201,7 +202,7 @@ def test_a_fleet_of_one_is_not_isolated():
     for _ in range(30):
         agent.step(0)
         clock.advance(1.0)
-    assert not agent.isolated
+    assert not agent.members.isolated
 
 
 def test_a_robot_whose_peers_died_later_goes_on_alone():
@@ -211,7 +212,7 @@ def test_a_robot_whose_peers_died_later_goes_on_alone():
     rig.kill("r3")
     for _ in range(int(ISOLATION_WARN_S / 0.05) + 20):
         rig.sweep()
-    assert not rig.agents["r1"].isolated
+    assert not rig.agents["r1"].members.isolated
     rig.submit(six_jobs("o2"))
     rig.run_until(lambda: rig.allocated_once("o2"), max_s=60)
 
@@ -225,7 +226,7 @@ def test_the_contracts_answer_carries_the_refusal_and_bad_message_counts(lone, f
     else:
         peers["r3"].put(keys.inbox(FLEET, "r3", "r1"), b"\xc1")
     agent.step(0)
-    answer = msgspec.msgpack.decode(agent._contracts_bytes)
+    answer = msgspec.msgpack.decode(agent.answer.data)
     assert answer[field] == {keys.inbox(FLEET, "r3", "r1"): 1}
 
 
@@ -244,7 +245,7 @@ def test_token_buckets_refill_at_their_rate_and_stay_bounded():
 
 
 def test_a_message_on_a_robot_only_key_from_a_sender_with_no_token_is_dropped_undecoded(lone, monkeypatch):
-    import tendernet.agent.runtime.agent as agent_module
+    import tendernet.agent.runtime.intake as agent_module
 
     agent, peers, _ = lone
     decoded = []
@@ -254,13 +255,13 @@ def test_a_message_on_a_robot_only_key_from_a_sender_with_no_token_is_dropped_un
     for k in ("to/r1", "news/o"):
         rogue.put(f"tn/{FLEET}/from/rogue/{k}", b"\x80" * 10_000)
     agent.step(0)
-    assert b"\x80" * 10_000 not in decoded and agent.refusals.total == 2
+    assert b"\x80" * 10_000 not in decoded and agent.intake.refusals.total == 2
 
 
 def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then_dropped_undecoded(lone, monkeypatch):
     """A live peer elected (over the others) for invented order ids used to make every
     robot price each of its calls: one priced bid pool per order id ever seen."""
-    import tendernet.agent.runtime.agent as agent_module
+    import tendernet.agent.runtime.intake as agent_module
     from tendernet.protocol.messages import CallForBids
 
     agent, peers, clock = lone
@@ -269,12 +270,12 @@ def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then
                         NoBid(sender="r1", msg_id="x", order_id=cfp.order_id, round=cfp.round, robot="r1"))
     real = agent_module.decode
     monkeypatch.setattr(agent_module, "decode", lambda p: decoded.append(p) or real(p))
-    invented = [o for o in (f"x{k}" for k in range(400)) if tenderer_of(o, agent.live - {"r1"}) == "r2"][:100]
+    invented = [o for o in (f"x{k}" for k in range(400)) if tenderer_of(o, agent.members.live - {"r1"}) == "r2"][:100]
     for k, order_id in enumerate(invented):
         send(peers["r2"], agent, CallForBids(sender="r2", msg_id=f"c{k}", order_id=order_id, round=1,
                                              tenderer="r2", pool=[JOB]))
     assert len(priced) == 5  # the burst; the rest dropped before their pool is decoded, counted
-    assert agent.unknown_cfp_limit.limited == len(invented) - 5 and agent.refusals.total == len(invented) - 5
+    assert agent.intake.unknown_cfp_limit.limited == len(invented) - 5 and agent.intake.refusals.total == len(invented) - 5
     assert sum(1 for p in decoded if b"cfp" in p) == 5
     clock.advance(10.0)  # the bucket refills: a lost Order's calls are still answered
     send(peers["r2"], agent, CallForBids(sender="r2", msg_id="c-late", order_id=invented[0], round=2,
@@ -284,7 +285,7 @@ def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then
     for k in range(20):  # calls on an order this robot received are never limited
         send(peers["r2"], agent, CallForBids(sender="r2", msg_id=f"k{k}", order_id="known", round=k + 1,
                                              tenderer="r2", pool=[six_jobs("known").jobs[0]]))
-    assert priced.count("known") == (20 if tenderer_of("known", agent.live) == "r2" else 0)
+    assert priced.count("known") == (20 if tenderer_of("known", agent.members.live) == "r2" else 0)
 
 
 def test_calls_for_bids_on_jobs_that_are_not_in_the_order_are_refused(lone, monkeypatch):
@@ -296,11 +297,11 @@ def test_calls_for_bids_on_jobs_that_are_not_in_the_order_are_refused(lone, monk
     invented = JobSpec(job_id="not-in-the-order", at=(3.0, 3.0))
     send(peers["r2"], agent, CallForBids(sender="r2", msg_id="c", order_id=order_id, round=1, tenderer="r2",
                                          pool=[six_jobs(order_id).jobs[0], invented]))
-    assert agent.refusals.total == 1 and not agent.bidder._pools.get(order_id)
+    assert agent.intake.refusals.total == 1 and not agent.bidder._pools.get(order_id)
 
 
 def test_a_flood_of_orders_from_one_submitter_is_rate_limited_and_a_real_order_still_allocates():
-    from tendernet.agent.runtime.agent import ORDER_BURST
+    from tendernet.agent.runtime.intake import ORDER_BURST
 
     rig = Rig()
     for _ in range(5):
@@ -313,7 +314,7 @@ def test_a_flood_of_orders_from_one_submitter_is_rate_limited_and_a_real_order_s
         rig.sweep(0.001)
     for agent in rig.agents.values():
         # the burst, and what the rate refilled over the sweeps' few milliseconds of fake time
-        assert ORDER_BURST <= len(agent.orders) <= ORDER_BURST + 2 and agent.order_limit.limited >= 198
+        assert ORDER_BURST <= len(agent.book.orders) <= ORDER_BURST + 2 and agent.intake.order_limit.limited >= 198
     rig.submit(six_jobs("real"))  # another submitter: its own bucket
     rig.run_until(lambda: rig.allocated_once("real"), max_s=60)
 
@@ -333,10 +334,10 @@ def test_a_result_for_a_job_another_robot_holds_is_refused_and_the_job_stays_wit
     rig.agents[liar].bus.put(keys.inbox(FLEET, liar, tenderer), encode(Sequencer().stamp(lie)))
     for _ in range(40):
         rig.sweep()
-    tender = rig.agents[tenderer].tenders["o1"]
+    tender = rig.agents[tenderer].book.tenders["o1"]
     assert job not in tender.completed and tender.assigned[job] == holder
     assert rig.holders("o1")[job] == [holder]
-    assert rig.agents[tenderer].refusals.total >= 1
+    assert rig.agents[tenderer].intake.refusals.total >= 1
     # the holder's own result counts
     truth = Result(sender=holder, msg_id="ok", robot=holder, order_id="o1", job_id=job, completed=True)
     rig.agents[holder].bus.put(keys.inbox(FLEET, holder, tenderer), encode(Sequencer().stamp(truth)))

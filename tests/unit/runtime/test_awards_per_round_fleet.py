@@ -53,7 +53,7 @@ def test_the_tenderer_dies_with_several_awards_out_and_its_successor_finishes_th
     awards_out(rig, 2)
     first, second = ranking("o1", rig.agents)[:2]
     rig.kill(first)
-    rig.run_until(lambda: "o1" in rig.agents[second].tenders and rig.allocated_once("o1"), max_s=120)
+    rig.run_until(lambda: "o1" in rig.agents[second].book.tenders and rig.allocated_once("o1"), max_s=120)
     for _ in range(100):
         rig.sweep()
     assert rig.allocated_once("o1"), rig.describe()
@@ -95,7 +95,7 @@ def test_after_its_transfers_the_fleet_holds_exactly_the_lists_the_improvement_s
     re-inserted each transferred job and lost 2-3 % of the searched makespan, 10 x 200)."""
     import numpy as np
 
-    from tendernet.agent.runtime import agent as agent_module
+    from tendernet.agent.runtime import improvement as agent_module
     from tendernet.protocol.messages import JobSpec, Order
 
     searched: list[dict[str, list[str]]] = []
@@ -127,7 +127,7 @@ def test_a_plan_better_only_by_order_reaches_the_robots_through_the_order_state(
     every job where the auction put it, so no transfer; the robots must still take its order
     (before: 0 transfers, and the fleet ended at 36.891 s)."""
     from tendernet.agent.catalog import load_instance
-    from tendernet.agent.runtime import agent as agent_module
+    from tendernet.agent.runtime import improvement as agent_module
     from tendernet.agent.runtime.negotiate import plan_from_contracts
     from tendernet.protocol.messages import JobSpec, Order
 

@@ -42,8 +42,8 @@ def test_hostile_payloads_on_every_key_kill_nothing_and_the_fleet_still_allocate
     rig.sweep()
     for agent in rig.agents.values():
         # undecodable where decoded; on a non-live sender's robot-only keys, dropped undecoded
-        assert agent.bad_in.total >= len(HOSTILE) * 5 and not agent.faults
-        assert agent.refusals.total == len(HOSTILE) * (1 + len(rig.agents))  # its inbox; news x3
+        assert agent.intake.bad_in.total >= len(HOSTILE) * 5 and not agent.faults
+        assert agent.intake.refusals.total == len(HOSTILE) * (1 + len(rig.agents))  # its inbox; news x3
     rig.submit(six_jobs("o1"))
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=60)
 
@@ -61,10 +61,10 @@ def test_ten_thousand_forged_senders_write_a_few_lines_and_the_counts_reach_the_
                 rig.sweep(0.5)  # 12.5 s of fake time in all
         rig.sweep()
     lines = [r for r in caplog.records if r.name == "tendernet.agent" and "bad message" in r.getMessage()]
-    assert agent.bad_in.total == 10_000
-    assert agent.bad_in.counts[(inbox, "confirm")] == 10_000  # one key, however many senders
+    assert agent.intake.bad_in.total == 10_000
+    assert agent.intake.bad_in.counts[(inbox, "confirm")] == 10_000  # one key, however many senders
     assert 1 <= len(lines) <= 3, [r.getMessage() for r in lines]  # one per key per 10 s
-    assert len(agent.bad) <= 257  # the claimed-sender counter is bounded too
+    assert len(agent.intake.bad) <= 257  # the claimed-sender counter is bounded too
     (raw,) = [r for _k, r in rig.feeder.query(keys.contracts(FLEET, "r1"))]
     answer = decode(raw)
     assert isinstance(answer, Contracts) and answer.bad_in == {inbox: 10_000}

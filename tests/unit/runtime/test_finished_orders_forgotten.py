@@ -7,7 +7,7 @@ seconds kept hundreds of finished orders at every peer, the creep the soak bench
 
 from __future__ import annotations
 
-from tendernet.agent.runtime.agent import FINISHED_RETENTION_S, ORDER_RETENTION_S
+from tendernet.agent.runtime.orderbook import FINISHED_RETENTION_S, ORDER_RETENTION_S
 from tests.unit.runtime.test_agent_loop import Rig, six_jobs
 
 
@@ -30,13 +30,13 @@ def test_a_finished_order_is_forgotten_by_every_peer_after_the_finished_retentio
     t_end = rig.clock() + FINISHED_RETENTION_S * 2 + 10
     while rig.clock() < t_end:
         rig.sweep(0.5)
-    kept = {r: sorted(a.orders) for r, a in rig.agents.items() if a.orders}
+    kept = {r: sorted(a.book.orders) for r, a in rig.agents.items() if a.book.orders}
     assert not kept, f"finished order still kept by {kept}"
-    assert all("o1" in a._forgotten for a in rig.agents.values())  # and never accepted again
+    assert all("o1" in a.book.forgotten for a in rig.agents.values())  # and never accepted again
     # nor its completed contracts, resent in every Contracts answer, nor the awards' numbers
     told = {r: [h.job.job_id for h in a.bidder.contracts().contracts] for r, a in rig.agents.items()}
     assert not any(told.values()), f"completed contracts of a forgotten order still told: {told}"
-    assert not any(a._award_seq for a in rig.agents.values())
+    assert not any(rec.award_seq for a in rig.agents.values() for rec in a.book.records.values())
 
 
 def test_an_order_in_progress_is_kept_by_the_peers():
@@ -48,4 +48,4 @@ def test_an_order_in_progress_is_kept_by_the_peers():
     t_end = rig.clock() + FINISHED_RETENTION_S * 2 + 10
     while rig.clock() < t_end:
         rig.sweep(0.5)
-    assert all("o1" in a.orders for a in rig.agents.values())
+    assert all("o1" in a.book.orders for a in rig.agents.values())

@@ -49,7 +49,7 @@ class Deferred:
 def _rig_with(improvers: dict[str, Deferred]) -> Rig:
     rig = Rig()
     for r, agent in rig.agents.items():
-        agent.improver = improvers.setdefault(r, Deferred())
+        agent.improvement.improver = improvers.setdefault(r, Deferred())
     return rig
 
 
@@ -66,13 +66,13 @@ def test_an_order_is_not_settled_while_its_search_runs_and_the_loop_goes_on_mean
         rig.sweep()
     rig.submit(_order("o1", 9))
     rig.run_until(lambda: rig.tender("o1") is not None and rig.tender("o1").allocated()
-                  and rig.agents[rig.tender("o1").me]._improving)
+                  and rig.agents[rig.tender("o1").me].improvement.searching)
     tender = rig.tender("o1")
     tenderer = rig.agents[tender.me]
     assert improvers[tender.me].warmed == 1  # the worker was started with the tender
     for _ in range(40):  # two seconds of fake time: the search is still out
         rig.sweep()
-    assert not tender.settled() and "o1" in tenderer._improving
+    assert not tender.settled() and "o1" in tenderer.improvement.searching
     # meanwhile the same loop allocates a second order end to end (its own tenderer may be any robot)
     rig.submit(_order("o2", 4))
     rig.run_until(lambda: rig.tender("o2") is not None and rig.tender("o2").allocated())
@@ -80,7 +80,7 @@ def test_an_order_is_not_settled_while_its_search_runs_and_the_loop_goes_on_mean
     for imp in improvers.values():
         imp.released = True
     rig.run_until(lambda: rig.allocated_once("o1") and rig.tender("o1").settled(), max_s=60)
-    assert "o1" not in tenderer._improving
+    assert "o1" not in tenderer.improvement.searching
 
 
 def test_a_search_answered_after_the_order_changed_is_not_applied():
@@ -89,7 +89,7 @@ def test_a_search_answered_after_the_order_changed_is_not_applied():
     for _ in range(5):
         rig.sweep()
     rig.submit(_order("o1", 9))
-    rig.run_until(lambda: rig.tender("o1") is not None and rig.agents[rig.tender("o1").me]._improving)
+    rig.run_until(lambda: rig.tender("o1") is not None and rig.agents[rig.tender("o1").me].improvement.searching)
     tender = rig.tender("o1")
     tenderer = rig.agents[tender.me]
     job, holder = next(iter(sorted(tender.assigned.items())))
@@ -97,7 +97,7 @@ def test_a_search_answered_after_the_order_changed_is_not_applied():
     tender.assigned[job] = other  # the plan moved while the search ran
     improvers[tender.me].released = True
     rig.sweep()
-    assert "o1" not in tenderer._improving
+    assert "o1" not in tenderer.improvement.searching
     assert not tender.improved and not tender.transfers  # dropped: asked again on the present plan
 
 
@@ -140,7 +140,7 @@ def test_a_tenderer_state_stamped_before_an_award_does_not_take_the_awarded_job_
     from tests.unit.runtime.test_agent_loop import foreign_order
 
     order_id = foreign_order(agent)
-    tenderer = agent._rightful(order_id)
+    tenderer = agent.authority.rightful(order_id)
     job = JobSpec(job_id="j1", at=(1.0, 1.0))
     agent._on_order(Order(sender="feeder", msg_id="f", order_id=order_id, jobs=[job]), clock())
     from tendernet.protocol.messages import Award, OrderState

@@ -177,9 +177,9 @@ def test_an_agent_whose_journal_is_lost_says_so_and_takes_no_new_work_while_it_r
     peer.declare_token(keys.alive(FLEET, "r2"))
     peer.subscribe(keys.inbox_of(FLEET, "r2"))  # answers go to the tenderer's inbox
     agent.step(0)
-    answer = decode(agent._contracts_bytes)
+    answer = decode(agent.answer.data)
     assert answer.recovering and "unreadable" in answer.journal
-    order_id = next(o for o in (f"o{k}" for k in range(100)) if agent._rightful(o) == "r2")
+    order_id = next(o for o in (f"o{k}" for k in range(100)) if agent.authority.rightful(o) == "r2")
     job = JobSpec(job_id="j", at=(1.0, 1.0))
     h = {"sender": "r2", "msg_id": "m"}
     for msg in (CallForBids(**h, order_id=order_id, round=1, tenderer="r2", pool=[job]),
@@ -190,7 +190,7 @@ def test_an_agent_whose_journal_is_lost_says_so_and_takes_no_new_work_while_it_r
     assert [type(m) for m in replies if m.sender == "r1"] == [NoBid, Decline] and not agent.bidder.held
     clock.advance(RECOVER_S + 0.1)
     agent.step(0)
-    assert not agent.recovering and not decode(agent._contracts_bytes).recovering
+    assert not agent.recovering and not decode(agent.answer.data).recovering
     peer.put(keys.inbox(FLEET, "r2", "r1"), encode(Award(**h, order_id=order_id, round=2, robot="r1", job=job)))
     agent.step(0)
     assert agent.bidder.holds(order_id, "j")

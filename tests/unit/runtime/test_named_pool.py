@@ -36,7 +36,7 @@ def test_a_bidder_that_lacks_the_order_is_sent_the_pool_in_full_and_still_wins_i
     lacking = next(r for r in sorted(rig.agents) if r != tenderer)
     monkeypatch.setattr(rig.agents[lacking], "_on_order", lambda order, now: None)  # it never keeps the order
     rig.allocate_six()
-    assert "o1" not in rig.agents[lacking].orders
+    assert "o1" not in rig.agents[lacking].book.orders
     asked = [decode(p) for k, p in rig.agents[lacking].bus.puts if isinstance(decode(p), NoBid)
              and decode(p).needs_jobs]
     assert asked, "it never said it lacks the order"
@@ -53,9 +53,9 @@ def test_a_call_naming_jobs_the_order_does_not_have_is_refused():
     victim = next(r for r in sorted(rig.agents) if r != tenderer)
     forged = CallForBids(sender=tenderer, msg_id=f"{tenderer}.x.1", order_id="o1", round=99, tenderer=tenderer,
                          pool_ids=["j0", "not-in-the-order"])
-    before = rig.agents[victim].refusals.total
+    before = rig.agents[victim].intake.refusals.total
     rig.agents[tenderer].bus.put(keys.inbox(FLEET, tenderer, victim),
                                  encode(rig.agents[tenderer].sequencer.stamp(forged)))
     rig.agents[victim].step(0)
-    assert rig.agents[victim].refusals.total == before + 1
-    assert rig.agents[victim]._refusal(forged) == "calls for bids on jobs that are not in the order"
+    assert rig.agents[victim].intake.refusals.total == before + 1
+    assert rig.agents[victim].authority.refusal(forged, []) == "calls for bids on jobs that are not in the order"

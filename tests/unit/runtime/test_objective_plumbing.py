@@ -18,7 +18,7 @@ def test_the_fleet_objective_reaches_the_bidder_and_the_tenderer(objective):
     agent = Agent(cfg, "r1", clock=FakeClock(100.0))
     assert agent.bidder.objective == want
     order = Order(sender="f", msg_id="o", order_id="o1", jobs=[JobSpec(job_id="j", at=(1.0, 1.0))])
-    agent.orders["o1"] = order
-    agent.claimed_by["o1"] = "r1"
-    agent._take_over("o1", {}, 100.0)  # how every tender starts (from what the robots hold)
-    assert agent.tenders["o1"].objective == want
+    agent.book.add(order, 100.0)
+    agent.book.believe("o1", "r1")
+    agent.succession.take_over("o1", {}, 100.0)  # how every tender starts (from what the robots hold)
+    assert agent.book.tenders["o1"].objective == want

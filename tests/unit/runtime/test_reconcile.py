@@ -10,7 +10,8 @@ import pytest
 
 from tendernet.agent.roles.election import ranking, tenderer_of
 from tendernet.agent.roles.tenderer import OrderTender, Pending
-from tendernet.agent.runtime.agent import AUDIT_EVERY_S, MUTE_ANNOUNCES, Agent
+from tendernet.agent.runtime.agent import AUDIT_EVERY_S, Agent
+from tendernet.agent.runtime.membership import MUTE_ANNOUNCES
 from tendernet.protocol.messages import Cancel, Contracts, HeldContract, JobSpec, Order
 from tests.unit.runtime.test_agent_loop import Rig
 
@@ -130,7 +131,7 @@ def test_a_contractor_that_lost_its_list_without_leaving_has_its_jobs_tendered_a
     rig.agents[victim].bidder._changed()
     rig.run_until(lambda: rig.allocated_once("o1"), max_s=8 * AUDIT_EVERY_S)
     assert all(len(rig.holders("o1")[j]) == 1 for j in lost)
-    assert rig.agents[tenderer].tenders["o1"].repairs >= len(lost)
+    assert rig.agents[tenderer].book.tenders["o1"].repairs >= len(lost)
 
 
 def test_a_contractor_frozen_past_its_lease_comes_back_and_nothing_is_held_twice():
@@ -142,7 +143,7 @@ def test_a_contractor_frozen_past_its_lease_comes_back_and_nothing_is_held_twice
     stale = list(rig.agents[victim].bidder.held)
     rig.kill(victim)
     rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values())
-                  and rig.agents[tenderer].tenders["o1"].allocated(), max_s=60)
+                  and rig.agents[tenderer].book.tenders["o1"].allocated(), max_s=60)
     restart(rig, victim, held=stale)  # SIGCONT: the same list, as if nothing had happened
     orders, rig.orders = rig.orders, []
     rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values()), max_s=8 * AUDIT_EVERY_S)
@@ -191,7 +192,7 @@ def test_after_a_restart_of_the_whole_fleet_a_robot_whose_journal_is_lost_gets_i
 
 
 def one_tenderer(rig: Rig, order_id: str) -> list[str]:
-    return [r for r, a in rig.live.items() if order_id in a.tenders]
+    return [r for r, a in rig.live.items() if order_id in a.book.tenders]
 
 
 def test_a_tenderer_frozen_past_its_lease_steps_down_when_it_comes_back_and_no_job_is_lost():
@@ -200,16 +201,16 @@ def test_a_tenderer_frozen_past_its_lease_steps_down_when_it_comes_back_and_no_j
     rig.allocate_six()
     first, second = ranking("o1", rig.agents)[:2]
     rig.freeze(first)
-    rig.run_until(lambda: "o1" in rig.agents[second].tenders and rig.agents[second].tenders["o1"].settled(),
+    rig.run_until(lambda: "o1" in rig.agents[second].book.tenders and rig.agents[second].book.tenders["o1"].settled(),
                   max_s=60)
-    assert rig.agents[second].tenders["o1"].epoch == 1
+    assert rig.agents[second].book.tenders["o1"].epoch == 1
     rig.thaw()
     orders, rig.orders = rig.orders, []
     rig.run_until(lambda: one_tenderer(rig, "o1") == [second]
                   and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
                   max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
-    assert rig.agents[first].claimed_by["o1"] == second and rig.agents[first].claims["o1"] == (1, second)
+    assert rig.agents[first].book.claimed_by["o1"] == second and rig.agents[first].book.claims["o1"] == (1, second)
 
 
 def test_a_healed_partition_merges_two_tenderers_of_one_order_into_one():
@@ -233,7 +234,7 @@ def test_a_healed_partition_merges_two_tenderers_of_one_order_into_one():
                   max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
     (winner,) = one_tenderer(rig, "o1")
-    assert winner in others and all(rig.agents[r].claimed_by.get("o1") == winner for r in rig.agents)
+    assert winner in others and all(rig.agents[r].book.claimed_by.get("o1") == winner for r in rig.agents)
 
 
 def test_a_contractor_resumed_with_a_blind_view_of_the_fleet_lets_its_re_awarded_jobs_go():
@@ -248,14 +249,14 @@ def test_a_contractor_resumed_with_a_blind_view_of_the_fleet_lets_its_re_awarded
     victim = max((r for r in rig.agents if r != tenderer), key=lambda r: len(rig.agents[r].bidder.held))
     assert rig.agents[victim].bidder.held
     rig.freeze(victim)
-    rig.run_until(lambda: rig.agents[tenderer].tenders["o1"].allocated()
+    rig.run_until(lambda: rig.agents[tenderer].book.tenders["o1"].allocated()
                   and all(len([r for r in h if r != victim]) == 1 for h in rig.holders("o1").values()), max_s=60)
     assert any(len(h) == 2 for h in rig.holders("o1").values())  # re-awarded, and still on the frozen list
     rig.thaw(blind={victim})
     orders, rig.orders = rig.orders, []
     rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values()), max_s=10 * AUDIT_EVERY_S)
     rig.orders = orders
-    assert rig.agents[victim].live == set(rig.agents) and rig.agents[victim].bus.reopened == 1
+    assert rig.agents[victim].members.live == set(rig.agents) and rig.agents[victim].bus.reopened == 1
     assert one_tenderer(rig, "o1") == [tenderer]  # blind, it had taken the order over, and outranked the tenderer
 
 
@@ -278,7 +279,7 @@ def test_a_tenderer_healed_from_a_partition_with_a_blind_view_merges_all_the_sam
                   and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
                   max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
-    assert rig.agents[tenderer].live == set(rig.agents) and rig.agents[tenderer].bus.reopened == 1
+    assert rig.agents[tenderer].members.live == set(rig.agents) and rig.agents[tenderer].bus.reopened == 1
     assert one_tenderer(rig, "o1") != [tenderer]
 
 
@@ -291,15 +292,15 @@ def test_a_robot_resumed_from_a_pause_starts_none_of_its_jobs_until_it_has_recon
     victim = max((r for r in rig.agents if r != tenderer), key=lambda r: len(rig.agents[r].bidder.held))
     assert len(rig.agents[victim].bidder.held) >= 2 and rig.drivers[victim].commands
     rig.freeze(victim)
-    rig.run_until(lambda: victim not in rig.agents[tenderer].tenders["o1"].assigned.values()
-                  and rig.agents[tenderer].tenders["o1"].allocated(), max_s=60)
+    rig.run_until(lambda: victim not in rig.agents[tenderer].book.tenders["o1"].assigned.values()
+                  and rig.agents[tenderer].book.tenders["o1"].allocated(), max_s=60)
     rig.thaw()
     driver = rig.drivers[victim]
     driver.complete()  # the job it was doing ended while it was away
     before = len(driver.commands)
     for _ in range(int(10 / 0.05)):
         rig.sweep()
-        assigned = rig.agents[tenderer].tenders["o1"].assigned
+        assigned = rig.agents[tenderer].book.tenders["o1"].assigned
         for cmd in driver.commands[before:]:
             holder = assigned.get(cmd.job_id)
             assert holder == victim, f"{victim} started {cmd.job_id}, held by {holder}"
@@ -322,7 +323,7 @@ def test_peers_whose_views_flapped_as_the_link_healed_all_follow_the_highest_sta
     for _ in range(int(10 / 0.05)):  # both sides go on on their own
         rig.sweep()
     (successor,) = [r for r in one_tenderer(rig, "o1") if r != tenderer]
-    assert rig.agents[successor].tenders["o1"].epoch == 1
+    assert rig.agents[successor].book.tenders["o1"].epoch == 1
     contractor = max((r for r in rig.agents if r not in (tenderer, successor)),
                      key=lambda r: len(rig.agents[r].bidder.held))
     rig.net.partition({rig.agents[tenderer].bus.name, rig.agents[contractor].bus.name})  # the heal flaps
@@ -333,7 +334,7 @@ def test_peers_whose_views_flapped_as_the_link_healed_all_follow_the_highest_sta
 
     def one_believed_tenderer() -> bool:
         tenderers = one_tenderer(rig, "o1")
-        return len(tenderers) == 1 and all(a.claimed_by.get("o1") == tenderers[0] for a in rig.agents.values())
+        return len(tenderers) == 1 and all(a.book.claimed_by.get("o1") == tenderers[0] for a in rig.agents.values())
 
     rig.run_until(lambda: one_believed_tenderer()
                   and all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6,
@@ -360,7 +361,7 @@ def test_a_link_dead_on_one_side_only_is_found_by_the_peer_that_kept_it_and_dial
     assert all(len(rig.holders("o1")[j]) == 2 for j in kept)  # re-awarded, and still on the victim's list
     orders, rig.orders = rig.orders, []
     rig.run_until(lambda: all(len(h) == 1 for h in rig.holders("o1").values()) and len(rig.holders("o1")) == 6
-                  and victim in rig.agents[tenderer].live, max_s=20 * AUDIT_EVERY_S)
+                  and victim in rig.agents[tenderer].members.live, max_s=20 * AUDIT_EVERY_S)
     rig.orders = orders
     assert rig.agents[victim].bus.reopened == 1
 

@@ -26,7 +26,7 @@ def test_a_call_for_bids_to_three_bidders_is_one_payload_with_one_sequence_numbe
 def test_the_winner_prefetches_after_its_confirmation_is_sent(lone, monkeypatch):
     agent, peers, _clock = lone
     order_id = foreign_order(agent)
-    tenderer = agent._rightful(order_id)
+    tenderer = agent.authority.rightful(order_id)
     seen: list[tuple[str, int]] = []
     real = agent.bidder.prefetch
     monkeypatch.setattr(agent.bidder, "prefetch", lambda o: seen.append((o, len(agent.bus.puts))) or real(o))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from tendernet.agent.cli.shift import shift_lines
 from tendernet.agent.runtime.shift import shift_report
-from tendernet.agent.runtime.shiftrun import ShiftRun
+from tendernet.agent.warehouse.shiftrun import ShiftRun
 from tendernet.protocol.twinlog import RobotRecord, TwinEvent, TwinRecord
 from tendernet.sim2d.replay import gantt, soc_plot
 

@@ -9,11 +9,12 @@ import pytest
 
 from tendernet.agent.planner import plan_instance, problem_from_instance
 from tendernet.agent.warehouse.catalogue import WarehouseError, load_catalogue
-from tendernet.agent.warehouse.experiment import PAPER_ROBOTS, completion_times, lower_bound
+from tendernet.agent.warehouse.experiment import PAPER_ROBOTS, completion_times
 from tendernet.agent.warehouse.generate import generate_orders
 from tendernet.agent.warehouse.jobs import (
     Limits,
     fleet_limits,
+    lower_bound,
     order_jobs,
     orders_instance,
     orders_jobs,

@@ -1,10 +1,11 @@
-"""``tendernet run ORDERS.jsonl``: a whole warehouse shift, one-shot.
+"""``tendernet run ORDERS.jsonl``: a whole warehouse shift, one-shot (an application over the runtime).
 
 Starts the twin and one agent per robot of the fleet file (real processes, on free
 loopback ports, so a fleet started with ``up`` from the same file is not disturbed),
 turns the customer orders into pick-by-order jobs (agent/warehouse/jobs.py) on the
 layout's classified storage, feeds each order when the twin's clock passes its arrival
-time, waits until every job is done, stops everything and reads the twin's ground-truth
+time (both with agent/runtime/shift.py, which ``tendernet order`` uses on a running fleet
+too), waits until every job is done, stops everything and reads the twin's ground-truth
 event log into a :class:`~tendernet.agent.runtime.shift.ShiftReport`.
 
 A job is counted done the first time a robot's contracts answer says so (robots forget
@@ -16,7 +17,6 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,18 +24,11 @@ from pathlib import Path
 
 import msgspec
 
-from tendernet.agent.planning.jobs import default_loaded
-from tendernet.agent.runtime.feeder import ORDER_RESEND_S, FleetClient, job_spec
+from tendernet.agent.runtime.feeder import ORDER_RESEND_S, FleetClient
 from tendernet.agent.runtime.procs import Fleet, NegotiationError, free_ports
 from tendernet.agent.runtime.run import robot_path_lengths
-from tendernet.agent.runtime.shift import OrderFeed, ShiftReport, shift_report
-from tendernet.agent.warehouse.catalogue import WarehouseError, load_catalogue
-from tendernet.agent.warehouse.experiment import lower_bound
-from tendernet.agent.warehouse.jobs import fleet_limits, orders_jobs
-from tendernet.agent.warehouse.storage import classified_storage
-from tendernet.protocol import keys
+from tendernet.agent.runtime.shift import OrderFeed, ShiftReport, TwinClock, shift_jobs, shift_report
 from tendernet.protocol.fleet import FleetConfig
-from tendernet.protocol.messages import Clock, JobSpec, WireError, decode
 from tendernet.protocol.orders import Order as CustomerOrder
 from tendernet.protocol.twinlog import read_events, read_record
 
@@ -85,53 +78,6 @@ def shift_fleet(config: FleetConfig, layout: str, speedup: float) -> FleetConfig
                                    zenoh=zenoh, tls=None)
 
 
-@dataclass
-class ShiftJobs:
-    jobs: list  # agent.warehouse.jobs.Job
-    by_order: dict[str, list[JobSpec]]  # customer order -> its jobs, as they go on the wire
-    job_order: dict[str, str]  # job id -> customer order
-    lower_bound_s: float
-
-
-def shift_jobs(orders: list[CustomerOrder], config: FleetConfig, layout: str, stations: int = 4) -> ShiftJobs:
-    """The orders as pick-by-order jobs on ``layout``'s classified storage, sized for the fleet's robots."""
-    catalogue = load_catalogue()
-    storage = classified_storage(catalogue, layout, stations)
-    limits = fleet_limits([dict(r.capabilities) for r in config.robots])
-    jobs = orders_jobs(orders, catalogue, storage, limits)
-    by_order: dict[str, list[JobSpec]] = {}
-    for j in jobs:  # each job names its customer order: top follows customer orders, not batches
-        by_order.setdefault(j.order, []).append(msgspec.structs.replace(job_spec(j.task), customer=j.order))
-    job_order = {j.task.id: j.order for j in jobs}
-    if len(job_order) != len(jobs):  # an order named like another's split part ("o1" split into "o1.1")
-        dup = sorted({j.task.id for j in jobs if sum(k.task.id == j.task.id for k in jobs) > 1})
-        raise WarehouseError(f"job ids collide: {', '.join(dup[:5])} (rename the orders)")
-    speed_loaded = max(default_loaded(r.speed, r.speed_loaded) for r in config.robots)
-    return ShiftJobs(jobs, by_order, job_order, lower_bound(jobs, len(config.robots), speed_loaded))
-
-
-class TwinClock:
-    """The twin's simulated time as last heard (None until then), from its clock key."""
-
-    def __init__(self, bus, fleet: str) -> None:
-        self._t: float | None = None
-        self._lock = threading.Lock()
-        bus.subscribe(keys.twin_clock(fleet), self._on_clock)
-
-    def _on_clock(self, key: str, payload: bytes) -> None:  # a Zenoh thread: store only
-        try:
-            msg = decode(payload)
-        except WireError:
-            return
-        if isinstance(msg, Clock) and msg.sender == keys.TWIN:
-            with self._lock:
-                self._t = msg.t if self._t is None else max(self._t, msg.t)
-
-    def now(self) -> float | None:
-        with self._lock:
-            return self._t
-
-
 def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, speedup: float = 50.0,
               timeout_s: float = 1800.0, workdir: Path | None = None, say: Callable[[str], None] = lambda m: None,
               stations: int = 4) -> ShiftRun:
@@ -169,7 +115,7 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
             fleet.check()
             now_t = clock.now()
             feed.resend(lambda oid: oid in client.states, time.monotonic(), ORDER_RESEND_S)
-            if feed.pump(now_t, time.monotonic()):
+            if feed.pump(now_t, time.monotonic()) and now_t is not None:  # nothing is fed before the clock is heard
                 say(f"t={now_t - (feed.t0 or 0):7.0f} s: {len(feed.submitted_at)} of {len(orders)} orders fed")
             client.pump(0.05)
             if time.monotonic() >= next_poll:
@@ -191,8 +137,10 @@ def run_shift(orders: list[CustomerOrder], config: FleetConfig, layout: str, spe
         record = read_record(record_path)
         driven = {r: round(v, 3) for r, v in robot_path_lengths(record).items()}
         report = shift_report(events, orders, job_order, feed.submitted_at, [r.id for r in cfg.robots])
-        battery = {} if cfg.battery is None else dict(
-            energy_used=dict(record.energy_used), soc_min=dict(record.soc_min),
-            charges={r.id: sum(1 for e in events if e.robot == r.id and e.kind == "charged") for r in cfg.robots})
-        return ShiftRun(report, bound, driven, len(jobs), sum(1 for js in by_order.values() if len(js) > 1),
-                        time.monotonic() - t_wall, keep, **battery, unassignable=sorted(unassignable))
+        run = ShiftRun(report, bound, driven, len(jobs), sum(1 for js in by_order.values() if len(js) > 1),
+                       time.monotonic() - t_wall, keep, unassignable=sorted(unassignable))
+        if cfg.battery is not None:
+            run.energy_used, run.soc_min = dict(record.energy_used), dict(record.soc_min)
+            run.charges = {r.id: sum(1 for e in events if e.robot == r.id and e.kind == "charged")
+                           for r in cfg.robots}
+        return run
