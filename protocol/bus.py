@@ -397,7 +397,9 @@ class Bus:
         """All replies to a query as (key, payload), blocking, bounded by ``timeout_s``: for
         feeders and tools.  The key says who answered (protocol/keys.py: it names its sender)."""
         out = []
-        replies = self._s.get(selector, timeout=timeout_s, target=zenoh.QueryTarget.ALL,
+        # (zenoh 1.10.2's stubs type ``consolidation`` as a ConsolidationMode; the session takes
+        # the QueryConsolidation this passes, as every query here has since the first release)
+        replies = self._s.get(selector, timeout=timeout_s, target=zenoh.QueryTarget.ALL,  # type: ignore[call-overload]
                               consolidation=zenoh.QueryConsolidation(zenoh.ConsolidationMode.NONE))
         for reply in replies:
             if reply.ok is not None:
@@ -414,7 +416,7 @@ class Bus:
         def on_done() -> None:
             self.events.put_nowait(BusEvent("reply_done", selector, b"", tag))
 
-        self._s.get(selector, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout_s,
+        self._s.get(selector, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout_s,  # type: ignore[call-overload]
                     target=zenoh.QueryTarget.ALL,
                     consolidation=zenoh.QueryConsolidation(zenoh.ConsolidationMode.NONE))
 

@@ -51,6 +51,7 @@ from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.steplog import StepLog
 from tendernet.agent.roles.tenderer import OrderTender
 from tendernet.agent.runtime.authority import Authority
+from tendernet.agent.runtime.bidding import BidDesk
 from tendernet.agent.runtime.improvement import ImprovementStep
 from tendernet.agent.runtime.improver import Improver, InlineImprover, ProcessImprover
 from tendernet.agent.runtime.intake import Intake
@@ -59,7 +60,7 @@ from tendernet.agent.runtime.membership import Membership
 from tendernet.agent.runtime.orderbook import OrderBook, Tender
 from tendernet.agent.runtime.power import attach_battery, soc_of
 from tendernet.agent.runtime.queries import QUERY_TIMEOUT_S, ContractQueries, ContractsAnswer, PendingQuery, Purpose
-from tendernet.agent.runtime.succession import Succession
+from tendernet.agent.runtime.succession import Resubmission, Succession
 from tendernet.agent.runtime.tendering import TenderDesk
 from tendernet.protocol import keys, security
 from tendernet.protocol.bus import Bus, BusEvent, BusLike, peer_config
@@ -115,9 +116,6 @@ RECOVER_S = 6.0
 # How often a tenderer with open jobs checks its orders against what the robots hold
 # (OrderTender.reconcile: a discrepancy is repaired when two audits in a row find it).
 AUDIT_EVERY_S = 2.0
-# A restarted robot submits the orders it tendered again this often, at most this many times,
-# until some tenderer states each (the fleet may take a few seconds to link up after a restart)
-RESUBMIT_EVERY_S, RESUBMIT_TRIES = 1.0, 30
 
 
 @dataclass
@@ -145,10 +143,8 @@ class Agent:
         self.bidder = make_bidder(self.fleet, me.id, self.seed, self.journal, self.next_id, self.credit_params)
         self.cost_fn = self.bidder.cost_fn
         self.recovering_until: float | None = None  # set at open() when the journal was lost
-        # orders this robot tendered before it restarted: submitted again (as a feeder would)
-        # until a tenderer of the present fleet states them; see _resubmit_orders
-        self._resubmit: dict[str, Order] = dict(self.journal.orders)
-        self._resubmit_tries, self._next_resubmit = 0, 0.0
+        # orders this robot tendered before it restarted: submitted again, as a feeder would
+        self.resubmission = Resubmission(dict(self.journal.orders), self._resubmitted)
         self.members = Membership(me.id, frozenset(r.id for r in self.fleet.robots), self.timing.announce_s)
         self.book = OrderBook(on_tenders_changed=lambda: self.journal.save_orders(self.book.tendered_orders()))
         self.authority = Authority(me.id, self.book, self.members.live,
@@ -160,6 +156,7 @@ class Agent:
                                      ask=self._start_query, new_tender=self._new_tender, warm=self._warm)
         self.desk = TenderDesk(self.book, self.members, self.queries, self.improvement, self._send,
                                self._start_query, self._guard)
+        self.bids = BidDesk(me.id, self.bidder, self.book, self.authority, self._send, self.next_id)
         self.answer = ContractsAnswer(encode(self.bidder.contracts()))
         self._seq_start = time.time_ns()
         self.sequencer = Sequencer(self._seq_start)  # stamps what this robot sends (protocol/replay.py)
@@ -239,7 +236,7 @@ class Agent:
         # position: where this robot's open list starts (it moves as contracts complete)
         return Capabilities(sender=self.me.id, msg_id=self.next_id(), robot=self.me.id,
                             capabilities=dict(self.me.capabilities), speed=self.me.speed,
-                            speed_loaded=self.me.speed_loaded, position=tuple(self.bidder.robot.start),
+                            speed_loaded=self.me.speed_loaded, position=self.bidder.robot.start,
                             sees=self.members.sees(MAX_SEES),
                             soc=soc_of(None if self.executor is None else self.executor.driver))
 
@@ -308,6 +305,8 @@ class Agent:
             if event is not None:
                 self._guard("event", self._on_event, event, self.clock())  # the last line of defence
             handled += 1
+            if handled == MAX_EVENTS_PER_STEP:
+                break  # (the rest wait for the next step; `event` stays set: busy, no tidy now)
             try:
                 event = bus.events.get_nowait()
             except queue.Empty:
@@ -329,15 +328,14 @@ class Agent:
             self._guard("executor.tick", self._tick_executor, now)
         if self.improvement.searching:
             for order_id, routes in self._guard("improve.poll", self.improvement.improver.done, now) or []:
-                self.faults["improve.worker"] += self._guard("improve", self.desk.improved, order_id, routes,
-                                                             self.clock()) or 0
+                failed = self._guard("improve", self.desk.improved, order_id, routes, self.clock())
+                if failed:
+                    self.faults["improve.worker"] += failed
         self.desk.tick(now)
         if now >= self._next_prune:
             self._next_prune = now + PRUNE_EVERY_S
             self._guard("prune", self._prune, now)
-        if self._resubmit and now >= self._next_resubmit:
-            self._next_resubmit = now + RESUBMIT_EVERY_S
-            self._guard("resubmit", self._resubmit_orders)
+        self._guard("resubmit", self.resubmission.tick, now, self.book.tenders)
         for robot in self.members.to_probe(now, lambda r: self.queries.asking("probe", r)):
             self._guard("probe", self._start_query, "probe", robot, now)
         if now >= self._next_audit:
@@ -491,25 +489,10 @@ class Agent:
     def _warm(self) -> None:
         self._guard("improve.warm", self.improvement.improver.warm)
 
-    def _resubmit_orders(self) -> None:
-        """Orders journaled by this robot as their tenderer, submitted again after a restart.
-
-        A restarted tenderer does not resume from its memory of the order (it may be stale:
-        the fleet may have moved on without it); it submits the order as a feeder would, the
-        present fleet elects a tenderer, and that tenderer starts from what the robots hold
-        (runtime/succession.py) and re-tenders the rest: jobs a robot lost with its journal
-        included, which nobody else could know of after a restart of the whole fleet.
-        """
+    def _resubmitted(self, order: Order) -> None:
         assert self.bus is not None
-        self._resubmit_tries += 1
-        for order_id, order in list(self._resubmit.items()):
-            if order_id in self.book.tenders or self._resubmit_tries > RESUBMIT_TRIES:
-                del self._resubmit[order_id]
-                continue
-            again = msgspec.structs.replace(order, sender=self.me.id, msg_id=self.next_id())
-            self.bus.put(keys.order(self.fleet.name, self.me.id, order_id), encode(self.sequencer.stamp(again)))
-        if self._resubmit_tries == 1 and self._resubmit:
-            log.info("submitting again the %d orders this robot tendered before it restarted", len(self._resubmit))
+        again = msgspec.structs.replace(order, sender=self.me.id, msg_id=self.next_id())
+        self.bus.put(keys.order(self.fleet.name, self.me.id, order.order_id), encode(self.sequencer.stamp(again)))
 
     def _prune(self, now: float) -> None:
         """Forget finished orders (runtime/orderbook.py: retention)."""
@@ -529,69 +512,25 @@ class Agent:
         order_id: str | None = getattr(msg, "order_id", None)
         if order_id is not None:
             self.book.heard(order_id, now)
-        if isinstance(msg, CallForBids) and msg.pool_ids:
-            resolved = self.book.resolved(msg)
-            if resolved is None:  # named jobs of an order it does not hold: ask for them in full
-                self._no_bid(msg, "the call named jobs of an order it does not hold", needs_jobs=True)
-                return
-            msg = resolved
         match msg:
             case Capabilities() if msg.robot == self.me.id and not msg.msg_id.startswith(self._id_prefix):
-                self._namesake(msg)
+                if self.members.namesake(msg, self._seq_start):  # another process speaks as this robot
+                    self.duplicate_of = msg.msg_id[:64]
             case Capabilities():
                 if self.members.announced_by(msg, now):
                     self._resumed(now, paused=False)
             case Order():
                 self._on_order(msg, now)
-            case CallForBids() if self.recovering:
-                self._no_bid(msg, "recovering: its journal was lost, reconciling first")
-            case Award() if self.recovering and not self.bidder.holds(msg.order_id, msg.job.job_id):
-                self._send([Send("reply", msg.order_id, self.bidder._decline(msg, "recovering its journal"))])
-            case CallForBids():  # from the rightful tenderer (checked in the intake, rate-limited there)
-                # priced within what is left of its budget since this batch began (it may have
-                # waited behind other work of the loop)
-                self._send([Send("reply", msg.order_id, self.bidder.on_cfp(msg, self._batch_at))])
-            case Award():
-                rightful = msg.sender == self.authority.rightful(msg.order_id)
-                reply = self.bidder.on_award(msg, tenderer_ok=rightful, now=now)
-                self._send([Send("reply", msg.order_id, reply)])
-                if isinstance(reply, Confirm):
-                    self.book.confirmed(msg.order_id, msg.job.job_id, msg.sender, msg.seq)
-                    # the next call for bids will most likely be this pool less this job: price it
-                    # now, while the confirmation travels and the tenderer opens the round
-                    self.bidder.prefetch(msg.order_id)
-            case Cancel() if msg.robot == self.me.id:
-                self.bidder.on_cancel(msg)
             case OrderState():
                 if self.book.knows(msg.order_id) or self.bidder.holds_any(msg.order_id):
                     # (only orders this robot knows: a stream of states for invented orders grows nothing)
                     self.succession.stated(msg, now)
-                self._resubmit.pop(msg.order_id, None)  # some tenderer states it: not submitted again
-                held = {(h.order_id, h.job.job_id) for h in self.bidder.held}
-                self.bidder.on_state(self.book.fenced(msg, self.me.id, held))
+                self.resubmission.stated(msg.order_id)  # some tenderer states it: not submitted again
+                self.bids.on_message(msg, now, self.recovering, self._batch_at)
             case Bid() | NoBid() | Confirm() | Decline() | Result() | Progress():
                 self.desk.on_answer(msg, self.members.fleet_ids, now)
-            case Awarded():
-                self.bidder.on_awarded(msg)
-            case CreditUpdate() if msg.robot == self.me.id:
-                self.bidder.credit[msg.kind] = msg.credit
-
-    def _no_bid(self, cfp: CallForBids, reason: str, needs_jobs: bool = False) -> None:
-        self._send([Send("reply", cfp.order_id, NoBid(sender=self.me.id, msg_id=self.next_id(), order_id=cfp.order_id,
-                                                      round=cfp.round, robot=self.me.id, needs_jobs=needs_jobs,
-                                                      reason=reason))])
-
-    def _namesake(self, msg: Capabilities) -> None:
-        """Another process announces as this robot.  The one that started later leaves:
-        sequence numbers start at the wall clock of the start (protocol/replay.py)."""
-        if msg.seq and msg.seq < self._seq_start:
-            self.duplicate_of = msg.msg_id[:64]
-            log.error("DUPLICATE: an agent that started earlier speaks as robot %s (its message %s): "
-                      "this one stops", self.me.id, msg.msg_id[:64])
-        elif self.faults["namesake"] == 0:
-            self.faults["namesake"] += 1
-            log.error("DUPLICATE: a second agent speaks as robot %s (message %s); it started later and "
-                      "must stop", self.me.id, msg.msg_id[:64])
+            case CallForBids() | Award() | Cancel() | Awarded() | CreditUpdate():
+                self.bids.on_message(msg, now, self.recovering, self._batch_at)
 
     def _on_order(self, order: Order, now: float) -> None:
         if self.book.knows(order.order_id) or order.order_id in self.book.forgotten:
@@ -629,7 +568,7 @@ def make_bidder(fleet: FleetConfig, robot: str, seed: int, journal: Journal, nex
                 credit_params: CreditParams) -> Bidder:
     """The robot's bidder, its list restored from the journal, its prices as the fleet file sets them."""
     me = fleet.robot(robot)
-    bidder = Bidder(RobotSpec(me.id, tuple(me.start), me.speed, dict(me.capabilities), me.speed_loaded),
+    bidder = Bidder(RobotSpec(me.id, (me.start[0], me.start[1]), me.speed, dict(me.capabilities), me.speed_loaded),
                     fleet.metric, np.random.default_rng(seed), GAParams(), next_id=next_id,
                     credit_params=credit_params, on_change=journal.save, objective=fleet.objective)
     bidder.held = journal.load()

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tendernet.agent.planning.distance import Metric
 from tendernet.agent.roles.improve import (
     TransferSearch,
     improves_on,
@@ -49,7 +50,7 @@ class ImprovementStep:
     """The searches in flight, per order: (search, the plan it was made on, when it began)."""
 
     improver: Improver
-    metric: str
+    metric: Metric
     cost_fn: Callable[..., np.ndarray] | None = None
     searching: dict[str, tuple[TransferSearch, dict[str, str], float]] = field(default_factory=dict)
 

@@ -72,6 +72,7 @@ class Membership:
     announced: dict[str, float] = field(default_factory=dict)
     heard_unlive: dict[str, float] = field(default_factory=dict)  # robot/boot believed gone -> first heard since
     blind_reopen_at: float = -BLIND_REOPEN_EVERY_S
+    namesake_said: bool = False  # a later namesake was reported (once)
 
     def opened(self, now: float, caps: Callable[[], Capabilities]) -> None:
         """This robot joined: it is live (its first announcement says so)."""
@@ -91,9 +92,9 @@ class Membership:
     def live_caps(self) -> dict[str, Capabilities]:
         return {r: c for r, c in self.caps.items() if r in self.live}
 
-    def positions_of_others(self) -> list[tuple[float, ...]]:
+    def positions_of_others(self) -> list[tuple[float, float]]:
         """Where the other live robots' open lists start (chargers they are likely to take)."""
-        return [tuple(c.position) for r, c in list(self.caps.items()) if r != self.me and r in self.live]
+        return [(c.position[0], c.position[1]) for r, c in list(self.caps.items()) if r != self.me and r in self.live]
 
     # --- tokens ---------------------------------------------------------------------------
 
@@ -136,6 +137,20 @@ class Membership:
                       "endpoints, that each certificate's subjectAltName is the address dialled, the CA and the "
                       "ACL; not tendering orders alone until a peer is seen", len(others),
                       ", ".join(others[:8]) + (" ..." if len(others) > 8 else ""), now - self.opened_at)
+
+    def namesake(self, caps: Capabilities, seq_start: int) -> bool:
+        """Another process announces as this robot: True if it started earlier (this one must
+        stop).  Sequence numbers start at the wall clock of the start (protocol/replay.py), so
+        the one that started later leaves; the earlier one says so once and goes on."""
+        if caps.seq and caps.seq < seq_start:
+            log.error("DUPLICATE: an agent that started earlier speaks as robot %s (its message %s): "
+                      "this one stops", self.me, caps.msg_id[:64])
+            return True
+        if not self.namesake_said:
+            self.namesake_said = True
+            log.error("DUPLICATE: a second agent speaks as robot %s (message %s); it started later and "
+                      "must stop", self.me, caps.msg_id[:64])
+        return False
 
     # --- the watches for a stale view -------------------------------------------------------
 

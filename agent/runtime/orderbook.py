@@ -18,7 +18,7 @@ last :data:`MAX_FORGOTTEN`), so a late repeat of an Order is not tendered again.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -53,25 +53,45 @@ MAX_FORGOTTEN = 10_000  # ids of forgotten orders remembered, so a late repeat o
 
 
 class Tender(Protocol):
-    """What the agent loop asks of an order's tender (roles/tenderer.py ``OrderTender``, or a test's stub)."""
+    """What the agent loop asks of an order's tender (roles/tenderer.py ``OrderTender``, or a test's stub).
 
-    order: Order
-    epoch: int
-    objective: str
-    assigned: dict[str, str]
-    completed: set[str]
-    improved: bool
+    Read-only to the loop but for ``changed_at`` (set to say the state at once) and
+    ``completed`` (a take-over adds what is already done)."""
+
     changed_at: float
-    cfp: CallForBids | None
-    phase: str
-    round: int
-    repairs: int
-    suspects: list[tuple[str, str, str]]
-    latencies: list[float]
-    awards: int
-    messages_out: int
-    first_open: float | None
-    confirmed_at: dict[str, float]
+
+    @property
+    def order(self) -> Order: ...
+    @property
+    def epoch(self) -> int: ...
+    @property
+    def objective(self) -> str: ...
+    @property
+    def assigned(self) -> dict[str, str]: ...
+    @property
+    def completed(self) -> set[str]: ...
+    @property
+    def improved(self) -> bool: ...
+    @property
+    def cfp(self) -> CallForBids | None: ...
+    @property
+    def phase(self) -> str: ...
+    @property
+    def round(self) -> int: ...
+    @property
+    def repairs(self) -> int: ...
+    @property
+    def suspects(self) -> Collection[tuple[str, ...]]: ...
+    @property
+    def latencies(self) -> list[float]: ...
+    @property
+    def awards(self) -> int: ...
+    @property
+    def messages_out(self) -> int: ...
+    @property
+    def first_open(self) -> float | None: ...
+    @property
+    def confirmed_at(self) -> dict[str, float]: ...
 
     def tick(self, now: float, live: dict[str, Capabilities],
              known: dict[str, Capabilities] | None = None) -> list[Send]: ...

@@ -28,6 +28,9 @@ from tendernet.protocol.messages import Contracts, Order, OrderState
 
 log = logging.getLogger("tendernet.agent")
 
+# A restarted robot submits the orders it tendered again this often, at most this many times,
+# until some tenderer states each (the fleet may take a few seconds to link up after a restart)
+RESUBMIT_EVERY_S, RESUBMIT_TRIES = 1.0, 30
 # (order, robot -> job held, epoch) -> its tender (roles/tenderer.py OrderTender.take_over)
 TenderFactory = Callable[[Order, dict[str, str], int], Tender]
 
@@ -115,7 +118,7 @@ class Succession:
         rec.succession = False
         rec.claim = Claim(epoch, self.me)
         tender = self.new_tender(order, held, epoch)
-        tender.completed |= done & set(tender.assigned)  # a done job is neither re-tendered nor re-credited
+        tender.completed.update(done & set(tender.assigned))  # a done job is neither re-tendered nor re-credited
         tender.changed_at = now  # say so at once: its state (and epoch) is what fences a former tenderer
         self.book.start_tender(order_id, tender)
         if not tender.improved:
@@ -141,3 +144,37 @@ class Succession:
         else:
             log.info("order %s: now tendered by %s (epoch %d), not %s", order_id, state.sender, state.epoch,
                      previous or "(unknown)")
+
+
+@dataclass
+class Resubmission:
+    """Orders journaled by this robot as their tenderer, submitted again after a restart.
+
+    A restarted tenderer does not resume from its memory of the order (it may be stale: the
+    fleet may have moved on without it); it submits the order as a feeder would, the present
+    fleet elects a tenderer, and that tenderer starts from what the robots hold (as every
+    tender does, :meth:`Succession.take_over`) and re-tenders the rest: jobs a robot lost
+    with its journal included, which nobody else could know of after a restart of the whole
+    fleet.  An order is submitted until some tenderer states it, or :data:`RESUBMIT_TRIES` times.
+    """
+
+    orders: dict[str, Order]
+    submit: Callable[[Order], None]  # put the order on its key (the agent stamps and sends it)
+    tries: int = 0
+    next_at: float = 0.0
+
+    def stated(self, order_id: str) -> None:
+        self.orders.pop(order_id, None)
+
+    def tick(self, now: float, tendered: dict[str, Tender]) -> None:
+        if not self.orders or now < self.next_at:
+            return
+        self.next_at = now + RESUBMIT_EVERY_S
+        self.tries += 1
+        for order_id, order in list(self.orders.items()):
+            if order_id in tendered or self.tries > RESUBMIT_TRIES:
+                del self.orders[order_id]
+                continue
+            self.submit(order)
+        if self.tries == 1 and self.orders:
+            log.info("submitting again the %d orders this robot tendered before it restarted", len(self.orders))

@@ -220,7 +220,7 @@ def import_graph(sources: list[Source]) -> dict[str, dict[str, int]]:
     in ``P/__init__.py``).  Parent packages are not edges of their own: every import of
     ``P.m`` runs ``P/__init__.py`` first, and a package's ``__init__`` importing its own
     submodules is how Python packages work, not a cycle (an ``__init__`` importing a module
-    that imports a *name* from that ``__init__`` is, and is caught by the rule above).
+    that imports a *name* from that ``__init__`` is one, and is an edge here).
     Lazy imports and ``TYPE_CHECKING`` ones count: the stricter rule, and the code passes it.
     """
     modules = {s.module for s in sources}

@@ -55,7 +55,8 @@ def awards(out) -> list[tuple[str, str]]:
 
 def round_with(k: int, answers: list[Bid | NoBid], live=ROBOTS) -> tuple[OrderTender, list]:
     t = OrderTender(order=ORDER, me="t", next_id=nid,
-                    timing=TimingSettings(bid_deadline_s=100, confirm_deadline_s=0.5, award_retries=2, awards_per_round=k))
+                    timing=TimingSettings(bid_deadline_s=100, confirm_deadline_s=0.5, award_retries=2,
+                                          awards_per_round=k))
     t.tick(0.0, caps(*live))
     for a in answers:
         t.on_answer(a)

@@ -389,7 +389,8 @@ def test_a_message_beyond_its_sender_s_authority_is_refused_and_counted(lone, mo
     assert calls == [] and stub.calls == [] and drain(peers["r2"]) == []
     assert (list(agent.bidder.held), dict(agent.members.caps), dict(agent.bidder.credit)) == before
     assert agent.intake.refusals.total == 1 and not agent.intake.bad
-    assert next(iter(agent.intake.refusals.counts)) == (keys.inbox(FLEET, msg.sender, "r1"), type(msg).__name__)  # by key
+    by_key = (keys.inbox(FLEET, msg.sender, "r1"), type(msg).__name__)
+    assert next(iter(agent.intake.refusals.counts)) == by_key
 
 
 def test_the_rightful_tenderer_may_cancel_and_state(lone):
@@ -447,6 +448,7 @@ def test_a_call_for_bids_from_a_peer_that_is_not_the_elected_tenderer_is_ignored
     assert isinstance(reply, Bid) and reply.order_id == order_id and reply.robot == "r1"
 
 
+@pytest.mark.faults("handler.Cancel")  # the test breaks the bidder's on_cancel on purpose
 def test_garbled_and_failing_input_is_counted_never_raised(lone, monkeypatch):
     agent, peers, _ = lone
     inbox = keys.inbox(FLEET, "r2", "r1")
@@ -461,7 +463,8 @@ def test_garbled_and_failing_input_is_counted_never_raised(lone, monkeypatch):
     monkeypatch.setattr(agent.bidder, "on_cancel", broken)
     peers["r2"].put(inbox, encode(Cancel(**H, order_id="o", job_id="j", robot="r1")))
     agent.step(0)  # must not raise
-    assert agent.intake.bad == Counter({("?", "?"): 1, ("r/../x", "confirm"): 1, ("r2", "confirm"): 1, ("r2", "Cancel"): 1})
+    assert agent.intake.bad == Counter({("?", "?"): 1, ("r/../x", "confirm"): 1, ("r2", "confirm"): 1,
+                                        ("r2", "Cancel"): 1})
     caps = Capabilities(**H, robot="r2", capabilities={}, speed=1.0, position=(0.0, 0.0))
     send(peers["r2"], agent, caps, keys.caps(FLEET, "r2"))
     assert agent.members.caps["r2"] == caps  # and the loop goes on

@@ -64,7 +64,8 @@ def test_a_forged_capability_announcement_on_another_robot_s_key_is_refused(lone
     before = agent.members.caps.get("r2")
     ghost = Capabilities(sender="r3", msg_id="c", robot="r3", capabilities={}, speed=1.0, position=(0.0, 0.0))
     send(peers["r3"], agent, ghost, keys.caps(FLEET, "r2"))
-    assert agent.members.caps.get("r2") == before and "r3" not in agent.members.caps and agent.intake.refusals.total == 1
+    assert agent.members.caps.get("r2") == before and "r3" not in agent.members.caps
+    assert agent.intake.refusals.total == 1
 
 
 def test_a_contracts_answer_for_another_robot_is_not_believed(lone):
@@ -275,7 +276,8 @@ def test_a_storm_of_calls_for_bids_on_invented_orders_is_priced_a_few_times_then
         send(peers["r2"], agent, CallForBids(sender="r2", msg_id=f"c{k}", order_id=order_id, round=1,
                                              tenderer="r2", pool=[JOB]))
     assert len(priced) == 5  # the burst; the rest dropped before their pool is decoded, counted
-    assert agent.intake.unknown_cfp_limit.limited == len(invented) - 5 and agent.intake.refusals.total == len(invented) - 5
+    assert agent.intake.unknown_cfp_limit.limited == len(invented) - 5
+    assert agent.intake.refusals.total == len(invented) - 5
     assert sum(1 for p in decoded if b"cfp" in p) == 5
     clock.advance(10.0)  # the bucket refills: a lost Order's calls are still answered
     send(peers["r2"], agent, CallForBids(sender="r2", msg_id="c-late", order_id=invented[0], round=2,
