@@ -1,13 +1,13 @@
 """The pymunk world: composite robots driving around shelves, arms dwelling at stops.
 
 Each robot is a dynamic disc dragged by a kinematic control body through a pivot joint
-whose force is bounded (pymunk's tank pattern), so acceleration is bounded and the
-physics, not the controller, keeps robots out of shelves: shelves and walls are static
-boxes.  Motion follows the roadmap's shortest path (:mod:`tendernet.sim2d.roadmap`); the chassis
-is omnidirectional, so it steers straight at the next waypoint and slows only for the
-last one.  The arm is simulated as dwell: a pick or place takes the time the job gives
-(its stop's ``service_s``), else a seeded 5-8 s per piece, the chassis held still; a
-robot carrying a load drives at its loaded speed.
+whose force is bounded, so acceleration is bounded and the physics, not the controller,
+keeps robots out of shelves (:mod:`tendernet.sim2d.bodies`).  Motion follows the roadmap's
+shortest path (:mod:`tendernet.sim2d.roadmap`); the chassis is omnidirectional, so it steers
+straight at the next waypoint and slows only for the last one (the control law:
+:mod:`tendernet.sim2d.steering`).  The arm is simulated as dwell: a pick or place takes the
+time the job gives (its stop's ``service_s``), else a seeded 5-8 s per piece, the chassis
+held still; a robot carrying a load drives at its loaded speed.
 
 Everything runs on the simulated clock ``World.time`` in fixed physics steps of ``dt``
 (20 Hz), unchanged.  Control is slower and vectorised: every ``1 / control_hz`` seconds
@@ -22,15 +22,20 @@ so robots turn and stop at their targets as when every robot was steered every s
 5 cm).  Precision: ``arrived`` and ``done`` are stamped to one physics step (0.05 s), as
 before; yielding, making way and resuming happen on the control tick (0.25 s).
 
+This module ties those together: the commands (goto, work, cancel, charge) and what
+each robot is doing, the arm's dwell, the passing rule between robots, the schedule of
+ticks and the event log.  It delegates the building of the space to
+:mod:`tendernet.sim2d.bodies`, the path following and the control law to
+:class:`~tendernet.sim2d.steering.Steering`, the state of charge to
+:class:`~tendernet.sim2d.battery.Batteries`.
+
 Battery (a fleet with ``[battery]``, ``World(battery=...)``): every body has a state of
-charge drained each physics step by what it does (:func:`tendernet.protocol.energy.drain_per_s`:
-driving empty or loaded, the arm working, standing idle), never below 0: a body that
-reaches 0 stops (its command ends, event ``empty``) and takes no command but ``charge``.
-:meth:`World.charge` is valid only at a free charger point of a charging zone
-(:mod:`tendernet.protocol.chargers`; one robot per charger); the body charges at
-``charge_per_h`` to full, logged ``charge`` then ``charged``.  The world counts pieces,
-not kilograms: a loaded body is taken to carry :data:`PIECE_KG` per piece (the goods weigh
-0.1-3.5 kg), which against Table 7's 300 kg changes the draw by well under 1 %.
+charge drained each physics step by what it does (:mod:`tendernet.sim2d.battery`), never
+below 0: a body that reaches 0 stops (its command ends, event ``empty``) and takes no
+command but ``charge``.  :meth:`World.charge` is valid only at a free charger point of a
+charging zone (:mod:`tendernet.protocol.chargers`; one robot per charger); the body charges
+at ``charge_per_h`` to full, logged ``charge`` then ``charged``.  A loaded body is taken
+to carry :data:`PIECE_KG` per piece.
 
 :attr:`World.events` is the ground-truth log (every move, pick and place actually done,
 with simulated times).  Robot-robot contacts are recorded and counted per robot.
@@ -39,42 +44,23 @@ with simulated times).  Robot-robot contacts are recorded and counted per robot.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal, overload
+from typing import Literal
 
 import numpy as np
 import pymunk
 
-from tendernet.protocol.chargers import CHARGER_TOL_M, charger_points
-from tendernet.protocol.energy import BatterySettings, charge_time_s, drain_per_s
+from tendernet.protocol.chargers import charger_points
+from tendernet.protocol.energy import BatterySettings
 from tendernet.protocol.twinlog import TwinEvent, TwinEventKind
 from tendernet.sim2d import traffic
-from tendernet.sim2d.bodyio import BodyIO
+from tendernet.sim2d.battery import PIECE_KG as PIECE_KG  # re-exported: World's callers read it here
+from tendernet.sim2d.battery import Batteries
+from tendernet.sim2d.bodies import ROBOT, build_space
+from tendernet.sim2d.bodies import RobotSpec as RobotSpec  # re-exported: World's callers build robots from it
 from tendernet.sim2d.layout import Layout
 from tendernet.sim2d.roadmap import Roadmap
-
-ROBOT, STATIC = 1, 2
-# the property's setter itself: pymunk's Body.__setattr__ is a pass-through for type checkers
-# that costs more than the set, and this runs every physics step for the robots being steered.
-# (mypy types a property with a setter, read off the class, as an overloaded function; at run
-# time it is the property object and ``fset`` its setter: Body.velocity's own, pymunk/body.py)
-_SET_VELOCITY: Callable[[pymunk.Body, tuple[float, float]], None] = pymunk.Body.velocity.fset  # type: ignore[attr-defined]
-_ARRIVE_TOL = 0.05  # m: a goto is done this close to its target and nearly at rest
-_STOP_SPEED = 0.05  # m/s
-PIECE_KG = 1.8  # the mass of one piece on board, for the battery's draw (the goods: 0.1-3.5 kg)
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    id: str
-    start: tuple[float, float]
-    radius: float = 0.45
-    speed_empty: float = 1.5  # Table 7: no-load speed
-    speed_loaded: float = 1.0  # Table 7: loaded speed
-    accel: float = 1.0  # m/s^2, bounded by the joint's force
-    mass: float = 100.0
-
+from tendernet.sim2d.steering import Steering
 
 Mode = Literal["idle", "moving", "dwell"]
 
@@ -97,6 +83,9 @@ class BodyState:
 
 @dataclass
 class _Robot:
+    """What one robot is doing (its path, control velocity and battery are rows ``k`` of the world's
+    :class:`Steering` and :class:`Batteries`)."""
+
     spec: RobotSpec
     body: pymunk.Body
     control: pymunk.Body
@@ -104,8 +93,6 @@ class _Robot:
     mode: Mode = "idle"
     cmd_id: str = ""
     job_id: str = ""  # the contract the current command serves (for the log)
-    waypoints: list[np.ndarray] = field(default_factory=list)
-    prev: np.ndarray = field(default_factory=lambda: np.zeros(2))  # the waypoint last passed
     goal: np.ndarray | None = None  # where the current goto goes (kept while the robot makes way)
     dwell_until: float = 0.0
     dwell_kind: str = ""
@@ -116,16 +103,10 @@ class _Robot:
     evade_from: tuple[str, ...] = ()  # making way for these robots (traffic.py)
     evade_since: float = 0.0
     parked: bool = False  # at its passing place, waiting for the other to pass
-    tx: float = 0.0  # the current waypoint and whether it is the last (mirrors of World._tgt, _last)
-    ty: float = 0.0
-    last: bool = False
-    fine_m: float = 0.0  # steered every physics step this close to the last waypoint ...
-    corner_m: float = 0.0  # ... or to a corner
     route: list[np.ndarray] = field(default_factory=list)  # the remaining route left to make way
     retry_at: float = 0.0  # no passing place was found: do not look again before this
     contacts: int = 0
     empty: bool = False  # the battery reached 0: stopped until charged
-    charger: int = -1  # the charger it is charging at
 
     @property
     def speed_limit(self) -> float:
@@ -154,26 +135,8 @@ class World:
         self.dwell_range = dwell_range
         radius = max((r.radius for r in robots), default=layout.robot_radius)
         self.roadmap = Roadmap(layout, radius)
-        self.space = pymunk.Space()
-        self.space.gravity = (0.0, 0.0)
-        self.space.iterations = 20
-        for o in layout.obstacles:
-            (x0, y0), (x1, y1) = o.min, o.max
-            box = pymunk.Poly(self.space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
-            box.collision_type, box.friction = STATIC, 0.0
-            self.space.add(box)
-        self.robots: dict[str, _Robot] = {}
-        for k, spec in enumerate(robots):
-            body = pymunk.Body(spec.mass, pymunk.moment_for_circle(spec.mass, 0, spec.radius))
-            body.position = spec.start
-            shape = pymunk.Circle(body, spec.radius)
-            shape.collision_type, shape.friction = ROBOT, 0.0
-            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            control.position = spec.start
-            joint = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
-            joint.max_bias, joint.max_force = 0.0, spec.mass * spec.accel
-            self.space.add(body, shape, control, joint)
-            self.robots[spec.id] = _Robot(spec, body, control, k=k, prev=np.array(spec.start, dtype=np.float64))
+        self.space, bodies, controls = build_space(layout, robots)
+        self.robots = {spec.id: _Robot(spec, bodies[k], controls[k], k=k) for k, spec in enumerate(robots)}
         self.events: list[TwinEvent] = []
         self.contacts = 0
         self._ids = list(self.robots)
@@ -185,43 +148,17 @@ class World:
         self._id_rank = np.argsort(np.argsort(self._ids))
         self._since = np.zeros(n)  # when each robot's current goto was given
         self._radius = np.array([r.spec.radius for r in self._list])
-        self._accel = np.array([r.spec.accel for r in self._list])
-        self._brake_a = 2.0 * 0.9 * self._accel  # v^2 = 2 (0.9 a) d, as in _law
-        self._v_empty = np.array([r.spec.speed_empty for r in self._list])
-        self._v_loaded = np.array([r.spec.speed_loaded for r in self._list])
-        self._loaded = np.zeros(n, dtype=bool)  # mirrors load > 0 (the speed limit)
-        self._pos = np.array([r.spec.start for r in self._list], dtype=np.float64).reshape(-1, 2)
-        self._vel = np.zeros((n, 2))
-        self._driving = np.zeros(n, dtype=bool)  # following waypoints (a goto, or making way)
-        self._tgt = self._pos.copy()  # current waypoint
-        self._prev = self._pos.copy()  # the waypoint last passed
-        self._last = np.zeros(n, dtype=bool)  # ... is the final one
-        self._wait = np.zeros(n, dtype=bool)  # held back by the passing rule at the last tick
-        self._cmd = np.zeros((n, 2))  # the control velocities as last set
-        self._fine: set[int] = set()  # steered every physics step (final metre)
         self._dwell_next = np.inf  # the earliest end of an arm dwell
-        self._io = BodyIO(self.space, [r.body for r in self._list], [r.control for r in self._list])
         hz = self.CONTROL_HZ if control_hz is None else control_hz
         self._every = max(1, round(1.0 / (hz * dt)))  # physics steps per control tick
         self._fine_every = max(1, round(1.0 / (self.FINE_HZ * dt)))  # ... per steering of the few near a turn
         self._steps = 0
-        # braking from full speed takes v^2 / (2 * 0.9 a) metres (the law in _law); the final approach is
-        # steered every physics step from one control period's travel before that
-        vmax = np.array([max(r.spec.speed_empty, r.spec.speed_loaded) for r in self._list])
-        self._fine_m = np.full(n, self.FINE_FINAL_M)
-        self._corner_m = vmax * self.control_period + 0.15 + self.FINE_MARGIN_M
-        for r in self._list:
-            r.fine_m, r.corner_m = float(self._fine_m[r.k]), float(self._corner_m[r.k])
+        rs = self._list
+        self._steering = Steering(self.space, [r.body for r in rs], [r.control for r in rs], [r.spec for r in rs],
+                                  self.control_period, self.FINE_FINAL_M, self.FINE_MARGIN_M)
         self.space.on_collision(ROBOT, ROBOT, begin=self._on_contact)
         self.chargers = charger_points((z.min, z.max) for z in layout.zones if z.kind == "charging")
-        self._charging: dict[int, str] = {}  # charger -> the robot charging there
-        start_soc = battery.initial if battery is not None else 1.0
-        self._soc = np.full(n, start_soc)
-        self._soc_min = self._soc.copy()
-        self._used = np.zeros(n)  # fraction of a full charge drawn (charging not counted)
-        self._rate = np.zeros(n)  # drain per second now (negative while charging)
-        self._step_drain = np.zeros(n)  # ... per physics step
-        self._step_used = np.zeros(n)  # ... of it drawn (not charging)
+        self._batteries = Batteries(battery, n, dt, self.chargers)
         for r in self._list:
             self._set_rate(r)
 
@@ -249,15 +186,7 @@ class World:
 
     def _set_path(self, r: _Robot, path: np.ndarray) -> None:
         """Follow ``path`` (its first point is where the robot is)."""
-        r.prev = np.array(path[0], dtype=np.float64)
-        r.waypoints = [np.array(p, dtype=np.float64) for p in path[1:]] or [r.prev.copy()]
-        r.tx, r.ty = r.waypoints[0].tolist()
-        r.last = len(r.waypoints) == 1
-        self._prev[r.k] = r.prev
-        self._driving[r.k] = True
-        self._tgt[r.k] = r.waypoints[0]
-        self._last[r.k] = len(r.waypoints) == 1
-        self._wait[r.k] = False
+        self._steering.follow(r.k, path)
         self._steer(r, report=False)  # start now, not at the next tick
 
     def _plan(self, r: _Robot, target: tuple[float, float]) -> np.ndarray:
@@ -279,7 +208,7 @@ class World:
         r.goal = np.array(target, dtype=np.float64)
         self._since[r.k] = self.time
         r.evade_from, r.parked, r.waiting_since = (), False, None
-        self._leave_charger(r)
+        self._batteries.leave(r.k)
         self._set_rate(r)
         self._log(robot, "goto", cmd_id, target=(float(target[0]), float(target[1])), length_m=length)
         self._set_path(r, path)
@@ -287,10 +216,8 @@ class World:
 
     def _hold(self, r: _Robot) -> None:
         """Stop following waypoints; the chassis brakes to a standstill."""
-        r.waypoints, r.goal, r.evade_from, r.parked, r.waiting_since = [], None, (), False, None
-        self._driving[r.k] = self._wait[r.k] = False
-        self._fine.discard(r.k)
-        self._set_cmd(r, 0.0, 0.0)
+        r.goal, r.evade_from, r.parked, r.waiting_since = None, (), False, None
+        self._steering.stop(r.k)
 
     def work(self, robot: str, kind: str, pieces: int, cmd_id: str, job_id: str = "",
              dwell_s: float | None = None) -> float:
@@ -302,7 +229,7 @@ class World:
         """
         r = self.robots[robot]
         self._check_charge(r)
-        self._leave_charger(r)
+        self._batteries.leave(r.k)
         dwell = float(dwell_s) if dwell_s is not None else float(
             self.rng.uniform(*self.dwell_range, size=max(pieces, 0)).sum())
         self._hold(r)
@@ -311,7 +238,7 @@ class World:
         self._dwell_next = min(self._dwell_next, r.dwell_until)
         if kind == "pick":
             r.load += pieces
-            self._loaded[r.k] = r.load > 0
+            self._steering.loaded[r.k] = r.load > 0
         self._set_rate(r)
         self._log(robot, "pick" if kind == "pick" else "place", cmd_id, pieces=pieces, dwell_s=dwell)
         return dwell
@@ -321,33 +248,15 @@ class World:
         if r.mode != "idle":
             self._log(robot, "cancel", r.cmd_id)
         self._hold(r)
-        self._leave_charger(r)
+        self._batteries.leave(r.k)
         r.mode, r.cmd_id = "idle", ""
         self._set_rate(r)
 
-    # --- battery ------------------------------------------------------------------------
+    # --- battery (battery.py) -----------------------------------------------------------
 
     def _set_rate(self, r: _Robot) -> None:
         """The body's draw for what it does now (called whenever its mode or load changes)."""
-        b = self.battery
-        if b is None:
-            return
-        if r.empty and not (r.mode == "dwell" and r.dwell_kind == "charge"):
-            rate = 0.0
-        elif r.mode == "moving":
-            rate = drain_per_s(b, "drive", r.load * PIECE_KG)
-        elif r.mode == "dwell":
-            rate = drain_per_s(b, "charge" if r.dwell_kind == "charge" else "arm")
-        else:
-            rate = drain_per_s(b, "idle")
-        self._rate[r.k] = rate
-        self._step_drain[r.k] = rate * self.dt
-        self._step_used[r.k] = max(rate, 0.0) * self.dt
-
-    def _leave_charger(self, r: _Robot) -> None:
-        if r.charger >= 0:
-            self._charging.pop(r.charger, None)
-            r.charger = -1
+        self._batteries.set_rate(r.k, r.mode, r.dwell_kind, r.load, r.empty)
 
     def _check_charge(self, r: _Robot) -> None:
         if r.empty:
@@ -355,10 +264,7 @@ class World:
 
     def charger_at(self, x: float, y: float) -> int:
         """The charger point at (x, y) (within CHARGER_TOL_M), or -1."""
-        for i, (cx, cy) in enumerate(self.chargers):
-            if math.hypot(cx - x, cy - y) <= CHARGER_TOL_M:
-                return i
-        return -1
+        return self._batteries.charger_at(x, y)
 
     def charge(self, robot: str, cmd_id: str, job_id: str = "") -> float:
         """Charge to full at the charger the robot stands at; returns the time it takes.
@@ -366,60 +272,39 @@ class World:
         Refused (ValueError) without a battery, away from a charger, or at a charger another
         robot is charging at."""
         r = self.robots[robot]
-        if self.battery is None:
-            raise ValueError("this fleet has no battery")
         x, y = r.body.position
-        i = self.charger_at(float(x), float(y))
-        if i < 0:
-            raise ValueError(f"{robot} is not at a charger ({float(x):.2f}, {float(y):.2f})")
-        other = self._charging.get(i)
-        if other is not None and other != robot:
-            raise ValueError(f"charger {i} is occupied by {other}")
-        self._leave_charger(r)
+        i, soc, span = self._batteries.plug(robot, r.k, float(x), float(y))
         self._hold(r)
-        soc = float(self._soc[r.k])
-        span = charge_time_s(self.battery, soc)
-        r.mode, r.cmd_id, r.job_id, r.dwell_kind, r.charger = "dwell", cmd_id, job_id, "charge", i
+        r.mode, r.cmd_id, r.job_id, r.dwell_kind = "dwell", cmd_id, job_id, "charge"
         r.dwell_until = self.time + span
-        self._charging[i] = robot
         self._dwell_next = min(self._dwell_next, r.dwell_until)
         self._set_rate(r)
         self._log(robot, "charge", cmd_id, soc=round(soc, 6), dwell_s=span, charger=i)
         return span
 
     def _drain(self, check: bool) -> list[TwinEvent]:
-        """One physics step of every battery; bounds are checked (``check``) on control ticks:
-        a body that reached 0 stops there (read through :meth:`soc`, never below 0)."""
-        soc = self._soc
-        soc -= self._step_drain
-        self._used += self._step_used
-        if not check:
-            return []
-        np.minimum(soc, 1.0, out=soc)
+        """One physics step of every battery; a body that reached 0 (checked on control ticks)
+        stops there.  Returns the commands that ended so."""
         out: list[TwinEvent] = []
-        if soc.min() <= 0.0:
-            for k in np.nonzero((soc <= 0.0) & (self._rate > 0.0))[0].tolist():
-                r = self._list[k]
-                soc[k] = 0.0
-                r.empty = True
-                cmd = r.cmd_id if r.mode != "idle" else ""
-                self._hold(r)
-                r.mode = "idle"
-                self._set_rate(r)
-                out.append(self._log(r.spec.id, "empty", cmd, reason="battery empty"))
-            np.maximum(soc, 0.0, out=soc)
-        np.minimum(self._soc_min, soc, out=self._soc_min)
+        for k in self._batteries.drain(check):
+            r = self._list[k]
+            r.empty = True
+            cmd = r.cmd_id if r.mode != "idle" else ""
+            self._hold(r)
+            r.mode = "idle"
+            self._set_rate(r)
+            out.append(self._log(r.spec.id, "empty", cmd, reason="battery empty"))
         return [e for e in out if e.cmd_id]
 
     def soc(self, robot: str) -> float | None:
-        return None if self.battery is None else min(max(float(self._soc[self.robots[robot].k]), 0.0), 1.0)
+        return self._batteries.soc_of(self.robots[robot].k)
 
     def soc_min(self, robot: str) -> float | None:
-        return None if self.battery is None else float(self._soc_min[self.robots[robot].k])
+        return None if self.battery is None else float(self._batteries.soc_min[self.robots[robot].k])
 
     def energy_used(self, robot: str) -> float:
         """Fractions of a full charge the body has drawn (what it charged back not subtracted)."""
-        return float(self._used[self.robots[robot].k])
+        return float(self._batteries.used[self.robots[robot].k])
 
     # --- stepping -----------------------------------------------------------------------
 
@@ -432,71 +317,19 @@ class World:
         if names:
             self._log(names[0], "contact", "", other="-".join(names[1:]))
 
-    def _set_cmd(self, r: _Robot, cx: float, cy: float) -> None:
-        _SET_VELOCITY(r.control, (cx, cy))
-        self._cmd[r.k] = (cx, cy)
-
-    def _law(self, r: _Robot, x: float, y: float, vx: float, vy: float) -> tuple[float, float, bool]:
-        """(control velocity, arrived) for one robot at its current waypoint: the speed limit,
-        braking for the last waypoint (v^2 = 2 a d, with a margin).  Plain floats: this runs
-        every physics step for the robots near a corner or their target."""
-        gx, gy = r.tx - x, r.ty - y
-        dist = math.hypot(gx, gy)
-        if r.last and dist < _ARRIVE_TOL and math.hypot(vx, vy) < _STOP_SPEED:
-            return 0.0, 0.0, True
-        speed = r.spec.speed_loaded if r.load > 0 else r.spec.speed_empty
-        if r.last:
-            speed = min(speed, math.sqrt(1.8 * r.spec.accel * dist) + 0.02)
-        f = speed / max(dist, 1e-9)
-        return gx * f, gy * f, False
-
-    def _advance_waypoints(self, r: _Robot, x: float, y: float) -> None:
-        """Drop corners reached or passed (crossed the line through the corner across the leg),
-        so a robot moving 0.3 m per tick never turns back for one."""
-        popped = False
-        while len(r.waypoints) > 1:
-            wx, wy = r.tx, r.ty
-            px, py = r.prev.tolist()
-            if math.hypot(wx - x, wy - y) >= 0.15 and (x - wx) * (wx - px) + (y - wy) * (wy - py) < 0.0:
-                break
-            r.prev = r.waypoints.pop(0)
-            r.tx, r.ty = r.waypoints[0].tolist()
-            popped = True
-        if popped:
-            r.last = len(r.waypoints) == 1
-            self._tgt[r.k] = r.waypoints[0]
-            self._prev[r.k] = r.prev
-            self._last[r.k] = r.last
-
     def _steer(self, r: _Robot, report: bool = True) -> list[TwinEvent]:
         """One robot's control now (a new command, or its final metre between ticks).  Completions
         are reported only from :meth:`step` (``report``), whose caller publishes them: a command
         given while the robot already stands at its target completes at the next step."""
-        k = r.k
         x, y = r.body.position
         vx, vy = r.body.velocity
-        self._advance_waypoints(r, x, y)
-        cx, cy, arrived = self._law(r, x, y, vx, vy)
-        if arrived and not report:
-            self._set_cmd(r, 0.0, 0.0)
-            self._fine.add(k)
-            return []
-        if arrived:
-            return self._arrive(r)
-        if self._wait[k] or r.parked:
-            cx = cy = 0.0
-        self._set_cmd(r, cx, cy)
-        if math.hypot(r.tx - x, r.ty - y) < (r.fine_m if r.last else r.corner_m):
-            self._fine.add(k)
-        return []
+        return self._arrive(r) if self._steering.steer(r.k, x, y, vx, vy, r.parked, report) else []
 
     def _arrive(self, r: _Robot) -> list[TwinEvent]:
-        k = r.k
-        self._fine.discard(k)
-        self._set_cmd(r, 0.0, 0.0)
+        self._steering.halt(r.k)
         if r.evade_from:  # at the passing place: park until the other has passed
-            r.parked, r.waypoints = True, [self._tgt[k].copy()]
-            self._driving[k] = False
+            r.parked = True
+            self._steering.park(r.k)
             return []
         self._hold(r)
         r.mode = "idle"
@@ -512,11 +345,11 @@ class World:
             if self.time >= r.dwell_until - 1e-9:
                 if r.dwell_kind == "place":
                     r.load = 0
-                    self._loaded[r.k] = False
+                    self._steering.loaded[r.k] = False
                 r.mode = "idle"
                 if r.dwell_kind == "charge":
-                    self._soc[r.k], r.empty = 1.0, False
-                    self._leave_charger(r)
+                    self._batteries.soc[r.k], r.empty = 1.0, False
+                    self._batteries.leave(r.k)
                     self._set_rate(r)
                     done.append(self._log(r.spec.id, "charged", r.cmd_id, soc=1.0))
                     continue
@@ -527,102 +360,48 @@ class World:
         self._dwell_next = nxt
         return done
 
-    def _pass_corners(self, pos: np.ndarray, rows: np.ndarray | None = None) -> None:
-        """Corners reached or passed (a vectorised test; the few that were are popped one by one).
-        ``rows`` None: every robot (whole arrays, no gathering)."""
-        tgt, prev = (self._tgt, self._prev) if rows is None else (self._tgt[rows], self._prev[rows])
-        p = pos if rows is None else pos[rows]
-        wp, leg = tgt - p, tgt - prev
-        passed = (np.hypot(wp[:, 0], wp[:, 1]) < 0.15) | ((-wp * leg).sum(axis=1) >= 0.0)
-        turning = (self._driving & ~self._last) if rows is None else (self._driving[rows] & ~self._last[rows])
-        hit = np.nonzero(turning & passed)[0]
-        for k in (hit if rows is None else rows[hit]).tolist():
-            self._advance_waypoints(self._list[k], float(pos[k, 0]), float(pos[k, 1]))
-
-    @overload
-    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: None = None) -> tuple[list[TwinEvent], None]: ...
-    @overload
-    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray) -> tuple[list[TwinEvent], np.ndarray]: ...
-    def _arrivals(self, pos: np.ndarray, vel: np.ndarray, rows: np.ndarray | None = None) -> tuple[list[TwinEvent],
-                                                                                                 np.ndarray | None]:
-        """Robots of ``rows`` (None: all) at their final waypoint and at rest: (their events, the rows
-        still driving)."""
-        sel = slice(None) if rows is None else rows
-        gap = self._tgt[sel] - pos[sel]
-        v = vel[sel]
-        at = self._driving[sel] & self._last[sel] & (np.hypot(gap[:, 0], gap[:, 1]) < _ARRIVE_TOL) \
-            & (np.hypot(v[:, 0], v[:, 1]) < _STOP_SPEED)
-        done: list[TwinEvent] = []
-        hit = np.nonzero(at)[0]
-        for k in (hit if rows is None else rows[hit]).tolist():
-            done += self._arrive(self._list[k])
-        return done, None if rows is None else rows[~at]
-
-    def _commands(self, pos: np.ndarray, rows: np.ndarray | None = None, ahead_s: float = 0.0,
-                  vel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(control velocities, distances to the current waypoint) of ``rows`` (None: all): the speed
-        limit, braking for the last waypoint (the same law as :meth:`_law`).  A command held for a
-        control period brakes for where the robot will be ``ahead_s`` from now, so it is never
-        above the braking curve when the per-step steering takes over."""
-        sel = slice(None) if rows is None else rows
-        gap = self._tgt[sel] - pos[sel]
-        dist = np.hypot(gap[:, 0], gap[:, 1])
-        speed = np.where(self._loaded[sel], self._v_loaded[sel], self._v_empty[sel])
-        left = dist if vel is None else np.maximum(dist - np.hypot(vel[sel, 0], vel[sel, 1]) * ahead_s, 0.0)
-        brake = np.sqrt(self._brake_a[sel] * left) + 0.02
-        speed = np.where(self._last[sel], np.minimum(speed, brake), speed)
-        cmd = gap * (speed / np.maximum(dist, 1e-9))[:, None]
-        cmd[~self._driving[sel] | self._wait[sel]] = 0.0
-        return cmd, dist
-
     def _tick(self) -> list[TwinEvent]:
         """The control of every robot at once (vectorised); the passing rule for the few in conflict."""
-        pos, vel = self._io.read()
-        self._pos, self._vel = pos, vel
-        self._pass_corners(pos)
-        done, _ = self._arrivals(pos, vel)
-        gap = self._tgt - pos
-        heading = gap / np.maximum(np.hypot(gap[:, 0], gap[:, 1]), 1e-9)[:, None]
+        s = self._steering
+        pos, vel = s.io.read()
+        s.pass_corners(pos)
+        done = [e for k in s.arrived(pos, vel)[0] for e in self._arrive(self._list[k])]
+        heading = s.headings(pos)
         parked = np.array([r.parked for r in self._list], dtype=bool)
         if any(r.evade_from for r in self._list):
             self._resume_evaders(pos, heading)
-        blocked = traffic.blocking(pos, heading, self._radius, self._driving.copy())
-        self._wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
+        blocked = traffic.blocking(pos, heading, self._radius, s.driving.copy())
+        # set once the rule ran: a path it gives meanwhile starts against the last tick's mask
+        s.wait = self._give_way(blocked, pos, heading, parked) if blocked.any() else np.zeros(len(pos), bool)
         free = (~np.any(blocked, axis=1)).tolist()
         for r in self._list:
             if r.waiting_since is not None and free[r.k]:
                 r.waiting_since = None
-        cmd, dist = self._commands(pos, None, self.control_period, vel)  # after the passing rule: new paths
-        self._cmd = cmd
-        self._io.write_controls(cmd)
-        # the final approach, and corners reached before the next tick, are steered every physics step
-        near = np.where(self._last, dist < self._fine_m, dist < self._corner_m)
-        self._fine = set(np.nonzero(self._driving & near & ~self._wait)[0].tolist())
+        s.command_all(pos, vel, self.control_period)  # after the passing rule: new paths
         return done
 
     def _fine_step(self) -> list[TwinEvent]:
         """Between ticks: steer the robots near a corner or their target (same law, all at once)."""
-        driving, wait = self._driving, self._wait
-        picked = [k for k in sorted(self._fine) if driving[k] and not wait[k]]
+        s = self._steering
+        picked = s.due()
         if len(picked) <= self.FINE_SCALAR:  # a few: one by one is cheaper than a batch read and write
             done: list[TwinEvent] = []
             for k in picked:
                 done += self._steer(self._list[k])
             return done
         rows = np.array(picked, dtype=np.intp)
-        pos, vel = self._io.read()
-        self._pass_corners(pos, rows)
-        done, rows = self._arrivals(pos, vel, rows)
-        cmd, _ = self._commands(pos, rows)
-        self._cmd[rows] = cmd
-        self._io.write_controls(self._cmd)
+        pos, vel = s.io.read()
+        s.pass_corners(pos, rows)
+        hit, rows = s.arrived(pos, vel, rows)
+        done = [e for k in hit for e in self._arrive(self._list[k])]
+        s.command_rows(pos, rows)
         return done
 
     # --- the passing rule (traffic.py) --------------------------------------------------
 
     def _give_way(self, blocked: np.ndarray, pos: np.ndarray, heading: np.ndarray, parked: np.ndarray) -> np.ndarray:
         wait = np.zeros(len(pos), dtype=bool)
-        moving = (self._driving & ~parked).tolist()
+        moving = (self._steering.driving & ~parked).tolist()
         order = np.lexsort((self._id_rank, self._since))
         rank_arr = np.empty(len(order), dtype=np.intp)
         rank_arr[order] = np.arange(len(order))
@@ -655,7 +434,8 @@ class World:
         return wait
 
     def _lane(self, r: _Robot, pos: np.ndarray) -> np.ndarray:
-        return np.vstack([pos[r.k], *r.waypoints]) if r.waypoints and self._driving[r.k] else pos[r.k : r.k + 1]
+        wps = self._steering.waypoints[r.k]
+        return np.vstack([pos[r.k], *wps]) if wps and self._steering.driving[r.k] else pos[r.k : r.k + 1]
 
     def _make_way(self, r: _Robot, thems: list[_Robot], pos: np.ndarray) -> None:
         """``r`` drives to a passing place off the remaining paths of ``thems`` (or stays, if none is near)."""
@@ -663,7 +443,8 @@ class World:
             return
         if r.evade_from and not r.parked and all(t.spec.id in r.evade_from for t in thems):
             return  # already on its way to a place off their lanes
-        if self._driving[r.k] and not r.parked and not r.evade_from:
+        wps, driving = self._steering.waypoints[r.k], bool(self._steering.driving[r.k])
+        if driving and not r.parked and not r.evade_from:
             # coming at them now, but only a robot whose own path runs through them must make way
             lane = self._lane(r, pos)
             thems = [t for t in thems if traffic.polyline_distance(pos[t.k : t.k + 1], lane)[0]
@@ -671,7 +452,7 @@ class World:
             if not thems:
                 return
         if r.evade_from and not r.parked:  # on its way to a passing place: keep it if it is off their lanes too
-            place = r.waypoints[-1][None] if r.waypoints else pos[r.k : r.k + 1]
+            place = wps[-1][None] if wps else pos[r.k : r.k + 1]
             new = [t for t in thems if t.spec.id not in r.evade_from]
             if all(traffic.polyline_distance(place, self._lane(t, pos))[0]
                    >= r.spec.radius + t.spec.radius + traffic.CLEARANCE_M for t in new):
@@ -687,13 +468,14 @@ class World:
             r.retry_at = self.time + self.RETRY_S
             return
         if not r.evade_from:  # the route it leaves, to rejoin afterwards
-            r.route = [w.copy() for w in r.waypoints] if r.mode == "moving" and self._driving[r.k] else []
+            r.route = [w.copy() for w in wps] if r.mode == "moving" and driving else []
         r.evade_from, r.evade_since, r.parked, r.waiting_since = tuple(t.spec.id for t in thems), self.time, False, None
         self._log(r.spec.id, "yield", r.cmd_id, other=thems[0].spec.id)
         self._set_path(r, path)
 
     def _resume_evaders(self, pos: np.ndarray, heading: np.ndarray) -> None:
         """A robot that made way goes on once the others have passed it (or stopped), or after a bound."""
+        driving = self._steering.driving
         for r in [r for r in self._list if r.evade_from]:
             k = r.k
             x, y = pos[k].tolist()
@@ -704,8 +486,8 @@ class World:
                 gx, gy = x - float(pos[j, 0]), y - float(pos[j, 1])
                 hx, hy = heading[j].tolist()
                 far = math.hypot(gx, gy) > traffic.LOOK_AHEAD * (r.spec.radius + them.spec.radius) + 0.5
-                passed = passed and (not self._driving[j] or them.parked or (far and gx * hx + gy * hy < 0.0))
-            if not (passed and (r.parked or not self._driving[k])) and self.time - r.evade_since < self.EVADE_MAX_S:
+                passed = passed and (not driving[j] or them.parked or (far and gx * hx + gy * hy < 0.0))
+            if not (passed and (r.parked or not driving[k])) and self.time - r.evade_since < self.EVADE_MAX_S:
                 continue
             r.evade_from, r.parked = (), False
             if r.mode == "moving" and r.goal is not None:
@@ -725,7 +507,7 @@ class World:
             done += self._finish_dwells()
         if self._steps % self._every == 0:
             done += self._tick()
-        elif self._fine and self._steps % self._fine_every == 0:
+        elif self._steering.fine and self._steps % self._fine_every == 0:
             done += self._fine_step()
         self.space.step(self.dt)
         self.time += self.dt

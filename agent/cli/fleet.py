@@ -272,12 +272,12 @@ def order(
 
 def status_table(cfg, contracts) -> Table:
     table = Table(title=f"fleet {cfg.name}: {len(contracts)} of {len(cfg.robots)} robots live")
-    for col in ("robot", "tenders", "credit", "bad in", "refused", "task list"):
+    for col in ("robot", "tenders", "credit", "bad in", "refused", "faults", "task list"):
         table.add_column(col)
     for r in cfg.robots:
         c = contracts.get(r.id)
         if c is None:
-            table.add_row(r.id, "-", "-", "-", "-", "(not live)")
+            table.add_row(r.id, "-", "-", "-", "-", "-", "(not live)")
             continue
         credit = " ".join(f"{k}={v:g}" for k, v in sorted(c.credit.items())) or "initial"
         held = " ".join(f"{h.order_id}/{h.job.job_id}" for h in c.contracts) or "-"
@@ -286,7 +286,9 @@ def status_table(cfg, contracts) -> Table:
         if c.journal:
             held = f"[bold red]JOURNAL{' (recovering)' if c.recovering else ''}: {escape(c.journal)}[/] {held}"
         bad = _counts(c.bad_in) + (f"; queue full: {c.queue_dropped} dropped" if c.queue_dropped else "")
-        table.add_row(r.id, " ".join(c.tendering) or "-", credit, bad, _counts(c.refused), held)
+        # failures of the robot's own loop (a guarded step raised: a bug, counted; its log has the traceback)
+        faults = " ".join(f"{k}={n}" for k, n in sorted(c.faults.items())) or "0"
+        table.add_row(r.id, " ".join(c.tendering) or "-", credit, bad, _counts(c.refused), faults, held)
     return table
 
 

@@ -27,7 +27,7 @@ from tendernet.protocol.messages import (
 )
 from tendernet.protocol.replay import WINDOW, ReplayWindow, Sequencer
 from tests.fakes import FakeClock, FakeNetwork
-from tests.unit.runtime.test_agent_loop import FLEET, Rig, drain, fleet_config, send, six_jobs
+from tests.unit.runtime.test_agent_loop import FLEET, Rig, drain, fleet_config, foreign_order, send, six_jobs
 
 JOB = JobSpec(job_id="j", at=(1.0, 1.0))
 
@@ -401,3 +401,26 @@ def test_the_bid_pools_a_bidder_keeps_are_bounded():
         bidder.on_cfp(CallForBids(sender="t", msg_id=f"c{k}", order_id=f"o{k}", round=1, tenderer="t",
                                   pool=[JOB]))
     assert len(bidder._pools) == MAX_POOLS and f"o{3 * MAX_POOLS - 1}" in bidder._pools
+
+
+@pytest.mark.faults("handler.Cancel")
+def test_a_guarded_step_s_fault_is_counted_in_the_contracts_answer_and_shown_by_status(lone, monkeypatch):
+    from rich.console import Console
+
+    from tendernet.agent.cli.fleet import status_table
+
+    agent, peers, _ = lone
+
+    def broken(msg):
+        raise RuntimeError("a bug in the bidder")
+
+    monkeypatch.setattr(agent.bidder, "on_cancel", broken)
+    order_id = foreign_order(agent)
+    tenderer = agent.authority.rightful(order_id)
+    send(peers[tenderer], agent, Cancel(sender=tenderer, msg_id="m", order_id=order_id, job_id="j", robot="r1"))
+    agent.step(0)
+    answer = decode(agent.answer.data)
+    assert answer.faults == {"handler.Cancel": 1}
+    console = Console(width=200, record=True)
+    console.print(status_table(agent.fleet, {"r1": answer}))
+    assert "handler.Cancel=1" in console.export_text()

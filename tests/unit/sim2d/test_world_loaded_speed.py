@@ -1,5 +1,5 @@
 """A loaded robot keeps to its loaded speed where the world steers it every physics step: its
-final approach and its corners (World._law), not only between control ticks (World._commands).
+final approach and its corners (Steering.law), not only between control ticks (Steering.commands).
 
 A real pymunk world; each drive is a few simulated seconds, milliseconds of wall time.
 """
