@@ -237,7 +237,7 @@ class Bus:
         What a process resumed after a pause past its lease needs: Zenoh 1.10.2 sometimes
         gives such a session the DELETEs of its lapsed links after (or instead of) the PUTs
         of the new ones, and a liveliness get misses the tokens as well, so it believes
-        live peers gone for good (README, "Failure model").  A new session is a
+        live peers gone for good (docs/failure-model.md).  A new session is a
         new peer to the others, with fresh links and declarations.  Membership events the
         old session queued are dropped (they describe links that are gone); its messages
         are kept.  Raises BusError if the new session cannot be opened.

@@ -360,7 +360,7 @@ class FakeNetwork:
         token gone) although their links are back and messages flow both ways: what
         Zenoh 1.10.2 does, now and then, to a peer resumed after a freeze past its lease
         (it gets the DELETEs of its lapsed links after, or instead of, the new links'
-        PUTs; a liveliness get misses the tokens too; README, "Failure model").
+        PUTs; a liveliness get misses the tokens too; docs/failure-model.md).
         """
         before = {b.name: self._group.get(b.name, 0) for b in self.buses}
         self._group = {}

@@ -1,6 +1,6 @@
 """A real robot's driver: a vendor bridge that speaks JSON lines over TCP.
 
-This is the template the README points robot integrators to, and it runs: the tests put
+This is the template docs/twin-and-drivers.md points robot integrators to, and it runs: the tests put
 it through the conformance kit (:mod:`tendernet.agent.drivers.conformance`) against a
 simulated bridge.  One TCP connection per robot; one JSON object per line.
 

@@ -40,7 +40,7 @@ class GAParams:
     ``k1..k3`` shape the crossover rate and ``k4..k6`` the mutation rate of formula (12):
     k*sin(x) between f_min and f_max, the second constant at f_min, the third at f_max
     (fit individuals are disturbed less).  The paper does not print k1..k6.  These were
-    chosen on random 12-task lists against near-optimal orders (see the README): lower
+    chosen on random 12-task lists against near-optimal orders (see docs/paper.md): lower
     mutation constants (e.g. k4..k6 = 0.5, 0.5, 0.05) made the AGA *worse* than the SGA,
     because the fitness (10) is so skewed that all but the best few sit near x = 1 and
     the best few, the ones most worth mutating, barely were.

@@ -29,7 +29,7 @@ ROBOTS, TASKS = 5, 24
 # CI's windows: a fixed mechanism must converge within 12 s of the last fault (the issue's
 # target is p99 < 6 s), held for 3 s without a break, watched at least 5 s.  A phase (an
 # order allocated, settled) may take 40 s: with 30 % of every message dropped, 5 x 24
-# allocates in a median 22 s (README, "Chaos testing"), so the 25 s this had was a coin
+# allocates in a median 22 s (docs/chaos.md), so the 25 s this had was a coin
 # toss (it stalled at 26 s in a CI run with every job held once); a stall is "never", not
 # "slower than the median".
 CI = Windows(phase_s=40.0, settle_min_s=5.0, stable_s=3.0, converge_s=12.0)

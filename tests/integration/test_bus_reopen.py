@@ -1,5 +1,5 @@
 """Bus.reopen on real Zenoh sessions (127.0.0.1, multicast off): what a robot resumed after a
-pause past its lease does (README, "Failure model")."""
+pause past its lease does (docs/failure-model.md)."""
 
 from __future__ import annotations
 

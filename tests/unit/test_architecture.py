@@ -1,6 +1,6 @@
 """The layering, as rules that fail when someone breaks them (an AST scan, lazy imports included).
 
-The rooms and who may enter them (README, "Architecture"):
+The rooms and who may enter them (docs/architecture.md):
 
 * ``agent.planning`` is pure: it imports nothing of the project outside itself;
 * ``protocol`` imports nothing of ``agent`` or ``sim2d``; only ``protocol.bus`` imports
