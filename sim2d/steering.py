@@ -8,7 +8,7 @@ robot crossed the line through it across the leg.  Two ways to run the same law:
 
 * :meth:`Steering.steer`: one robot, plain floats (a new command, or the few robots
   steered between control ticks, where numpy's per-call cost dominates);
-* :meth:`Steering.pass_corners`, :meth:`Steering.arrived`, :meth:`Steering.command`:
+* :meth:`Steering.pass_corners`, :meth:`Steering.arrived`, :meth:`Steering.command_all`:
   every robot (or a batch of rows) in one numpy pass over the bodies read at once
   (:mod:`tendernet.sim2d.bodyio`).
 
@@ -63,11 +63,11 @@ class Steering:
         self.tgt = start.copy()  # current waypoint
         self.prev = start.copy()  # the waypoint last passed
         self.last = np.zeros(n, dtype=bool)  # ... is the final one
-        self.wait = np.zeros(n, dtype=bool)  # held back by the passing rule at the last tick (the world's)
+        self.wait = np.zeros(n, dtype=bool)  # held back by the passing rule at the last tick (the world sets it)
         self.cmd = np.zeros((n, 2))  # the control velocities as last set
         self.fine: set[int] = set()  # steered every physics step (near a corner or the target)
         self.waypoints: list[list[np.ndarray]] = [[] for _ in range(n)]
-        # plain-float mirrors of prev, tgt and last for the scalar law (numpy scalars cost more than floats)
+        # per-robot mirrors of prev, tgt and last for the scalar law: reading a numpy row costs more
         self._from = [np.array(p, dtype=np.float64) for p in start.tolist()]
         self._tx, self._ty, self._last = [0.0] * n, [0.0] * n, [False] * n
         # braking from full speed takes v^2 / (2 * 0.9 a) metres (the law); the final approach is

@@ -32,7 +32,7 @@ import logging
 import queue
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, TypeVar
@@ -178,14 +178,8 @@ class Agent:
         ``bus``: an open bus to use (this agent will not close it) instead of opening a
         Zenoh session; ``driver``: the driver to execute with instead of the fleet file's.
         """
-        others = [r.listen for r in self.fleet.robots if r.id != self.me.id]
-        if self.fleet.twin.listen is not None:
-            others.append(self.fleet.twin.listen)
         if bus is None:
-            cfg = peer_config([self.me.listen], others + self.fleet.zenoh.connect + self.extra_connect,
-                              self.fleet.zenoh.lease_ms, self.fleet.zenoh.config_file,
-                              security.zenoh_security(self.fleet, self.me.id))  # None: not a secured fleet
-            bus = Bus(cfg, drop=self.drop, seed=self.seed, pause_s=self.fleet.zenoh.lease_ms / 1000).open()
+            bus = open_bus(self.fleet, self.me.id, self.extra_connect, self.drop, self.seed)
             self._own_bus = True
             if self.improver is None:
                 self.improvement.improver = ProcessImprover()
@@ -204,12 +198,8 @@ class Agent:
             if driver is None:
                 driver = make_driver(self.fleet.driver_of(me), bus, self.fleet, me)
             if driver is not None:  # execute the list (else: plan, hold contracts, never move)
-                steps = None if self.journal_path is None else self.journal_path.with_name(
-                    self.journal_path.name + ".steps")  # how far it got inside a job (roles/steplog.py)
-                power = attach_battery(self.fleet, self.me, self.bidder, driver, self.next_id,  # [battery]
-                                       taken=self.members.positions_of_others)
-                self.executor = Executor(self.bidder, driver, self.next_id, wake=bus.wake, steplog=StepLog(steps),
-                                         recharger=power)
+                self.executor = make_executor(self.fleet, self.me.id, self.bidder, driver, self.next_id, bus.wake,
+                                              self.journal_path, self.members.positions_of_others)
         except BaseException:
             self.close()  # a session left open hangs the process at exit (ZENOH.md pitfall 1)
             raise
@@ -217,13 +207,13 @@ class Agent:
         if self.journal.recovering:
             self.recovering_until = self.clock() + RECOVER_S
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
-                 me, f, self.me.listen, len(others), len(self.bidder.held))
+                 me, f, self.me.listen, len(self.fleet.robots) - 1, len(self.bidder.held))
         return bus
 
     def close(self) -> None:
         self.improvement.improver.close()
         if self.bus is not None:
-            self.desk.report()
+            self.desk.report()  # (one line per tendered order; then the transport's, for the benchmarks)
             log.info("STATS transport sent=%d dropped=%d bad_in=%d faults=%d refused=%d", self.bus.sent,
                      self.bus.dropped, sum(self.intake.bad.values()), sum(self.faults.values()),
                      self.intake.refusals.total)
@@ -579,3 +569,26 @@ def make_bidder(fleet: FleetConfig, robot: str, seed: int, journal: Journal, nex
     # a bid must beat the round's deadline; the fleet file may bound the GA's re-ordering further
     bidder.pricing_budget_s = t.bid_deadline_s / 2 if t.pricing_budget_s is None else t.pricing_budget_s
     return bidder
+
+
+def open_bus(fleet: FleetConfig, robot: str, extra_connect: list[str], drop: float, seed: int) -> Bus:
+    """A robot's own Zenoh session: listening where its fleet file says, dialling every peer
+    and the twin, secured if the fleet is, watching for pauses past its lease."""
+    me = fleet.robot(robot)
+    others = [r.listen for r in fleet.robots if r.id != robot]
+    if fleet.twin.listen is not None:
+        others.append(fleet.twin.listen)
+    cfg = peer_config([me.listen], others + fleet.zenoh.connect + extra_connect, fleet.zenoh.lease_ms,
+                      fleet.zenoh.config_file, security.zenoh_security(fleet, robot))  # None: not a secured fleet
+    return Bus(cfg, drop=drop, seed=seed, pause_s=fleet.zenoh.lease_ms / 1000).open()
+
+
+def make_executor(fleet: FleetConfig, robot: str, bidder: Bidder, driver: Driver, next_id: Callable[[], str],
+                  wake: Callable[[], None], journal_path: Path | None,
+                  taken: Callable[[], Sequence[tuple[float, float]]]) -> Executor:
+    """What executes the robot's list on its driver; ``taken``: where the other live robots are
+    (the chargers they are likely to take, for the battery's trips)."""
+    steps = None if journal_path is None else journal_path.with_name(
+        journal_path.name + ".steps")  # how far it got inside a job (roles/steplog.py)
+    power = attach_battery(fleet, fleet.robot(robot), bidder, driver, next_id, taken=taken)  # [battery]
+    return Executor(bidder, driver, next_id, wake=wake, steplog=StepLog(steps), recharger=power)
