@@ -25,7 +25,7 @@ points themselves, computed by the same single call as before.
 
 **Time: a job's internal route is driven loaded.**  The robot picks at ``at`` and carries
 the goods to the last stop, so every leg inside a job is driven at the loaded speed
-(Table 7: 1.0 m/s against 1.5 m/s empty; the twin does the same, ``sim2d/world.py``).
+(Table 7: 1.0 m/s against 1.5 m/s empty; the twin does the same, ``sim2d/steering.py``).
 The completion time (16) of a route is therefore its legs between jobs over ``speed``
 plus its jobs' internal routes over ``speed_loaded`` plus the dwell::
 

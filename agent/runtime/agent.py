@@ -207,7 +207,8 @@ class Agent:
         if self.journal.recovering:
             self.recovering_until = self.clock() + RECOVER_S
         log.info("agent %s up in fleet %s: listening on %s, %d peers configured, %d contracts from the journal",
-                 me, f, self.me.listen, len(self.fleet.robots) - 1, len(self.bidder.held))
+                 me, f, self.me.listen, len(self.fleet.robots) - 1 + (self.fleet.twin.listen is not None),
+                 len(self.bidder.held))
         return bus
 
     def close(self) -> None:
@@ -318,9 +319,10 @@ class Agent:
             self._guard("executor.tick", self._tick_executor, now)
         if self.improvement.searching:
             for order_id, routes in self._guard("improve.poll", self.improvement.improver.done, now) or []:
-                failed = self._guard("improve", self.desk.improved, order_id, routes, self.clock())
-                if failed:
-                    self.faults["improve.worker"] += failed
+                for why in self.improvement.failures():  # (counted first: the step below may fail too)
+                    self.faults["improve.worker"] += 1
+                    log.warning("order %s: the improvement search failed (%s); the plan stays as it is", order_id, why)
+                self._guard("improve", self.desk.improved, order_id, routes, self.clock())
         self.desk.tick(now)
         if now >= self._next_prune:
             self._next_prune = now + PRUNE_EVERY_S
@@ -334,7 +336,8 @@ class Agent:
                 self._guard("audit", self._start_query, "audit", "*", now)
         snapshot = (self.bidder.version, len(self.book.tenders), tuple(sorted(self.bidder.credit.items())),
                     self.bidder.executing, self.intake.bad_in.total, self.intake.refusals.total,
-                    self.members.isolated, self.recovering, bus.overflow, sum(self.faults.values()))
+                    self.members.isolated, self.recovering, bus.overflow,
+                    sum(n for k, n in self.faults.items() if not k.startswith("contracts")))  # (not its own: a loop)
         if self._guard("contracts", self.answer.refresh, snapshot, self._contracts):
             self.faults["contracts.size"] += 1
 
@@ -364,15 +367,8 @@ class Agent:
             if robot is not None:
                 self._guard("membership", self._membership, robot, event.kind == "alive", now)
             return
-        if event.kind == "reply_done":
-            q = self.queries.done(event.tag)
-            if q is not None:
-                self._guard(f"query.{q.purpose}", self._finish_query, q, now)
-            return
-        if event.kind == "reply":
-            reply = self.intake.decode_keyed(event, now) if event.tag in self.queries.in_flight else None  # (late)
-            if reply is not None:
-                self.queries.reply(event.tag, reply, self.members.live)
+        if event.kind in ("reply", "reply_done"):
+            self._guard("query.reply", self._on_reply, event, now)
             return
         msg = self.intake.admit(event, now)
         if msg is None:
@@ -386,6 +382,16 @@ class Agent:
             if self.faults[f"handler.{kind}"] == 1:  # a bug, not an attack: its traceback, once per kind
                 log.exception("handler failed for %s from %s on %s (counted in faults, logged once per kind)",
                               kind, msg.sender, event.key)
+
+    def _on_reply(self, event: BusEvent, now: float) -> None:
+        if event.kind == "reply_done":
+            q = self.queries.done(event.tag)
+            if q is not None:
+                self._guard(f"query.{q.purpose}", self._finish_query, q, now)
+        elif event.tag in self.queries.in_flight:  # (a late reply: that query already ended, not decoded)
+            reply = self.intake.decode_keyed(event, now)
+            if reply is not None:
+                self.queries.reply(event.tag, reply, self.members.live)
 
     @property
     def recovering(self) -> bool:
@@ -466,7 +472,7 @@ class Agent:
             if self.members.probed(q.order_id, q.order_id in q.replies, now):
                 self._resumed(now, paused=False)
         elif q.purpose == "improve":
-            self.desk.improve(q.order_id, lists, int(self.bidder.rng.integers(2**62)), now)
+            self.desk.improve(q.order_id, lists, lambda: int(self.bidder.rng.integers(2**62)), now)
         elif q.purpose == "audit":
             self.desk.audit(lists, now)
         else:
@@ -493,6 +499,7 @@ class Agent:
             self.book.forget(order_id)
             if not self.bidder.holds_any(order_id):
                 self.bidder.forget_order(order_id)
+        self.book.drop_orphans(holding | {h.order_id for h in self.bidder.completed})
 
     # --- messages -----------------------------------------------------------------------------
 
@@ -506,6 +513,8 @@ class Agent:
             case Capabilities() if msg.robot == self.me.id and not msg.msg_id.startswith(self._id_prefix):
                 if self.members.namesake(msg, self._seq_start):  # another process speaks as this robot
                     self.duplicate_of = msg.msg_id[:64]
+                elif not self.faults["namesake"]:
+                    self.faults["namesake"] += 1  # (a later namesake: shown in status until it stops)
             case Capabilities():
                 if self.members.announced_by(msg, now):
                     self._resumed(now, paused=False)

@@ -55,9 +55,10 @@ class ImprovementStep:
     searching: dict[str, tuple[TransferSearch, dict[str, str], float]] = field(default_factory=dict)
 
     def start(self, order_id: str, tender: Tender, lists: dict[str, Contracts], live_caps: dict[str, Capabilities],
-              seed: int, now: float) -> None:
+              seed: Callable[[], int], now: float) -> None:
         """The lists came back: search, or leave the plan as it is (somebody did not answer;
-        nothing to search)."""
+        nothing to search).  ``seed()`` is drawn only for a search that is submitted (it comes
+        from the bidder's generator: a draw for nothing would change its later prices)."""
         if set(lists) < set(live_caps):
             tender.start_transfers([], now)
             return
@@ -67,7 +68,7 @@ class ImprovementStep:
             tender.start_transfers([], now)
             return
         self.searching[order_id] = (search, dict(tender.assigned), now)
-        self.improver.submit(order_id, search, seed, budget_for(len(search.job_ids)))
+        self.improver.submit(order_id, search, seed(), budget_for(len(search.job_ids)))
 
     def failures(self) -> list[str]:
         """Why searches failed since last asked (the worker died, ...)."""

@@ -310,7 +310,7 @@ class OrderBook:
         due = []
         for order_id, rec in list(self.records.items()):
             if rec.order is None:
-                continue  # known only from contracts or states: it goes with the contracts (see forget)
+                continue  # known only from contracts or states: it goes with them (drop_orphans)
             if rec.tender is not None:
                 t = rec.tender
                 if not (t.settled() and set(t.assigned) <= t.completed and not improving(order_id)):
@@ -325,6 +325,15 @@ class OrderBook:
                     or now - (rec.finished_since if rec.finished_since is not None else now) >= FINISHED_RETENTION_S):
                 due.append(order_id)
         return due
+
+    def drop_orphans(self, holding: set[str]) -> None:
+        """Drop the records of orders this robot never received and holds nothing of any more
+        (a contract's tenderer, claims, award numbers): they mattered while it held a job.
+        Not remembered as forgotten: the Order itself may still come (the feeder repeats it)."""
+        for order_id in [o for o, rec in self.records.items()
+                         if rec.order is None and rec.tender is None and o not in holding]:
+            del self.records[order_id]
+            self._fencing.discard(order_id)
 
     def finished(self, order_id: str, now: float) -> None:
         """Its tenderer stated it done (this robot does not tender it)."""

@@ -85,20 +85,16 @@ class TenderDesk:
                 log.warning("order %s: the audit repaired %d discrepancies between its state and what the "
                             "robots hold (%d in all)", order_id, tender.repairs - before, tender.repairs)
 
-    def improve(self, order_id: str, lists: dict[str, Contracts], seed: int, now: float) -> None:
+    def improve(self, order_id: str, lists: dict[str, Contracts], seed: Callable[[], int], now: float) -> None:
         """The lists of an improvement step are in: search (runtime/improvement.py)."""
         tender = self.book.tender(order_id)
         if tender is None or not tender.wants_improvement():
             return  # the order changed while the lists were on their way; the next step asks again
         self.improvement.start(order_id, tender, lists, self.members.live_caps(), seed, now)
 
-    def improved(self, order_id: str, routes: Routes | None, now: float) -> int:
-        """A search came back; returns how many searches failed since last asked (logged)."""
-        failures = self.improvement.failures()
-        for why in failures:
-            log.warning("order %s: the improvement search failed (%s); the plan stays as it is", order_id, why)
+    def improved(self, order_id: str, routes: Routes | None, now: float) -> None:
+        """A search came back (``routes``; None: it failed)."""
         self.improvement.finished(order_id, routes, self.book.tender(order_id), now)
-        return len(failures)
 
     def on_answer(self, msg: ToTender, fleet_ids: frozenset[str], now: float) -> None:
         """A bidder's answer or report, to the order's tender (if this robot tenders it)."""

@@ -362,6 +362,7 @@ def test_a_second_agent_with_a_live_robot_id_is_refused_at_start():
         second.open(bus=net.bus("r1-b"))
 
 
+@pytest.mark.faults("namesake")  # the earlier one counts its later namesake (status shows it until it stops)
 def test_namesakes_that_missed_each_other_at_start_settle_it_the_later_one_stops():
     """Started at the same moment (neither saw the other's token yet): the announcements
     tell them apart, and the one that started later ends."""

@@ -15,6 +15,7 @@ from tendernet.agent.runtime.agent import MAX_EVENTS_PER_STEP, Agent
 from tendernet.agent.runtime.authority import Authority
 from tendernet.agent.runtime.improvement import ImprovementStep
 from tendernet.agent.runtime.orderbook import OrderBook
+from tendernet.agent.runtime.queries import PendingQuery
 from tendernet.protocol.bus import BusEvent
 from tendernet.protocol.messages import Capabilities, Contracts, HeldContract, JobSpec
 from tests.fakes import FakeClock, FakeNetwork
@@ -67,11 +68,11 @@ def test_the_improvement_step_leaves_the_plan_when_a_live_robot_did_not_answer()
         HeldContract(order_id="o1", job=JobSpec(job_id=f"{r}j{k}", at=at), tenderer="r1") for k, at in enumerate(p)])
         for r, p in held.items()}
     tender.assigned = {h.job.job_id: r for r, c in partial.items() for h in c.contracts}
-    step.start("o1", tender, partial, live, seed=1, now=0.0)
+    step.start("o1", tender, partial, live, seed=lambda: 1, now=0.0)
     assert ("start_transfers", []) in tender.calls  # the plan stays: nothing to transfer
     assert improver.submitted == [] and "o1" not in step.searching
     step.start("o1", tender, {**partial, "r3": Contracts(sender="r3", msg_id="r3.l", robot="r3", contracts=[])},
-               live, seed=1, now=0.0)
+               live, seed=lambda: 1, now=0.0)
     assert improver.submitted == ["o1"]  # every live robot answered: the search runs
 
 
@@ -97,3 +98,27 @@ def test_a_chain_of_take_overs_raises_the_epoch_each_time():
     # every live peer believes the last one, at its epoch
     last = tenderer_of("o1", rig.live)
     assert all(a.book.claim("o1") == Claim(2, last) for r, a in rig.live.items())
+
+
+def test_the_bidder_s_generator_is_drawn_only_for_a_search_that_is_submitted():
+    """A search seed comes from the bidder's generator; a query whose lists were partial must
+    not advance it (the bidder's later prices, and seeded runs, would differ)."""
+    rig = Rig()
+    rig.allocate_six()
+    tenderer = rig.agents[rig.tender("o1").me]
+    state = tenderer.bidder.rng.bit_generator.state
+    tender = rig.tender("o1")
+    tender.improved = False  # (as if it had not been improved yet: it wants the step)
+    # the improvement query ends with no peer's reply: only the tenderer's own list
+    tenderer._finish_query(PendingQuery("improve", "o1", deadline=0.0), rig.clock())
+    assert tenderer.bidder.rng.bit_generator.state == state
+
+
+def test_records_of_orders_never_received_go_once_nothing_of_them_is_held():
+    book = OrderBook()
+    book.confirmed("o9", "j", "r2", 5)  # an award of an order whose Order never arrived here
+    book.believe("o9", "r2")
+    book.drop_orphans(holding={"o9"})
+    assert book.get("o9") is not None  # still held: its tenderer and award numbers matter
+    book.drop_orphans(holding=set())
+    assert book.get("o9") is None and "o9" not in book.forgotten  # gone, and its Order is still welcome
