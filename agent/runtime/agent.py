@@ -7,7 +7,7 @@ is the loop and the wiring; what it knows lives in rooms of their own:
 * :mod:`~tendernet.agent.runtime.membership`: who is live, what each robot announced,
   isolation, and the watches for a stale view (BLIND, MUTE, the rebuild after a reopen);
 * :mod:`~tendernet.agent.runtime.orderbook`: one record per order, forgotten in one place;
-* :mod:`~tendernet.agent.runtime.authority`: who may say what (the refusal rules);
+* :mod:`~tendernet.agent.roles.authority`: who may say what (the refusal rules);
 * :mod:`~tendernet.agent.runtime.queries`: the contracts answer and the queries in flight;
 * :mod:`~tendernet.agent.runtime.improvement`: the improvement step's searches.
 
@@ -45,12 +45,12 @@ from tendernet.agent.drivers.base import Driver
 from tendernet.agent.drivers.factory import make_driver
 from tendernet.agent.planning.credit import CreditParams
 from tendernet.agent.planning.ga import GAParams
+from tendernet.agent.roles.authority import Authority
 from tendernet.agent.roles.bidder import Bidder, RobotSpec
 from tendernet.agent.roles.executor import Executor
 from tendernet.agent.roles.send import Send
 from tendernet.agent.roles.steplog import StepLog
 from tendernet.agent.roles.tenderer import OrderTender
-from tendernet.agent.runtime.authority import Authority
 from tendernet.agent.runtime.bidding import BidDesk
 from tendernet.agent.runtime.improvement import ImprovementStep
 from tendernet.agent.runtime.improver import Improver, InlineImprover, ProcessImprover
@@ -148,7 +148,8 @@ class Agent:
         self.members = Membership(me.id, frozenset(r.id for r in self.fleet.robots), self.timing.announce_s)
         self.book = OrderBook(on_tenders_changed=lambda: self.journal.save_orders(self.book.tendered_orders()))
         self.authority = Authority(me.id, self.book, self.members.live,
-                                   lambda: (*self.bidder.held, *self.bidder.completed), self.credit_params.beta)
+                                   lambda: (*self.bidder.held, *self.bidder.completed), self.credit_params.beta,
+                                   robots=self.members.fleet_ids)
         self.intake = Intake(self.members, self.book, self.authority, self.clock)
         self.queries = ContractQueries(self.fleet.name, me.id)
         self.improvement = ImprovementStep(self.improver or InlineImprover(), self.fleet.metric, self.cost_fn)

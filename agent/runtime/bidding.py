@@ -14,9 +14,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from tendernet.agent.roles.authority import Authority
 from tendernet.agent.roles.bidder import Bidder
 from tendernet.agent.roles.send import Send
-from tendernet.agent.runtime.authority import Authority
 from tendernet.agent.runtime.orderbook import OrderBook
 from tendernet.protocol.messages import Award, Awarded, CallForBids, Cancel, Confirm, CreditUpdate, NoBid, OrderState
 

@@ -234,11 +234,13 @@ class FleetClient:
         return True
 
     def live(self) -> set[str]:
-        """The robots whose liveliness token this peer sees."""
+        """The robots whose liveliness token this peer sees (only the fleet file's robots are robots:
+        a token under another name, a client's, is none)."""
+        listed = {r.id for r in self.config.robots}
         robots = set()
         for key in self.bus.live_tokens(keys.alive_all(self.config.name)):
             robot = keys.robot_of(key)
-            if robot:
+            if robot and robot in listed:
                 robots.add(robot)
         return robots
 

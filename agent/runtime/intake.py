@@ -11,7 +11,7 @@ In the order a message meets them, each cheaper than the next:
 4. the sender a payload names must be the one its key names (the key is what the fleet's
    ACL authenticates);
 5. replays and duplicates are dropped (protocol/replay.py);
-6. the authority rules (runtime/authority.py): a well-formed message beyond its sender's
+6. the authority rules (roles/authority.py): a well-formed message beyond its sender's
    authority is refused, counted per key and kind, and logged with rate limits.
 
 The counts travel in the robot's contracts answer, which ``tendernet status`` shows.
@@ -24,7 +24,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-from tendernet.agent.runtime.authority import Authority
+from tendernet.agent.roles.authority import Authority
 from tendernet.agent.runtime.limits import TokenBuckets
 from tendernet.agent.runtime.membership import Membership
 from tendernet.agent.runtime.orderbook import OrderBook

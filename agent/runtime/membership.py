@@ -45,6 +45,7 @@ BLIND_REOPEN_EVERY_S = 10.0
 # announcement periods is asked for its contracts directly (a query is not lost to message
 # drops); no answer means the link to it is dead.  Rate-limited with the BLIND reopen.
 MUTE_ANNOUNCES = 3
+MAX_STRANGERS = 64  # names of tokens outside the fleet file reported (the rest ignored silently)
 
 
 class Joined(NamedTuple):
@@ -73,6 +74,7 @@ class Membership:
     heard_unlive: dict[str, float] = field(default_factory=dict)  # robot/boot believed gone -> first heard since
     blind_reopen_at: float = -BLIND_REOPEN_EVERY_S
     namesake_said: bool = False  # a later namesake was reported (once)
+    strangers: set[str] = field(default_factory=set)  # names of robot tokens not in the fleet file (said once)
 
     def opened(self, now: float, caps: Callable[[], Capabilities]) -> None:
         """This robot joined: it is live (its first announcement says so)."""
@@ -99,7 +101,14 @@ class Membership:
     # --- tokens ---------------------------------------------------------------------------
 
     def joined(self, robot: str) -> Joined:
-        """``robot``'s liveliness token arrived."""
+        """``robot``'s liveliness token arrived.  Only the robots of the fleet file are robots:
+        a token under any other name (a client's, the twin's, an invented one) is no member,
+        never elected, never waited for (said once per name, up to a bound)."""
+        if robot not in self.fleet_ids:
+            if len(self.strangers) < MAX_STRANGERS and robot not in self.strangers:
+                self.strangers.add(robot)
+                log.warning("a liveliness token under %s, which the fleet file lists as no robot: ignored", robot[:64])
+            return Joined(False, False)
         if self.resync is not None:
             self.resync[1].add(robot)
         for life in [k for k in self.heard_unlive if k.partition("/")[0] == robot]:
@@ -162,6 +171,8 @@ class Membership:
         announcing before its token arrives, prove nothing.
         """
         robot = caps.robot
+        if robot not in self.fleet_ids:
+            return False  # only the fleet file's robots are kept (invented names would grow this without bound)
         self.caps[robot] = caps
         if robot in self.live and robot != self.me:  # its own silence is no dead link (it is not probed)
             self.announced[robot] = now

@@ -2,7 +2,7 @@
 
 A robot keeps, per order: the Order itself (when it received it), the tenderer it
 believes in and the best claim to tender it that it heard (the authority table:
-runtime/authority.py reads them), its own tender when it is the order's tenderer, when it
+roles/authority.py reads them), its own tender when it is the order's tenderer, when it
 last heard of the order, since when it is finished, which robots get calls for bids with
 the pool in full (they said they lack the order), the award sequence numbers that fence
 older order states, and the flags of its own bookkeeping (the settled state published, a

@@ -19,8 +19,8 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from tendernet.agent.roles.authority import Authority
 from tendernet.agent.roles.election import Claim, tenderer_of
-from tendernet.agent.runtime.authority import Authority
 from tendernet.agent.runtime.membership import Membership
 from tendernet.agent.runtime.orderbook import OrderBook, Tender
 from tendernet.agent.runtime.queries import ContractQueries, Purpose

@@ -10,9 +10,9 @@
 
 from __future__ import annotations
 
+from tendernet.agent.roles.authority import Authority
 from tendernet.agent.roles.election import Claim, tenderer_of
 from tendernet.agent.runtime.agent import MAX_EVENTS_PER_STEP, Agent
-from tendernet.agent.runtime.authority import Authority
 from tendernet.agent.runtime.improvement import ImprovementStep
 from tendernet.agent.runtime.orderbook import OrderBook
 from tendernet.agent.runtime.queries import PendingQuery
