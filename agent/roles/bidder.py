@@ -82,7 +82,9 @@ class Bidder:
     credit: dict[str, float] = field(default_factory=dict)  # CrV per task kind, as announced
     credit_params: CreditParams = field(default_factory=CreditParams)  # (6)/(7): initial and beta used here
     next_id: Callable[[], str] = field(default=lambda: "m")
-    on_change: Callable[[list[HeldContract]], None] = field(default=lambda held: None)
+    # the held list changed: journal it; False means it could not be (the change that is an
+    # award is then undone and declined: a contract the robot cannot journal is not taken)
+    on_change: Callable[[list[HeldContract]], bool | None] = field(default=lambda held: None)
     cost_fn: Callable[[np.ndarray], np.ndarray] | None = None  # travel costs (e.g. around shelves)
     # Wall-clock budget for pricing one call for bids, seconds (None = the GA's own stop).
     # A call for bids carries no deadline, so the agent sets this from the fleet's bid
@@ -326,6 +328,7 @@ class Bidder:
                                                                  [*(h.job for h in self.held), job]):
             return self._decline(award, "battery: would end below the reserve")  # a transfer, or charge fell
         order = pool.priced.orders[k]
+        before = list(self.held)
         by_node = {i + 1: h for i, h in enumerate(self.held)}
         new = HeldContract(order_id=award.order_id, job=job, tenderer=award.sender)
         self._next_pool = (award.order_id, [j for jid, j in pool.jobs.items() if jid != job.job_id])
@@ -341,7 +344,10 @@ class Bidder:
             # from this, the latest award: tidy_if_quiet), or before its head is executed;
             # not now, on the round's path
             self.untidy_at = self.clock() if now is None else now
-        self._changed()
+        if not self._changed():
+            self.held = before  # not journaled: not taken (the tenderer awards it elsewhere)
+            self._changed()
+            return self._decline(award, "cannot journal the contract (its journal's disk is full or read-only)")
         return self._confirm(award)
 
     def tidy_if_quiet(self, now: float, quiet_s: float) -> bool:
@@ -527,10 +533,11 @@ class Bidder:
         self.robot.start = position
         self._changed()
 
-    def _changed(self) -> None:
+    def _changed(self) -> bool:
+        """The list changed: prices are stale, the journal is written; False if it could not be."""
         self.version += 1
         self._pools.clear()  # every cached price assumed the old list
-        self.on_change(list(self.held))
+        return self.on_change(list(self.held)) is not False
 
     def _confirm(self, award: Award) -> Confirm:
         return Confirm(sender=self.robot.id, msg_id=self.next_id(), order_id=award.order_id, round=award.round,

@@ -337,7 +337,7 @@ class Agent:
                 self._guard("audit", self._start_query, "audit", "*", now)
         snapshot = (self.bidder.version, len(self.book.tenders), tuple(sorted(self.bidder.credit.items())),
                     self.bidder.executing, self.intake.bad_in.total, self.intake.refusals.total,
-                    self.members.isolated, self.recovering, bus.overflow,
+                    self.members.isolated, self.recovering, bus.overflow, self.journal.write_problem,
                     sum(n for k, n in self.faults.items() if not k.startswith("contracts")))  # (not its own: a loop)
         if self._guard("contracts", self.answer.refresh, snapshot, self._contracts):
             self.faults["contracts.size"] += 1
@@ -348,7 +348,8 @@ class Agent:
         return msgspec.structs.replace(
             self.bidder.contracts(sorted(self.book.tenders)), bad_in=self.intake.bad_in.by_key(),
             refused=self.intake.refusals.by_key(), isolated=self.members.isolated,
-            journal=(self.journal.problem or "")[:400], recovering=self.recovering, queue_dropped=self.bus.overflow,
+            journal=(self.journal.write_problem or self.journal.problem or "")[:400], recovering=self.recovering,
+            queue_dropped=self.bus.overflow,
             faults=dict(self.faults.most_common(64)))
 
     def _tick_executor(self, now: float) -> None:

@@ -107,6 +107,7 @@ class Journal:
         self.problem: str | None = None  # what was wrong with the journal at the last load, if anything
         self.recovering = False  # neither generation was usable: reconcile with the fleet first
         self.orders: dict[str, Order] = {}  # the orders the robot tenders, journaled with its contracts
+        self.write_problem: str | None = None  # why the last save failed (a full or read-only disk); None: it did not
         self._held: list[HeldContract] = []
 
     @property
@@ -186,14 +187,42 @@ class Journal:
         """The orders this robot tenders changed: journal them (their own file, see the module)."""
         self.orders = dict(orders)
         if self.orders_path is not None:
-            _write_atomically(self.orders_path, msgspec.json.encode(OrdersFile(
-                version=JOURNAL_VERSION, robot=self.robot, orders=list(self.orders.values()))))
+            try:
+                _write_atomically(self.orders_path, msgspec.json.encode(OrdersFile(
+                    version=JOURNAL_VERSION, robot=self.robot, orders=list(self.orders.values()))))
+            except OSError as exc:  # the tender goes on (the file only helps a restart re-submit them)
+                if self.write_problem is None:
+                    self.write_problem = f"cannot write the journal {self.orders_path.name}: {exc.strerror or exc}"
+                    log.error("%s: the orders this robot tenders are not journaled", self.write_problem)
 
-    def save(self, held: list[HeldContract]) -> None:
+    def save(self, held: list[HeldContract]) -> bool:
+        """Journal ``held``; False if it could not be written (the robot then declines new
+        contracts: see roles/bidder.py ``on_change``).
+
+        A failing disk is said once per condition, and once when it clears.  While it fails,
+        the journal on disk no longer says what the robot holds, so it is removed (removing
+        needs no space): a crash meanwhile resumes as a lost journal, reconciling with the
+        fleet before taking work, never from a stale list as if it were the truth."""
         self._held = list(held)
-        if self.path is not None:
+        if self.path is None:
+            return True
+        try:
             _write_atomically(self.path, msgspec.json.encode(JournalFile(
                 version=JOURNAL_VERSION, robot=self.robot, contracts=list(held))))
+        except OSError as exc:
+            if self.write_problem is None:
+                self.write_problem = f"cannot write the journal {self.path.name}: {exc.strerror or exc}"
+                log.error("%s: declining new contracts, keeping the %d held; the journal on disk is removed, so a "
+                          "crash now resumes by reconciling with the fleet", self.write_problem, len(held))
+                for stale in (self.path, self.previous):
+                    with contextlib.suppress(OSError):
+                        if stale is not None:
+                            stale.unlink()
+            return False
+        if self.write_problem is not None:
+            log.warning("the journal %s is written again (%d contracts)", self.path.name, len(held))
+            self.write_problem = None
+        return True
 
 
 def _write_atomically(path: Path, data: bytes) -> None:
