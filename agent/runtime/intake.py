@@ -104,6 +104,9 @@ class Intake:
     def order_allowed(self, order: Order, now: float) -> bool:
         """A new order within its submitter's rate (else refused, and not remembered: the
         feeder repeats an order until it is taken, and every peer applies the same limit)."""
+        if not self.book.room_for(order):
+            self.refuse(order, "brings more work than its submitter (or all) may have in flight")
+            return False
         if self.order_limit.allow(order.sender, now):
             return True
         self.refuse(order, "submits new orders faster than the limit")

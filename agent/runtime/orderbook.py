@@ -50,6 +50,14 @@ FINISHED_RETENTION_S = 60.0
 # this long after it last heard of it (it only needed it for a take-over).
 ORDER_RETENTION_S = 600.0
 MAX_FORGOTTEN = 10_000  # ids of forgotten orders remembered, so a late repeat of an Order is not tendered again
+# The work a robot accepts in flight, in jobs of the orders it holds (until they are forgotten):
+# per submitter, and from all submitters.  An order is ~1 KB per job in an agent (the Order,
+# its pools, the bidder's prices: 300 orders x 5000 jobs took agents to 1.3 GiB), so these
+# bound an agent's order memory at ~20 MB per submitter and ~200 MB in all; a warehouse
+# shift (200 orders of a few jobs at once) is far below.  Orders beyond them are refused
+# (the feeder repeats an order until it is taken, so an honest one is taken once work ends).
+MAX_JOBS_PER_SUBMITTER = 20_000
+MAX_JOBS_IN_FLIGHT = 200_000
 
 
 class Tender(Protocol):
@@ -143,6 +151,7 @@ class OrderBook:
     on_tenders_changed: Callable[[], None] = lambda: None  # (the journal of tendered orders)
     _named_cfp: tuple[CallForBids, CallForBids] | None = None
     _fencing: set[str] = field(default_factory=set)  # orders with award sequence numbers kept
+    jobs_by_submitter: dict[str, int] = field(default_factory=dict)  # jobs of the Orders held, per sender
 
     # --- records ------------------------------------------------------------------------
 
@@ -183,8 +192,17 @@ class OrderBook:
         """The best claim heard per order (a copy)."""
         return {o: rec.claim for o, rec in self.records.items() if rec.claim is not None}
 
+    def room_for(self, order: Order) -> bool:
+        """Whether ``order``'s jobs fit its submitter's and the robot's bounds of work in flight."""
+        jobs = len(order.jobs)
+        return (self.jobs_by_submitter.get(order.sender, 0) + jobs <= MAX_JOBS_PER_SUBMITTER
+                and sum(self.jobs_by_submitter.values()) + jobs <= MAX_JOBS_IN_FLIGHT)
+
     def add(self, order: Order, now: float) -> OrderRecord:
         rec = self.record(order.order_id)
+        if rec.order is not None:
+            self._release(rec.order)
+        self.jobs_by_submitter[order.sender] = self.jobs_by_submitter.get(order.sender, 0) + len(order.jobs)
         rec.order = order
         rec.heard_at = now
         return rec
@@ -326,6 +344,13 @@ class OrderBook:
                 due.append(order_id)
         return due
 
+    def _release(self, order: Order) -> None:
+        left = self.jobs_by_submitter.get(order.sender, 0) - len(order.jobs)
+        if left > 0:
+            self.jobs_by_submitter[order.sender] = left
+        else:
+            self.jobs_by_submitter.pop(order.sender, None)
+
     def drop_orphans(self, holding: set[str]) -> None:
         """Drop the records of orders this robot never received and holds nothing of any more
         (a contract's tenderer, claims, award numbers): they mattered while it held a job.
@@ -344,7 +369,9 @@ class OrderBook:
     def forget(self, order_id: str) -> bool:
         """Drop everything about ``order_id``; True if this robot tendered it."""
         log.info("forgetting finished order %s", order_id)
-        self.records.pop(order_id, None)
+        rec = self.records.pop(order_id, None)
+        if rec is not None and rec.order is not None:
+            self._release(rec.order)
         self._fencing.discard(order_id)
         tendered = self.tenders.pop(order_id, None) is not None
         if tendered:

@@ -35,3 +35,27 @@ def test_announcements_from_names_the_fleet_file_does_not_list_are_not_kept():
         rig.feeder.put(keys.caps(FLEET, name), encode(caps))
     rig.sweep()
     assert all(set(a.members.caps) <= set(rig.agents) for a in rig.agents.values())
+
+
+def test_a_flood_of_large_orders_is_bounded_by_its_work_and_another_client_s_order_allocates():
+    """Finding 3: 300 orders of 5000 jobs from one client within its rate took every agent to
+    1.3 GiB and starved an honest order.  The work a submitter may have in flight is bounded."""
+    from tendernet.agent.runtime.orderbook import MAX_JOBS_PER_SUBMITTER
+    from tendernet.protocol.messages import MAX_JOBS, JobSpec, Order
+
+    rig = Rig()
+    for _ in range(5):
+        rig.sweep()
+    flood = rig.net.bus("mes")
+    n = MAX_JOBS_PER_SUBMITTER // MAX_JOBS + 2
+    for k in range(n):  # jobs nobody can do: tendered at once as unassignable, never executed
+        jobs = [JobSpec(job_id=f"j{i}", at=(1.0, 1.0), requires={"fly": 1.0}) for i in range(MAX_JOBS)]
+        flood.put(keys.order(FLEET, "mes", f"big{k}"), encode(Order(sender="mes", msg_id=f"m{k}",
+                                                                    order_id=f"big{k}", jobs=jobs)))
+    for _ in range(3):
+        rig.sweep(0.001)
+    for agent in rig.agents.values():
+        assert agent.book.jobs_by_submitter["mes"] <= MAX_JOBS_PER_SUBMITTER
+        assert sum(1 for o in agent.book.orders if o.startswith("big")) == MAX_JOBS_PER_SUBMITTER // MAX_JOBS
+    rig.submit(six_jobs("honest"))  # another client
+    rig.run_until(lambda: rig.allocated_once("honest"), max_s=60)
