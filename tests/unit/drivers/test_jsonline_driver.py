@@ -23,7 +23,8 @@ class SimulatedBridge:
     """A vendor bridge in one process: an omnidirectional chassis and an arm, on a simulated clock.
 
     ``advance(dt)`` is the harness's ``wait``: it moves simulated time on, so the kit's
-    checks run in milliseconds and deterministically.
+    checks run in milliseconds and deterministically.  It hands the driver its lines as bytes,
+    as they would cross the wire.
     """
 
     SPEED, DWELL_PER_PIECE, STEP = 1.5, 6.0, 0.01
@@ -34,14 +35,14 @@ class SimulatedBridge:
         self.cmd: dict | None = None
         self.dwell_until = 0.0
         self.sent_ops: list[dict] = []
-        self._callback: Callable[[dict], None] = lambda line: None
+        self._callback: Callable[[bytes], None] = lambda line: None
 
     # the Link protocol, as the driver sees it
     def send(self, line: dict) -> None:
         self.sent_ops.append(json.loads(json.dumps(line)))  # what would cross the wire
         if line["op"] == "stop":
             if self.cmd is not None:
-                self._callback({"done": self.cmd["id"], "kind": "cancelled", "t": self.t})
+                self._emit({"done": self.cmd["id"], "kind": "cancelled", "t": self.t})
             self.cmd, self.mode = None, "idle"
         elif line["op"] == "goto":
             self.cmd, self.mode = line, "moving"
@@ -49,11 +50,14 @@ class SimulatedBridge:
             self.cmd, self.mode = line, "dwell"
             self.dwell_until = self.t + self.DWELL_PER_PIECE * line["pieces"]
 
-    def on_line(self, callback: Callable[[dict], None]) -> None:
+    def on_line(self, callback: Callable[[bytes], None]) -> None:
         self._callback = callback
 
     def close(self) -> None:
         pass
+
+    def _emit(self, line: dict) -> None:
+        self._callback(json.dumps(line).encode())
 
     def advance(self, dt: float) -> None:
         for _ in range(max(1, round(dt / self.STEP))):
@@ -63,7 +67,7 @@ class SimulatedBridge:
                 step = self.SPEED * self.STEP
                 if gap <= step:
                     self.x, self.y, self.mode = self.cmd["x"], self.cmd["y"], "idle"
-                    self._callback({"done": self.cmd["id"], "kind": "arrived", "t": self.t})
+                    self._emit({"done": self.cmd["id"], "kind": "arrived", "t": self.t})
                     self.cmd = None
                 else:
                     self.x += step * (self.cmd["x"] - self.x) / gap
@@ -71,9 +75,9 @@ class SimulatedBridge:
             elif self.mode == "dwell" and self.cmd is not None and self.t >= self.dwell_until:
                 self.load += self.cmd["pieces"] if self.cmd["op"] == "pick" else -self.cmd["pieces"]
                 self.mode = "idle"
-                self._callback({"done": self.cmd["id"], "kind": "done", "t": self.t})
+                self._emit({"done": self.cmd["id"], "kind": "done", "t": self.t})
                 self.cmd = None
-        self._callback({"state": {"x": self.x, "y": self.y, "mode": self.mode, "t": self.t, "load": self.load}})
+        self._emit({"state": {"x": self.x, "y": self.y, "mode": self.mode, "t": self.t, "load": self.load}})
 
 
 def test_the_driver_implements_the_protocol():
