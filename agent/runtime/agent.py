@@ -150,7 +150,10 @@ class Agent:
         self.authority = Authority(me.id, self.book, self.members.live,
                                    lambda: (*self.bidder.held, *self.bidder.completed), self.credit_params.beta,
                                    robots=self.members.fleet_ids)
-        self.intake = Intake(self.members, self.book, self.authority, self.clock)
+        # the principals whose replay windows invented names cannot evict: the robots, the
+        # fleet's clients (a secured fleet's [tls] clients; the lab default's feeder)
+        clients = frozenset(self.fleet.tls.clients if self.fleet.tls is not None else ("feeder",))
+        self.intake = Intake(self.members, self.book, self.authority, self.clock, clients=clients)
         self.queries = ContractQueries(self.fleet.name, me.id)
         self.improvement = ImprovementStep(self.improver or InlineImprover(), self.fleet.metric, self.cost_fn)
         self.succession = Succession(me.id, self.book, self.members, self.authority, self.queries,

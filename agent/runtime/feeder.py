@@ -158,6 +158,9 @@ class FleetClient:
         self.bus = Bus(peer_config([], dial + config.zenoh.connect, config.zenoh.lease_ms, config.zenoh.config_file,
                                    security.zenoh_security(config, sender)))
         self._n = 0
+        # this process among the principal's (its messages' replay window is per process:
+        # protocol/replay.py): the pid, and the start, for feeders on different hosts
+        self._process = f"{os.getpid()}-{time.time_ns() // 1_000_000 % 10**9}"
         self._sequencer = Sequencer()
         self.states: dict[str, OrderState] = {}  # order -> its tenderer's latest state
         self.caps: dict[str, Capabilities] = {}  # robot -> its latest announcement
@@ -298,7 +301,7 @@ class FleetClient:
 
     def next_id(self) -> str:
         self._n += 1
-        return f"{self.sender}.{os.getpid()}.{self._n}"
+        return f"{self.sender}.{self._process}.{self._n}"
 
     def order(self, order_id: str, jobs: list[JobSpec]) -> Order:
         return Order(sender=self.sender, msg_id=self.next_id(), order_id=order_id, jobs=jobs)

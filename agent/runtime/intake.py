@@ -10,7 +10,9 @@ In the order a message meets them, each cheaper than the next:
    key expression it arrived on (what a sender cannot forge) and logged with rate limits;
 4. the sender a payload names must be the one its key names (the key is what the fleet's
    ACL authenticates);
-5. replays and duplicates are dropped (protocol/replay.py);
+5. replays and duplicates are dropped, per (sender, process), the fleet's principals in a
+   table unknown names cannot evict; a number beyond this host's clock is refused
+   (protocol/replay.py);
 6. the authority rules (roles/authority.py): a well-formed message beyond its sender's
    authority is refused, counted per key and kind, and logged with rate limits.
 
@@ -32,7 +34,7 @@ from tendernet.protocol import keys
 from tendernet.protocol.badlog import BadMessages
 from tendernet.protocol.bus import BusEvent
 from tendernet.protocol.messages import HeldContract, Msg, Order, WireError, decode, kind_of, peek_order
-from tendernet.protocol.replay import ReplayWindow
+from tendernet.protocol.replay import ACCEPTED, ReplayWindow, process_of
 
 log = logging.getLogger("tendernet.agent")
 
@@ -60,10 +62,16 @@ class Intake:
     # well-formed messages beyond their sender's authority, per (key expression, kind), rate-limited
     refusals: BadMessages = field(
         default_factory=lambda: BadMessages(log, what="refusing a message beyond its sender's authority"))
-    replays: ReplayWindow = field(default_factory=ReplayWindow)  # replays and duplicates of what others sent
+    # principals that are not robots (the fleet's [tls] clients): their replay windows are
+    # kept like the robots' (members.fleet_ids), never evicted by unknown names
+    clients: frozenset[str] = frozenset()
+    replays: ReplayWindow = field(init=False)  # replays and duplicates of what others sent (__post_init__)
     order_limit: TokenBuckets = field(default_factory=lambda: TokenBuckets(ORDER_RATE, ORDER_BURST))
     unknown_cfp_limit: TokenBuckets = field(default_factory=lambda: TokenBuckets(UNKNOWN_CFP_RATE, UNKNOWN_CFP_BURST))
     _event_key: str = ""  # the key the message being handled arrived on
+
+    def __post_init__(self) -> None:
+        self.replays = ReplayWindow(known=self.members.fleet_ids | self.clients)
 
     def admit(self, event: BusEvent, now: float) -> Msg | None:
         """The message of a ``msg`` event, if it passes checks 1-5 (see the module's docstring)."""
@@ -74,9 +82,18 @@ class Intake:
         if len(parts) > 4 and parts[4] == "to" and not self._cfp_welcome(parts[3], event, now):
             return None
         msg = self.decode_keyed(event, now)
-        if msg is None or not self.replays.accept(msg.sender, msg.seq):
+        if msg is None or not self._fresh(msg, event, now):
             return None  # undecodable, or a duplicate or a replay: already handled once (counted in replays)
         return msg
+
+    def _fresh(self, msg: Msg, event: BusEvent, now: float) -> bool:
+        """Check 5: False for a replay or a duplicate (counted in replays), or for a number
+        beyond this host's clock (counted there and refused: it would have silenced its sender)."""
+        verdict = self.replays.check(msg.sender, msg.seq, process_of(msg.msg_id))
+        if verdict == "ahead":
+            self.refusals.record(event.key, type(msg).__name__, msg.sender,
+                                 "is numbered beyond this robot's clock and its skew allowance", now)
+        return verdict in ACCEPTED
 
     def decode_keyed(self, event: BusEvent, now: float) -> Msg | None:
         """The message of ``event``, or None: undecodable (counted bad), or claiming another
