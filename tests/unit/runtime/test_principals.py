@@ -5,6 +5,8 @@ fleet file does not list are not kept (2,000 invented names grew every agent by 
 
 from __future__ import annotations
 
+import pytest
+
 from tendernet.agent.roles.election import tenderer_of
 from tendernet.protocol import keys
 from tendernet.protocol.messages import Capabilities, encode
@@ -59,3 +61,43 @@ def test_a_flood_of_large_orders_is_bounded_by_its_work_and_another_client_s_ord
         assert sum(1 for o in agent.book.orders if o.startswith("big")) == MAX_JOBS_PER_SUBMITTER // MAX_JOBS
     rig.submit(six_jobs("honest"))  # another client
     rig.run_until(lambda: rig.allocated_once("honest"), max_s=60)
+
+
+def _claim(rig: Rig, claimant: str, bus) -> tuple[str, dict]:
+    """A take-over of the settled order o1 claimed by ``claimant`` (one state above the known epoch)."""
+    from tendernet.protocol.messages import OrderState
+
+    tender = rig.tender("o1")
+    tenderer = tender.me
+    state = OrderState(sender=claimant, msg_id=f"{claimant}.1.1", order_id="o1", tenderer=claimant, assigned={},
+                       pool=[], epoch=tender.epoch + 1)
+    before = {j: list(h) for j, h in rig.holders("o1").items()}
+    bus.put(keys.news(FLEET, claimant, "o1"), encode(state))
+    for _ in range(40):
+        rig.sweep()
+    return tenderer, before
+
+
+@pytest.mark.parametrize("claimant", ["ops", "twin", "ghost"])
+def test_a_take_over_claimed_by_no_robot_of_the_fleet_changes_nothing(claimant):
+    """Finding 1 for principals that are not robots: a client, the twin, an invented name with
+    its own token.  The real tenderer keeps the order and every job keeps its holder."""
+    rig = Rig()
+    rig.allocate_six()
+    bus = rig.net.bus(claimant)
+    bus.declare_token(keys.alive(FLEET, claimant))  # it even declares a robot token
+    tenderer, before = _claim(rig, claimant, bus)
+    assert rig.tender("o1") is not None and rig.holders("o1") == before
+    assert all(a.book.believed("o1") == tenderer for a in rig.agents.values())
+
+
+@pytest.mark.xfail(reason="finding 1, open: a live robot of the fleet file can still claim a take-over "
+                          "(the earned take-over is the authority issue's next step)", strict=True)
+def test_a_take_over_claimed_by_a_live_robot_that_has_no_right_to_it_changes_nothing():
+    rig = Rig()
+    rig.allocate_six()
+    tenderer = tenderer_of("o1", set(rig.agents))
+    claimant = next(r for r in sorted(rig.agents) if r != tenderer)
+    _, before = _claim(rig, claimant, rig.agents[claimant].bus)
+    assert all(a.book.believed("o1") == tenderer for a in rig.agents.values())
+    assert rig.holders("o1") == before
